@@ -82,11 +82,11 @@ def _ptera(n_steps: int, steps: int, speed: float) -> dict:
     return {"version": md.version("pterasoftware"), "wall_s": time.perf_counter() - t0}
 
 
-def part_ptera(n_cycles: int = 4, steps: int = 50, ptera_steps: tuple = (25, 50)) -> dict:
+def part_ptera(n_cycles: int = 4, steps: int = 50, ptera_steps: tuple = (200,)) -> dict:
     """Both codes, same wing and time step, free wake (no lumping on our side).
 
-    Ours runs the full ``n_cycles``. PteraSoftware runs ``ptera_steps`` steps (a full run
-    takes too long on this machine) after a short warm-up (its numba compilation excluded
+    Ours runs the full ``n_cycles``. PteraSoftware runs ``ptera_steps`` steps (default the
+    full run: the ratio is then measured) after a short warm-up (its numba compilation excluded
     as ours is); its time for the full run is extrapolated (a) linearly in the number of
     steps from the longest partial run, a lower bound since its cost per step grows with
     the wake, and (b) by a quadratic fit t = a n + b n^2 through the partial runs (cost per
@@ -119,19 +119,26 @@ def part_ptera(n_cycles: int = 4, steps: int = 50, ptera_steps: tuple = (25, 50)
             p = _ptera(int(n), steps, speed)
             runs.append((int(n), p["wall_s"]))
             print("  ptera", n, "steps", f"{p['wall_s']:.1f} s", flush=True)
-        n_arr = np.array([r[0] for r in runs], float)
-        t_arr = np.array([r[1] for r in runs])
-        lin = t_arr[-1] * n_total / n_arr[-1]
-        coef = np.linalg.lstsq(np.column_stack([n_arr, n_arr**2]), t_arr, rcond=None)[0]
-        quad = float(coef[0] * n_total + coef[1] * n_total**2)
-        out.update(ptera_version=p["version"], ptera_runs_steps_wall_s=runs,
-                   ptera_wall_s_linear_extrapolation=lin, ptera_wall_s_quadratic_fit=quad,
-                   ratio_linear=lin / ours, ratio_quadratic=quad / ours,
-                   note="PteraSoftware ran only the listed step counts; its full-run time "
-                        "is extrapolated (linear: lower bound; quadratic: cost per step "
-                        "linear in wake length). PteraSoftware is a thin ring-vortex "
-                        "lattice (20 x 40 panels); ours the closed thick body (2 x 40 x 20 "
-                        "+ caps).")  # fmt: skip
+        out.update(ptera_version=p["version"], ptera_runs_steps_wall_s=runs)
+        full = [t for n, t in runs if n == n_total]
+        if full:  # measured, no extrapolation
+            out.update(ptera_wall_s=full[0], ratio=full[0] / ours,
+                       note="both codes ran the full run in this process, one after the "
+                            "other. PteraSoftware is a thin ring-vortex lattice (20 x 40 "
+                            "panels); ours the closed thick body (2 x 40 x 20 + caps).")  # fmt: skip
+        else:
+            n_arr = np.array([r[0] for r in runs], float)
+            t_arr = np.array([r[1] for r in runs])
+            lin = t_arr[-1] * n_total / n_arr[-1]
+            coef = np.linalg.lstsq(np.column_stack([n_arr, n_arr**2]), t_arr, rcond=None)[0]
+            quad = float(coef[0] * n_total + coef[1] * n_total**2)
+            out.update(ptera_wall_s_linear_extrapolation=lin, ptera_wall_s_quadratic_fit=quad,
+                       ratio_linear=lin / ours, ratio_quadratic=quad / ours,
+                       note="PteraSoftware ran only the listed step counts; its full-run "
+                            "time is extrapolated (linear: lower bound; quadratic: cost per "
+                            "step linear in wake length). PteraSoftware is a thin ring-vortex "
+                            "lattice (20 x 40 panels); ours the closed thick body (2 x 40 x "
+                            "20 + caps).")  # fmt: skip
     except Exception as e:  # optional dependency: report why it did not run
         out["ptera_error"] = f"{type(e).__name__}: {e}"
     return out
@@ -249,7 +256,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--parts", default="kernels,env,wake,cruise,ptera")
     ap.add_argument("--ptera-cycles", type=int, default=4)
-    ap.add_argument("--ptera-steps", default="25,50,100",
+    ap.add_argument("--ptera-steps", default="200",
                     type=lambda v: tuple(int(x) for x in v.split(",")))  # fmt: skip
     ap.add_argument("--threads", type=int, default=None, help="numba threads (default all)")
     args = ap.parse_args()
