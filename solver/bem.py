@@ -34,6 +34,7 @@ from solver.influence import (
 )
 
 __all__ = [
+    "KUTTA_CONDITIONS",
     "BodySystem",
     "CruiseResult",
     "CycleStats",
@@ -41,6 +42,8 @@ __all__ = [
     "SimulationError",
     "Swimmer",
     "SteadyResult",
+    "default_kutta",
+    "kutta_operator",
     "pressure_forces",
     "solve_steady",
     "steady_wake",
@@ -54,17 +57,65 @@ def mesh_quads(mesh: PanelMesh) -> np.ndarray:
     return mesh.vertices[mesh.panels]
 
 
+#: Kutta conditions: ``"panel"`` takes mu_upper - mu_lower of the two trailing-edge panels
+#: (Morino, as Katz & Plotkin sec. 12.2); ``"extrapolated"`` extrapolates mu on each side
+#: linearly to the trailing edge from the two last panels of the side, which removes the
+#: O(h_TE dmu/ds) error of evaluating the jump half a panel upstream.
+KUTTA_CONDITIONS = ("panel", "extrapolated")
+
+
+def kutta_operator(mesh: PanelMesh, kind: str = "panel") -> np.ndarray:
+    """Kutta operator E^T (n_span, n_panels): the trailing-edge jump of mu per strip.
+
+    ``E^T mu`` is the strength of each strip's attached wake panel. ``"panel"`` gives
+    mu[te_upper] - mu[te_lower]; ``"extrapolated"`` gives mu_u(TE) - mu_l(TE), each side's
+    value extrapolated to the trailing-edge midpoint of the strip along the surface line
+    through the last two panel centroids of that side.
+    """
+    if kind not in KUTTA_CONDITIONS:
+        raise ValueError(f"kutta must be one of {KUTTA_CONDITIONS}, got {kind!r}")
+    up, lo = mesh.te_upper, mesh.te_lower
+    m = up.size
+    et = np.zeros((m, mesh.n_panels))
+    rows = np.arange(m)
+    if kind == "panel":
+        et[rows, up] = 1.0
+        et[rows, lo] = -1.0
+        return et
+    te = mesh.vertices[mesh.te_vertices]
+    te_mid = 0.5 * (te[:-1] + te[1:])
+    # second panels: previous along the loop for the upper side, next for the lower side
+    for sign, first, second in (
+        (1.0, up, mesh.neighbours[up, 0]),
+        (-1.0, lo, mesh.neighbours[lo, 1]),
+    ):
+        s1 = np.linalg.norm(mesh.centroids[first] - te_mid, axis=1)
+        s2 = s1 + np.linalg.norm(mesh.centroids[second] - mesh.centroids[first], axis=1)
+        et[rows, first] += sign * s2 / (s2 - s1)
+        et[rows, second] -= sign * s1 / (s2 - s1)
+    return et
+
+
+def default_kutta(mesh: PanelMesh) -> str:
+    """The Kutta condition a wing mesh is meant for: ``"extrapolated"`` with half-cosine
+    chordwise spacing (long trailing-edge panels: the jump half a panel upstream is a
+    first-order error there), ``"panel"`` with cosine spacing (trailing-edge panels of
+    O(1/n^2) chord)."""
+    res = mesh.info.get("resolution")
+    return "extrapolated" if getattr(res, "chordwise", "") == "half_cosine" else "panel"
+
+
 @dataclass(eq=False)
 class KuttaCoupling:
     """Woodbury data for ``(D + W E^T) mu = b`` with a fixed wake-doublet block W.
 
     ``W`` (n, m) are the doublet influences of the m attached wake panels at the
-    collocation points, ``E^T mu = mu[upper] - mu[lower]``; ``Z = D^-1 W`` and the LU of
+    collocation points, ``E^T`` (m, n) the Kutta operator (:func:`kutta_operator`: the
+    trailing-edge jump mu_upper - mu_lower of each strip); ``Z = D^-1 W`` and the LU of
     the m x m capacitance matrix ``I + E^T Z`` are kept.
     """
 
-    upper: np.ndarray
-    lower: np.ndarray
+    et: np.ndarray
     z: np.ndarray
     cap_lu: tuple
 
@@ -111,18 +162,19 @@ class BodySystem:
         )
         return d
 
-    def kutta(self, w: np.ndarray, upper: np.ndarray, lower: np.ndarray) -> KuttaCoupling:
-        """Prepare the Woodbury solve for attached wake columns ``w`` (np, m)."""
+    def kutta(self, w: np.ndarray, et: np.ndarray) -> KuttaCoupling:
+        """Prepare the Woodbury solve for attached wake columns ``w`` (np, m) and the
+        Kutta operator ``et`` (m, np) of :func:`kutta_operator`."""
         z = sla.lu_solve(self.lu, w, check_finite=False)
-        cap = np.eye(w.shape[1]) + (z[upper] - z[lower])
-        return KuttaCoupling(upper=upper, lower=lower, z=z, cap_lu=sla.lu_factor(cap))
+        cap = np.eye(w.shape[1]) + et @ z
+        return KuttaCoupling(et=et, z=z, cap_lu=sla.lu_factor(cap))
 
     def solve(self, rhs: np.ndarray, kutta: KuttaCoupling | None = None) -> np.ndarray:
         """Doublet strengths mu from ``D mu (+ W (mu_u - mu_l)) = rhs`` without refactoring."""
         y = sla.lu_solve(self.lu, rhs, check_finite=False)
         if kutta is None:
             return y
-        t = sla.lu_solve(kutta.cap_lu, y[kutta.upper] - y[kutta.lower], check_finite=False)
+        t = sla.lu_solve(kutta.cap_lu, kutta.et @ y, check_finite=False)
         return y - kutta.z @ t
 
 
@@ -197,11 +249,13 @@ def solve_steady(
     system: BodySystem,
     onset: np.ndarray,
     wake_quads: np.ndarray | None = None,
+    kutta: str = "panel",
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
     """Steady solution for a uniform ``onset`` velocity (3,): (mu, sigma, mu_wake, cp).
 
     Without ``wake_quads`` the body is non-lifting (sphere); otherwise each wake panel is
-    tied to its strip's trailing-edge pair by the Morino condition.
+    tied to its strip's trailing-edge pair by the Kutta condition ``kutta`` (see
+    :func:`kutta_operator`).
     """
     onset = np.asarray(onset, dtype=float)
     u2 = float(onset @ onset)
@@ -214,9 +268,10 @@ def solve_steady(
     if wake_quads is None:
         mu = system.solve(rhs)
     else:
-        k = system.kutta(system.wake_columns(wake_quads), mesh.te_upper, mesh.te_lower)
+        et = kutta_operator(mesh, kutta)
+        k = system.kutta(system.wake_columns(wake_quads), et)
         mu = system.solve(rhs, k)
-        mu_w = mu[mesh.te_upper] - mu[mesh.te_lower]
+        mu_w = et @ mu
     v = surface_velocity(mesh, mu, onset)
     cp = 1.0 - np.einsum("pk,pk->p", v, v) / u2
     return mu, sigma, mu_w, cp
@@ -240,6 +295,7 @@ def steady_wing(
     speed: float = 1.0,
     wake_length: float | None = None,
     far_factor: float = FAR_FACTOR,
+    kutta: str | None = None,
 ) -> SteadyResult:
     """Steady flow past a rectangular NACA 00xx wing at incidence ``alpha_deg``.
 
@@ -248,6 +304,8 @@ def steady_wing(
     stream, ``wake_length`` long (default 100 max(span, chord): its starting edge then
     changes CL by < 1e-4). Returns a :class:`SteadyResult`; forces are pressure integrals
     over the closed surface, CDi by the Trefftz plane (velocity at the wake midpoints).
+    ``kutta`` selects the Kutta condition (:func:`kutta_operator`; default
+    :func:`default_kutta`).
     """
     a = _check_finite_angle(alpha_deg)
     if not (np.isfinite(speed) and speed > 0):
@@ -263,7 +321,8 @@ def steady_wing(
     ar = np.deg2rad(a)
     onset = speed * np.array([np.cos(ar), np.sin(ar), 0.0])
     wake = steady_wake(mesh, onset, wake_length)
-    mu, sigma, mu_w, cp = solve_steady(system, onset, wake)
+    kutta = default_kutta(mesh) if kutta is None else kutta
+    mu, sigma, mu_w, cp = solve_steady(system, onset, wake, kutta)
     s_ref = span * chord
     f, m = pressure_forces(mesh, cp)
     lift_dir = np.array([-np.sin(ar), np.cos(ar), 0.0])
@@ -419,6 +478,9 @@ class Swimmer:
     ``merge_rows`` at a time, rows older than ``wake_cycles`` periods dropped; None keeps
     the whole wake free). ``single_precision`` runs the roll-up Biot-Savart in float32
     (float64 sums); ``wake_far_factor`` is the multipole switch of the wake couplings.
+    ``kutta`` is the Kutta condition of :func:`kutta_operator` (default: ``"extrapolated"``
+    for half-cosine chordwise spacing, whose trailing-edge panels are long, else
+    ``"panel"``).
     ``mode="self_propelled"`` integrates U^{n+1} = U^n + F_x^n dt/M,
     x^{n+1} = x^n + (U^{n+1} + U^n) dt/2 with M = m* rho S_p c and F_x = thrust - drag,
     D = 1/2 rho Li S_p U^2; ``mode="fixed_velocity"`` holds U = ``speed``. The swimmer
@@ -447,6 +509,7 @@ class Swimmer:
         te_factor: float = TE_PANEL_FACTOR,
         far_factor: float = FAR_FACTOR,
         wake_far_factor: float = WAKE_FAR_FACTOR,
+        kutta: str | None = None,
     ) -> None:
         from solver.wake import WakeParams
 
@@ -481,6 +544,9 @@ class Swimmer:
         self.te_factor = float(te_factor)
         self.mesh = wing_mesh(aspect_ratio, resolve_resolution(resolution), chord, thickness)
         self.system = BodySystem.from_mesh(self.mesh, far_factor=far_factor)
+        kutta = default_kutta(self.mesh) if kutta is None else kutta
+        self.kutta_condition = kutta
+        self._kutta_et = kutta_operator(self.mesh, kutta)
         self.span = self.mesh.info["span"]
         self.s_p = self.span * self.chord
         self.mass = self.mass_ratio * self.density * self.s_p * self.chord
@@ -561,7 +627,7 @@ class Swimmer:
         self._te_len = target
         quads = steady_wake(self.mesh, np.array([1.0, 0.0, 0.0]), target)
         w = self.system.wake_columns(quads)
-        k = self._kutta = self.system.kutta(w, self.mesh.te_upper, self.mesh.te_lower)
+        k = self._kutta = self.system.kutta(w, self._kutta_et)
         # dense (D + W E^T)^-1 by Woodbury from D^-1 (built once per body): one gemv per
         # step replaces the LU back-substitution, the capacitance solve and S sigma
         dinv = self.system.extra.get("dinv")
@@ -570,7 +636,7 @@ class Swimmer:
             dinv = self.system.extra["dinv"] = sla.lu_solve(
                 self.system.lu, np.eye(n), check_finite=False
             )
-        et_dinv = dinv[k.upper] - dinv[k.lower]
+        et_dinv = k.et @ dinv
         self._ainv = dinv - k.z @ sla.lu_solve(k.cap_lu, et_dinv, check_finite=False)
         self._src_solution = self._ainv @ (self.system.smat @ self._sigma_basis)
 
@@ -626,7 +692,7 @@ class Swimmer:
             mu -= self._ainv @ wpot
         if not np.all(np.isfinite(mu)):
             raise SimulationError("non-finite doublet strengths", n)
-        wake.mu[0] = mu[mesh.te_upper] - mu[mesh.te_lower]
+        wake.mu[0] = self._kutta_et @ mu
 
         # unsteady Bernoulli at fixed body points: p - p_inf = rho (|V_on|^2/2 - |Q|^2/2
         # - d mu/dt), Q the total velocity relative to the body (tangential)
@@ -881,7 +947,7 @@ class Swimmer:
 
         Kelvin's theorem for the whole flow: their sum vanishes for every strip.
         """
-        bound = self.mu[self.mesh.te_upper] - self.mu[self.mesh.te_lower]
+        bound = self._kutta_et @ self.mu
         if self.wake is None:
             return bound, np.zeros_like(bound)
         return bound, self.wake.circulation()

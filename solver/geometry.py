@@ -42,6 +42,7 @@ __all__ = [
 # Smallest meshes that still have interior chordwise panels on each side, two strips and
 # a tip cap; below this the Kutta pairs and the one-sided difference stencils degenerate.
 _MIN_CHORD, _MIN_SPAN, _MIN_TIP = 4, 2, 1
+CHORDWISE_SPACINGS = ("cosine", "half_cosine")
 
 
 @dataclass(frozen=True)
@@ -50,12 +51,15 @@ class Resolution:
 
     ``n_chord`` panels per side (upper and lower) in the chordwise direction, ``n_span``
     spanwise strips, ``n_tip`` panels across the thickness of each flat tip cap. The wing
-    has ``2 n_chord n_span + 2 n_chord n_tip`` panels.
+    has ``2 n_chord n_span + 2 n_chord n_tip`` panels. ``chordwise`` is the chordwise
+    spacing: ``"cosine"`` clusters at both edges, ``"half_cosine"`` at the leading edge
+    only, x_i = c (1 - cos(pi i / (2 n_chord))).
     """
 
     n_chord: int
     n_span: int
     n_tip: int = 4
+    chordwise: str = "cosine"
 
     def __post_init__(self) -> None:
         for name, value, low in (
@@ -67,6 +71,10 @@ class Resolution:
                 raise ValueError(f"Resolution.{name} must be an integer, got {value!r}")
             if value < low:
                 raise ValueError(f"Resolution.{name} = {value} is too small (minimum {low})")
+        if self.chordwise not in CHORDWISE_SPACINGS:
+            raise ValueError(
+                f"Resolution.chordwise must be one of {CHORDWISE_SPACINGS}, got {self.chordwise!r}"
+            )
 
     @property
     def n_panels(self) -> int:
@@ -77,8 +85,13 @@ class Resolution:
 RESOLUTIONS: dict[str, Resolution] = {
     # RL backend: a few hundred panels (384), assembly + LU in a few milliseconds.
     "coarse": Resolution(n_chord=16, n_span=10, n_tip=2),
-    # Ayancik et al. (Methods, appendix A): 20 spanwise x 40 chordwise per side.
-    "paper": Resolution(n_chord=40, n_span=20, n_tip=4),
+    # Ayancik et al. (Methods, appendix A): 20 spanwise x 40 chordwise per side. Half-cosine
+    # chordwise spacing (with the extrapolated Kutta condition it implies): measured in the
+    # issue-4 note, it is the one of four spacing/Kutta variants whose mean thrust and
+    # power change by < 2 % both when dt is halved and when the panels are doubled
+    # (cosine spacing: -3.3 % thrust under dt halving, its tiny trailing-edge panels
+    # against a Kutta panel of 0.4 U dt).
+    "paper": Resolution(n_chord=40, n_span=20, n_tip=4, chordwise="half_cosine"),
 }
 
 
@@ -274,7 +287,8 @@ def wing_mesh(
 ) -> PanelMesh:
     """Closed rectangular NACA 00xx wing of span ``aspect_ratio * chord`` (span along z).
 
-    Cosine chordwise spacing (clusters at the leading and trailing edges), full-cosine
+    Chordwise spacing ``resolution.chordwise``: cosine (clusters at the leading and
+    trailing edges) or half-cosine (leading edge only), full-cosine
     spanwise spacing z_j = -(s/2) cos(pi j / n_span), which refines toward the tips (for
     AR = 1000 the tip strips are ~6 chords wide and the mid strips ~80: the lift there is
     two-dimensional, so no chord-sized panels are wasted on it), and flat tip caps
@@ -290,7 +304,10 @@ def wing_mesh(
     res = resolve_resolution(resolution)
     nc, ns, nt = res.n_chord, res.n_span, res.n_tip
     span = aspect_ratio * chord
-    x = 0.5 * chord * (1.0 - np.cos(np.pi * np.arange(nc + 1) / nc))
+    if res.chordwise == "cosine":
+        x = 0.5 * chord * (1.0 - np.cos(np.pi * np.arange(nc + 1) / nc))
+    else:
+        x = chord * (1.0 - np.cos(0.5 * np.pi * np.arange(nc + 1) / nc))
     x[-1] = chord
     yt = chord * naca00_half_thickness(x / chord, thickness)
     yt[0] = yt[-1] = 0.0

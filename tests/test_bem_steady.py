@@ -126,3 +126,57 @@ def test_bad_input(kwargs, match):
 def test_resolution_too_small():
     with pytest.raises(ValueError, match="too small"):
         steady_wing(2.0, 2.0, Resolution(2, 4))
+
+
+# ---------------------------------------------------------------------------------------
+# Kutta conditions
+# ---------------------------------------------------------------------------------------
+
+
+def test_kutta_operator_panel_is_the_trailing_edge_jump():
+    from solver.bem import kutta_operator
+    from solver.geometry import wing_mesh
+
+    m = wing_mesh(2.0, "coarse")
+    mu = np.random.default_rng(0).normal(size=m.n_panels)
+    np.testing.assert_allclose(kutta_operator(m, "panel") @ mu, mu[m.te_upper] - mu[m.te_lower])
+    with pytest.raises(ValueError, match="kutta"):
+        kutta_operator(m, "implicit")
+
+
+def test_kutta_operator_extrapolation_is_exact_for_linear_fields():
+    # mu = a + b s on each side (s the distance from the strip's trailing-edge midpoint
+    # along the last two centroids): the extrapolated jump is a_upper - a_lower exactly
+    from solver.bem import kutta_operator
+    from solver.geometry import wing_mesh
+
+    m = wing_mesh(2.0, Resolution(12, 6, 2, chordwise="half_cosine"))
+    te = m.vertices[m.te_vertices]
+    mid = 0.5 * (te[:-1] + te[1:])
+    mu = np.zeros(m.n_panels)
+    a_u, a_l, b_u, b_l = 0.7, -0.2, 3.0, -5.0
+    for first, second, a, b in (
+        (m.te_upper, m.neighbours[m.te_upper, 0], a_u, b_u),
+        (m.te_lower, m.neighbours[m.te_lower, 1], a_l, b_l),
+    ):
+        s1 = np.linalg.norm(m.centroids[first] - mid, axis=1)
+        s2 = s1 + np.linalg.norm(m.centroids[second] - m.centroids[first], axis=1)
+        mu[first], mu[second] = a + b * s1, a + b * s2
+    np.testing.assert_allclose(kutta_operator(m, "extrapolated") @ mu, a_u - a_l, atol=1e-12)
+
+
+def test_extrapolated_kutta_removes_the_long_te_panel_error():
+    # 2D limit, half-cosine spacing (trailing-edge panels ~ pi c / 2N long), against the
+    # cosine mesh at N = 64 (independent discretisation of the same wing). Measured: jump
+    # at the panel centroids -3.3 % / -2.5 % at N = 16 / 32 (first-order, slow);
+    # extrapolated to the trailing edge +3.6 % / +1.3 % (shrinks ~3x per doubling)
+    ref = steady_wing(1000.0, 4.0, Resolution(64, 6, 2)).CL
+    err = {}
+    for n in (16, 32):
+        half = Resolution(n, 6, 2, chordwise="half_cosine")
+        err["panel", n] = steady_wing(1000.0, 4.0, half, kutta="panel").CL / ref - 1
+        err["extra", n] = steady_wing(1000.0, 4.0, half).CL / ref - 1  # default: extrapolated
+    assert abs(err["extra", 32]) < abs(err["panel", 32]), err
+    assert abs(err["extra", 32]) < 0.5 * abs(err["extra", 16]), err
+    assert abs(err["panel", 32]) > 0.6 * abs(err["panel", 16]), err
+    assert abs(err["extra", 32]) < 0.015, err

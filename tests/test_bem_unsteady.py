@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from solver.bem import SimulationError, Swimmer, steady_wing
+from solver.geometry import Resolution
 from solver.kinematics import CallablePitch
 from solver.theory import garrick_leading_edge
 
@@ -137,46 +138,50 @@ def _fixed(ar, k, a, res="coarse", n=32, cycles=3, **kw):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "k",
-    [
-        # known disagreement (issue-4 note): thrust +80 % at k 0.25 and +13 % at 0.5 above
-        # Garrick, the same at A* 0.1 and 0.05 (linear regime), so not amplitude; not
-        # yet explained (suspects: finite wake / truncation memory at low k, thickness)
-        pytest.param(0.25, marks=pytest.mark.xfail(strict=True, reason="CT +80 % at k 0.25")),
-        pytest.param(0.5, marks=pytest.mark.xfail(strict=True, reason="CT +13 % at k 0.5")),
-        0.75,
-        1.0,
-        # power +21 % at A* 0.1 but +11 % at A* 0.05: an amplitude (nonlinear) effect
-        pytest.param(1.35, marks=pytest.mark.xfail(strict=True, reason="CP +21 % at A* 0.1")),
-    ],
-)
+@pytest.mark.parametrize("k", [0.25, 0.5, 0.75, 1.0, 1.35])
 def test_garrick_table(k):
-    # thrust (steady discretisation drag removed, see test_garrick_two_dimensional_point)
-    # within 6 % of Garrick; power 0-15 % above it (thickness raises the circulatory
-    # loads by ~9 %, measured trend in the issue-4 note)
-    st = _fixed(1000.0, k, 0.1, free_wake_cycles=1.0, cycles=4)
-    cd0 = steady_wing(1000.0, 0.0, "coarse").CDi_pressure
+    # 2D limit: AR 1000, A* 0.05, 40 cosine-spaced panels per side (6 strips suffice for
+    # the 2D section), 64 steps per cycle. Measured (issue-4 note) C_T -3.3/-2.8/-4.5/-6.1/
+    # -8.1 % and C_P +4.0/+1.3/+0.4/+0.4/+1.4 % of Garrick at k 0.25/0.5/0.75/1/1.35.
+    # The thrust deficit is the 12 % thickness: at t/c 0.06 the same runs give +4.5 % at k
+    # 0.5 and +1.1 % at k 1. The coarse RL preset is far off at low k (+80 % at k 0.25):
+    # 16 panels per side over-predict the leading-edge suction (steady pressure thrust
+    # 4.7e-3 at 4 deg, 14 % of the suction), which Garrick's small C_T there cannot absorb.
+    res = Resolution(40, 6, 2)
+    st = _fixed(1000.0, k, 0.05, res=res, n=64, free_wake_cycles=1.0, cycles=4)
+    # the closed body's steady discretisation drag (2e-5 here), x 1/(2 St^2)
+    cd0 = steady_wing(1000.0, 0.0, res).CDi_pressure
     ct = st.C_T + cd0 / (2 * st.St**2)
     ct_g, cp_g = garrick_leading_edge(k)
-    assert abs(ct / ct_g - 1) < 0.06, (k, ct, ct_g)
-    assert 1.0 < st.C_P / cp_g < 1.15, (k, st.C_P, cp_g)
+    assert -0.10 < ct / ct_g - 1 < 0.0, (k, ct, ct_g)
+    assert 0.0 < st.C_P / cp_g - 1 < 0.05, (k, st.C_P, cp_g)
 
 
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="measured: halving dt -5.0 % thrust (-2.0 % power), 384 -> 784 panels -5.7 % "
-    "thrust (-1.4 % power); coarse preset not converged in thrust to 2 %",
+    reason="coarse RL preset (cosine, 16 x 10): halving dt -5.0 % thrust (-2.0 % power), "
+    "384 -> 784 panels -5.7 % thrust (-1.4 % power); the convergence target holds at the "
+    "paper preset (test_convergence_paper_preset)",
 )
-def test_convergence_dt_and_panels():
-    # AR 2, A* 0.4 at the cruise k of the paper case: halving dt and doubling the panels
-    # change mean thrust and power by < 2 %
-    from solver.geometry import Resolution
-
+def test_convergence_coarse_preset():
     base = _fixed(2.0, 0.5, 0.4, n=24, cycles=4)
     fine_t = _fixed(2.0, 0.5, 0.4, n=48, cycles=4)
     fine_p = _fixed(2.0, 0.5, 0.4, res=Resolution(22, 14, 3), n=24, cycles=4)
+    for other in (fine_t, fine_p):
+        assert abs(other.thrust / base.thrust - 1) < 0.02, (base.thrust, other.thrust)
+        assert abs(other.power / base.power - 1) < 0.02, (base.power, other.power)
+
+
+@pytest.mark.slow
+def test_convergence_paper_preset():
+    # AR 2, A* 0.4, k 0.5 (near the paper case's cruise), paper preset (40 x 20 per side,
+    # half-cosine, extrapolated Kutta), 50 steps: halving dt and doubling the panels
+    # (56 x 28) change mean thrust and power by < 2 % (measured -1.8 / -1.9 % thrust,
+    # +0.5 / -1.8 % power; 80 x 40 is another -1.8 % in thrust: slow but steady)
+    base = _fixed(2.0, 0.5, 0.4, res="paper", n=50, cycles=4)
+    fine_t = _fixed(2.0, 0.5, 0.4, res="paper", n=100, cycles=4)
+    fine_p = _fixed(2.0, 0.5, 0.4, res=Resolution(56, 28, 4, "half_cosine"), n=50, cycles=4)
     for other in (fine_t, fine_p):
         assert abs(other.thrust / base.thrust - 1) < 0.02, (base.thrust, other.thrust)
         assert abs(other.power / base.power - 1) < 0.02, (base.power, other.power)

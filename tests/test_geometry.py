@@ -60,11 +60,28 @@ def test_wing_layout_conventions():
 
 
 def test_spacing_refines_toward_tips_and_edges():
-    m = wing_mesh(8.0, "paper")
+    m = wing_mesh(8.0, "coarse")
     dz = np.diff(m.info["z_stations"])
     assert dz[0] < dz[len(dz) // 2] / 5 and np.isclose(dz[0], dz[-1])
     dx = np.diff(m.info["x_stations"])
     assert dx[0] < dx[len(dx) // 2] / 10 and np.isclose(dx[0], dx[-1])
+
+
+def test_half_cosine_spacing_refines_the_leading_edge_only():
+    # the paper preset: x_i = c (1 - cos(pi i / 2N)), fine at the LE, ~pi c / 2N at the TE
+    m = wing_mesh(2.0, "paper", chord=0.1)
+    n = m.info["resolution"].n_chord
+    dx = np.diff(m.info["x_stations"])
+    assert np.all(np.diff(dx) > 0)
+    assert dx[0] == pytest.approx(0.1 * (1 - np.cos(np.pi / (2 * n))))
+    assert dx[-1] == pytest.approx(0.1 * np.pi / (2 * n), rel=1e-3)
+    ok, msg = check_watertight(m)
+    assert ok, msg
+
+
+def test_bad_chordwise_spacing():
+    with pytest.raises(ValueError, match="chordwise"):
+        Resolution(16, 10, 2, chordwise="uniform")
 
 
 def test_sphere_mesh_closed():
