@@ -122,10 +122,10 @@ def part_ptera(n_cycles: int = 4, steps: int = 50, ptera_steps: tuple = (200,)) 
         out.update(ptera_version=p["version"], ptera_runs_steps_wall_s=runs)
         full = [t for n, t in runs if n == n_total]
         if full:  # measured, no extrapolation
-            out.update(ptera_wall_s=full[0], ratio=full[0] / ours,
-                       note="both codes ran the full run in this process, one after the "
-                            "other. PteraSoftware is a thin ring-vortex lattice (20 x 40 "
-                            "panels); ours the closed thick body (2 x 40 x 20 + caps).")  # fmt: skip
+            note = ("both codes ran the full run in this process, one after the other. "
+                    "PteraSoftware is a thin ring-vortex lattice (20 x 40 panels); ours the "
+                    "closed thick body (2 x 40 x 20 + caps).")  # fmt: skip
+            out.update(ptera_wall_s=full[0], ratio=full[0] / ours, note=note)
         else:
             n_arr = np.array([r[0] for r in runs], float)
             t_arr = np.array([r[1] for r in runs])
@@ -151,9 +151,17 @@ def part_cruise(steps: int = 50) -> dict:
     r = sw.run_to_cruise(FREQ, AMP, tol=1e-5, max_cycles=40, progress=False)
     wall = time.perf_counter() - t0
     n = r.cycles * steps
+    from solver.cruise import cruise
+
+    law = cruise(AR, AMP, LI)  # the paper's NUMERICAL coefficients
+    st = r.stats
     return {"wall_s": wall, "cycles": r.cycles, "converged": r.converged,
-            "time_per_step_s": wall / n, "speed": r.stats.speed, "C_T_net": r.stats.C_T_net,
-            "panels": sw.mesh.n_panels}  # fmt: skip
+            "time_per_step_s": wall / n, "speed": st.speed, "C_T_net": st.C_T_net,
+            "power": st.power, "C_T": st.C_T, "C_P": st.C_P, "k": st.k,
+            "panels": sw.mesh.n_panels,
+            "resolution": repr(sw.mesh.info["resolution"]), "kutta": sw.kutta_condition,
+            "surrogate_numerical": {"speed": law.speed(FREQ, CHORD), "C_P": law.C_P,
+                                    "k": law.k}}  # fmt: skip
 
 
 def part_env(steps: int = 30, warm: int = 10, repeats: int = 5) -> dict:
