@@ -98,7 +98,6 @@ def bem_cruise(
     cache_dir: str | Path | None = None,
     progress: bool = True,
     settle_cycles: int = 15,
-    kutta_per_cycle: bool = False,
 ) -> dict[str, Any]:
     """One self-propelled BEM run to cruise at (f, A*), cached as its own JSON file.
 
@@ -108,10 +107,8 @@ def bem_cruise(
     ``k`` = f c / U and ``power_constant`` = P / U^3, ``converged``, ``cycles`` and the wall
     time. With ``settle_cycles`` > 0 the swimmer, once at cruise, swims that many more free
     cycles and is brought to cruise again (the reported state; the drift from the first
-    cruise is in ``first_cruise``). ``kutta_per_cycle`` rebuilds the attached Kutta panel
-    (length te_factor U dt) at every free cycle and at the second cruise, so its length
-    follows the cruise state rather than the first cycle (see :func:`_fresh_kutta`). With
-    ``cache_dir`` a record already on disk for the same inputs is returned as is.
+    cruise is in ``first_cruise``). With ``cache_dir`` a record already on disk for the same
+    inputs is returned as is.
     """
     from solver.bem import SimulationError, Swimmer
 
@@ -123,8 +120,6 @@ def bem_cruise(
         "settle_cycles": int(settle_cycles),
         **swimmer_kwargs,
     }
-    if kutta_per_cycle:
-        inputs["kutta_per_cycle"] = True
     path = None
     if cache_dir is not None:
         path = Path(cache_dir) / f"{_key('cruise', **inputs)}.json"
@@ -148,11 +143,7 @@ def bem_cruise(
             # starting vortex is still a few chords behind: swim on freely, then cruise again
             first = res.stats
             for _ in range(settle_cycles):
-                if kutta_per_cycle:
-                    _fresh_kutta(swimmer)
                 swimmer.run_cycle(frequency, amplitude)
-            if kutta_per_cycle:
-                _fresh_kutta(swimmer)
             res = swimmer.run_to_cruise(
                 frequency, amplitude, tol=tol, max_cycles=max_cycles, progress=progress
             )
@@ -332,17 +323,6 @@ def best_gait(
     }
 
 
-def _fresh_kutta(swimmer: Any) -> None:
-    """Make the BEM rebuild its attached Kutta panel at the next cycle (length te_factor U dt).
-
-    :class:`solver.bem.Swimmer` keeps the panel until U dt drifts by a factor 2, so after a
-    gait change its length still reflects an earlier (f, U); this diagnostic drops the
-    cached coupling (a private attribute) so the next cycle builds it for the current state.
-    """
-    if swimmer is not None:
-        swimmer._kutta = None
-
-
 # ------------------------------------------------------------------------- the policy
 def _env_kwargs(config, **extra: Any) -> dict[str, Any]:
     return {
@@ -369,7 +349,6 @@ def policy_episode(
     label: str | None = None,
     cache_dir: str | Path | None = None,
     progress: bool = False,
-    kutta_per_cycle: bool = False,
 ) -> dict[str, Any]:
     """Run ``agent`` at ``target`` for ``cycles`` cycles from U_0 = U_t; settled means.
 
@@ -377,7 +356,6 @@ def policy_episode(
     Returns the per-cycle traces (speed, power, frequency, amplitude, predicted speed and
     power) and their means over the last ``settle`` cycles with the speed error U/U_t - 1;
     with ``cache_dir`` and a ``label`` naming the policy the result is cached on disk.
-    ``kutta_per_cycle`` (BEM only) rebuilds the Kutta panel before every cycle.
     """
     import gymnasium as gym
 
@@ -390,8 +368,6 @@ def policy_episode(
         "label": label,
         **env_kwargs,
     }
-    if kutta_per_cycle:
-        inputs["kutta_per_cycle"] = True
     path = None
     if cache_dir is not None and label is not None:
         path = Path(cache_dir) / f"{_key('episode', **inputs)}.json"
@@ -411,8 +387,6 @@ def policy_episode(
         total=cycles, disable=not progress, desc=f"policy U_t={target:.3g}", leave=False
     ) as bar:
         for _ in range(cycles):
-            if kutta_per_cycle:
-                _fresh_kutta(getattr(env.unwrapped.backend, "swimmer", None))
             action, _ = agent.predict(obs, deterministic=True)
             obs, _, terminated, truncated, info = env.step(action)
             for k in TRACE_KEYS:
@@ -488,7 +462,6 @@ def run_transfer(
     tol: float = 1e-4,
     max_cycles: int = 40,
     cruise_settle_cycles: int = 15,
-    kutta_per_cycle: bool = False,
     resolution: str = "coarse",
     steps_per_cycle: int | None = None,
     aspect_ratio: float = 2.0,
@@ -507,8 +480,7 @@ def run_transfer(
     the episode cache), else the run folder ``run_dir`` (loaded as trusted), else a PPO
     trained here on the surrogate with ``training/hyperparams/ppo.yml`` (``train_timesteps``
     overrides its budget); each BEM cruise swims ``cruise_settle_cycles`` more free cycles
-    and cruises again (see :func:`bem_cruise`); ``kutta_per_cycle`` is the diagnostic of
-    :func:`_fresh_kutta` for the BEM runs and episodes. Targets default to ``n_targets`` evenly
+    and cruises again (see :func:`bem_cruise`). Targets default to ``n_targets`` evenly
     spaced over the env's default target range; ``steps_per_cycle`` defaults to the env's.
     Writes
     ``<out>/transfer.json`` (atomic) and ``<out>/transfer.png``; returns the summary.
@@ -567,7 +539,6 @@ def run_transfer(
             cache,
             progress,
             cruise_settle_cycles,
-            kutta_per_cycle,
         )
 
     with tqdm(total=n_units, desc="transfer", disable=not progress) as bar:
@@ -588,9 +559,7 @@ def run_transfer(
         for t in targets:
             bar.set_postfix_str(f"policy on the BEM at U_t={t:.3g}")
             episodes.append(
-                policy_episode(
-                    agent, t, bem_kwargs, cycles, settle, label, cache, progress, kutta_per_cycle
-                )
+                policy_episode(agent, t, bem_kwargs, cycles, settle, label, cache, progress)
             )
             # the same policy on the surrogate (cheap): where it was trained
             sur_episodes.append(policy_episode(agent, t, _env_kwargs(config), cycles, settle))
@@ -695,7 +664,6 @@ def run_transfer(
             "tol": tol,
             "max_cycles": max_cycles,
             "settle_cycles": cruise_settle_cycles,
-            "kutta_per_cycle": kutta_per_cycle,
             "all_converged": all(r.get("converged") for r in records),
         },
         "invariance_check": check,
@@ -941,11 +909,6 @@ def register(subparsers) -> None:
         default=15,
         help="free cycles after the first BEM cruise, then cruise again (0: stop at the first)",
     )
-    p.add_argument(
-        "--kutta-per-cycle",
-        action="store_true",
-        help="diagnostic: rebuild the BEM's attached Kutta panel every cycle",
-    )
     p.add_argument("--resolution", default="coarse")
     p.add_argument("--steps-per-cycle", type=int, default=None, help="default: the env's")
     p.add_argument("--aspect-ratio", type=float, default=2.0)
@@ -985,7 +948,6 @@ def _main(args) -> int:
         tol=args.tol,
         max_cycles=args.max_cycles,
         cruise_settle_cycles=args.cruise_settle_cycles,
-        kutta_per_cycle=args.kutta_per_cycle,
         resolution=args.resolution,
         steps_per_cycle=args.steps_per_cycle,
         aspect_ratio=args.aspect_ratio,
