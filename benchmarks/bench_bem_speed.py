@@ -98,20 +98,28 @@ def part_ptera(n_cycles: int = 4, steps: int = 50, ptera_steps: tuple = (200,)) 
     res = Resolution(40, 20, 4)
     kw = dict(resolution=res, steps_per_cycle=steps, mode="fixed_velocity", speed=speed,
               free_wake_cycles=None)  # fmt: skip
+    import numba
+
     w = Swimmer(AR, 0.0, **kw)
     w.run_cycle(FREQ, AMP)  # numba warm-up is part of neither timing: rebuild
-    t0 = time.perf_counter()
-    sw = Swimmer(AR, 0.0, **kw)
-    per_cycle = []
-    for _ in range(n_cycles):
-        t1 = time.perf_counter()
-        st = sw.run_cycle(FREQ, AMP)
-        per_cycle.append(time.perf_counter() - t1)
-    ours = time.perf_counter() - t0
     n_total = n_cycles * steps
-    out = {"ours_wall_s": ours, "ours_cycle_wall_s": per_cycle, "ours_panels": sw.mesh.n_panels,
-           "ours_wake_panels": sw.wake.n_panels, "ours_C_T": st.C_T, "cycles": n_cycles,
-           "steps_per_cycle": steps, "total_steps": n_total}  # fmt: skip
+    threads = sorted({1, numba.config.NUMBA_NUM_THREADS})
+    out = {"cycles": n_cycles, "steps_per_cycle": steps, "total_steps": n_total, "ours": {}}
+    for nt in threads:  # ours on one thread and on all cores
+        numba.set_num_threads(nt)
+        t0 = time.perf_counter()
+        sw = Swimmer(AR, 0.0, **kw)
+        per_cycle = []
+        for _ in range(n_cycles):
+            t1 = time.perf_counter()
+            st = sw.run_cycle(FREQ, AMP)
+            per_cycle.append(time.perf_counter() - t1)
+        out["ours"][f"threads_{nt}"] = {"wall_s": time.perf_counter() - t0,
+                                        "cycle_wall_s": per_cycle, "C_T": st.C_T}  # fmt: skip
+        print(f"  ours, {nt} thread(s): {out['ours'][f'threads_{nt}']['wall_s']:.1f} s", flush=True)
+    out.update(ours_panels=sw.mesh.n_panels, ours_wake_panels=sw.wake.n_panels)
+    ours = min(v["wall_s"] for v in out["ours"].values())
+    out["ours_wall_s"] = ours
     try:
         _ptera(3, steps, speed)  # warm-up (numba compilation)
         runs = []
@@ -125,7 +133,9 @@ def part_ptera(n_cycles: int = 4, steps: int = 50, ptera_steps: tuple = (200,)) 
             note = ("both codes ran the full run in this process, one after the other. "
                     "PteraSoftware is a thin ring-vortex lattice (20 x 40 panels); ours the "
                     "closed thick body (2 x 40 x 20 + caps).")  # fmt: skip
-            out.update(ptera_wall_s=full[0], ratio=full[0] / ours, note=note)
+            out.update(ptera_wall_s=full[0], ratio=full[0] / ours, note=note,
+                       ratio_per_threads={k: full[0] / v["wall_s"]
+                                          for k, v in out["ours"].items()})  # fmt: skip
         else:
             n_arr = np.array([r[0] for r in runs], float)
             t_arr = np.array([r[1] for r in runs])
@@ -280,7 +290,7 @@ def main() -> None:
         "cpu_count": os.cpu_count(),
         "numba_threads": numba.get_num_threads(),
         "load_average_at_start": os.getloadavg(),
-        "note": "2 shared cores: other jobs ran during the benchmark (load average above)",
+        "note": "2 cores; the load average at the start counts other jobs (1 = one busy core)",
     }
     for part in args.parts.split(","):
         t0 = time.perf_counter()

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
+from numba import njit, prange
 
 from solver.geometry import PanelMesh, Resolution, resolve_resolution, wing_mesh
 from solver.influence import (
@@ -50,6 +51,24 @@ __all__ = [
     "steady_wing",
     "surface_velocity",
 ]
+
+
+@njit(parallel=True, cache=True, fastmath=True)
+def matvec(a: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``a @ x`` for a dense (m, n) matrix, on numba's threads.
+
+    The per-step products of the stepper go through this instead of BLAS: OpenBLAS's own
+    threads and numba's OpenMP workers spin against each other on 2 cores (measured: the
+    free-wake benchmark took 15.0 s with both pools at 2 threads, 8.2 s with BLAS on one).
+    """
+    m, n = a.shape
+    out = np.empty(m)
+    for i in prange(m):
+        acc = 0.0
+        for j in range(n):
+            acc += a[i, j] * x[j]
+        out[i] = acc
+    return out
 
 
 def mesh_quads(mesh: PanelMesh) -> np.ndarray:
@@ -685,14 +704,14 @@ class Swimmer:
         # source part of the solution is the precomputed (D + W E^T)^-1 S B times c
         coef = np.array([-U * rot[0, 0], -U * rot[0, 1], -U * rot[0, 2], om])
         sigma = self._sigma_basis @ coef
-        mu = -(self._src_solution @ coef)
+        mu = -matvec(self._src_solution, coef)
         if wake.n_rows > 1:
             cen_i = xle + mesh.centroids @ rot.T
             wpot = doublet_potential(cen_i, wake.quads(1), wake.mu[1:], self.wake_far_factor)
-            mu -= self._ainv @ wpot
+            mu -= matvec(self._ainv, wpot)
         if not np.all(np.isfinite(mu)):
             raise SimulationError("non-finite doublet strengths", n)
-        wake.mu[0] = self._kutta_et @ mu
+        wake.mu[0] = matvec(self._kutta_et, mu)
 
         # unsteady Bernoulli at fixed body points: p - p_inf = rho (|V_on|^2/2 - |Q|^2/2
         # - d mu/dt), Q the total velocity relative to the body (tangential)

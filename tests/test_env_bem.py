@@ -53,6 +53,9 @@ def test_bem_solver_failure_terminates_with_reason(monkeypatch):
         ({"resolution": "ultra"}, "resolution"),
         ({"steps_per_cycle": 3}, "steps_per_cycle"),
         ({"initial_speed": 0.0}, "initial_speed"),
+        ({"bem_threads": 0}, "bem_threads"),
+        ({"bem_threads": 1.5}, "bem_threads"),
+        ({"bem_threads": True}, "bem_threads"),
     ],
 )
 def test_bem_keywords_validated(kwargs, word):
@@ -63,3 +66,15 @@ def test_bem_keywords_validated(kwargs, word):
 def test_native_vector_env_refuses_bem():
     with pytest.raises(ValueError, match="surrogate only"):
         gym.make_vec(swimenv.ENV_ID, num_envs=2, backend="bem")
+
+
+def test_bem_threads_do_not_change_the_physics():
+    # the kernels' thread count only reorders float sums (float32 roll-up: ~1e-6)
+    out = []
+    for threads in (1, 2):
+        env = gym.make(swimenv.ENV_ID, bem_threads=threads, **FAST)
+        env.reset(seed=3)
+        _, _, _, _, info = env.step(np.array([0.2, -0.3], dtype=np.float32))
+        out.append((info["speed"], info["power"]))
+        env.close()
+    np.testing.assert_allclose(out[0], out[1], rtol=1e-5)

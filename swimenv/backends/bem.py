@@ -23,10 +23,11 @@ class BEMBackend(Backend):
 
     ``swimmer_kwargs`` go to :class:`solver.bem.Swimmer` (aspect_ratio, lighthill,
     mass_ratio, chord, density, resolution, steps_per_cycle, ...). The solver's numba
-    kernels run on ``num_threads`` threads during a cycle (default 1: for the coarse
-    preset the kernels are too small to gain from a second thread, and on a loaded or
-    multi-env machine idle-waiting threads made a step 4-6x slower; run several env
-    processes for parallelism). None leaves numba's setting alone.
+    kernels run on ``num_threads`` threads during a cycle (default 1: measured at the
+    coarse preset, 30 steps per cycle, 2 cores, 4.3 cycles/s on one thread and 6.8 on two
+    when the cores are idle, but 1.75 on two beside one busy process, since a parallel
+    region then waits for its descheduled worker; run several env processes for
+    parallelism on a shared machine). None leaves numba's setting alone.
     """
 
     name = "bem"

@@ -60,6 +60,7 @@ def make_backend(config: SwimmerConfig, n_envs: int = 1) -> Backend:
             density=config.density,
             resolution=config.resolution,
             steps_per_cycle=config.steps_per_cycle,
+            num_threads=config.bem_threads,
         )
     if config.backend == "surrogate":
         model = SurrogateModel(
@@ -184,6 +185,8 @@ class PitchingSwimmerEnv(gym.Env):
     |                      |                | 1 .. target_horizon - 1 (integer >= 2)             |
     | resolution           | "coarse"       | BEM mesh: "coarse", "paper" or a Resolution        |
     | steps_per_cycle      | 30             | BEM time steps per cycle, >= 8                     |
+    | bem_threads          | 1              | numba threads of the BEM kernels (2 on idle cores: |
+    |                      |                | 6.8 vs 4.3 cycles/s; on busy cores keep 1)         |
     | render_mode          | None           | "rgb_array" or "human"                             |
 
     ## Version History

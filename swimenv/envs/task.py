@@ -102,6 +102,7 @@ class SwimmerConfig:
     target_horizon: int = 200
     resolution: Any = "coarse"
     steps_per_cycle: int = 30
+    bem_threads: int = 1
     coeffs: ScalingCoefficients = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -177,6 +178,9 @@ class SwimmerConfig:
             raise ValueError(
                 f"steps_per_cycle must be an integer >= 8 for the BEM, got {self.steps_per_cycle!r}"
             )
+        bt = self.bem_threads
+        if not (isinstance(bt, int | np.integer) and not isinstance(bt, bool) and bt >= 1):
+            raise ValueError(f"bem_threads must be an integer >= 1, got {bt!r}")
         if self.initial_speed is not None and self.initial_speed <= 0:
             raise ValueError("initial_speed must be > 0 with backend='bem' (no start from rest)")
         if self.initial_speed is None and self.initial_speed_ratio[0] <= 0:
