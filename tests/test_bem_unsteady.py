@@ -227,3 +227,12 @@ def test_cruise_does_not_depend_on_the_gaits_played_before():
     # residual difference: the wakes' memory of the transient (measured 6e-4, 1.9e-3)
     assert after.stats.speed == pytest.approx(ref.stats.speed, rel=3e-3)
     assert after.stats.power == pytest.approx(ref.stats.power, rel=6e-3)
+
+
+def test_matvec_kernel_matches_numpy():
+    from solver.bem import matvec
+
+    rng = np.random.default_rng(1)
+    a = rng.normal(size=(37, 53))
+    x = rng.normal(size=53)
+    np.testing.assert_allclose(matvec(a, x), a @ x, rtol=1e-12, atol=1e-12)
