@@ -83,14 +83,15 @@ def mesh_quads(mesh: PanelMesh) -> np.ndarray:
 KUTTA_CONDITIONS = ("panel", "extrapolated")
 
 
-def kutta_operator(mesh: PanelMesh, kind: str = "panel") -> np.ndarray:
+def kutta_operator(mesh: PanelMesh, kind: str | None = None) -> np.ndarray:
     """Kutta operator E^T (n_span, n_panels): the trailing-edge jump of mu per strip.
 
     ``E^T mu`` is the strength of each strip's attached wake panel. ``"panel"`` gives
     mu[te_upper] - mu[te_lower]; ``"extrapolated"`` gives mu_u(TE) - mu_l(TE), each side's
     value extrapolated to the trailing-edge midpoint of the strip along the surface line
-    through the last two panel centroids of that side.
+    through the last two panel centroids of that side. None: :func:`default_kutta`.
     """
+    kind = default_kutta(mesh) if kind is None else kind
     if kind not in KUTTA_CONDITIONS:
         raise ValueError(f"kutta must be one of {KUTTA_CONDITIONS}, got {kind!r}")
     up, lo = mesh.te_upper, mesh.te_lower
@@ -268,13 +269,13 @@ def solve_steady(
     system: BodySystem,
     onset: np.ndarray,
     wake_quads: np.ndarray | None = None,
-    kutta: str = "panel",
+    kutta: str | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
     """Steady solution for a uniform ``onset`` velocity (3,): (mu, sigma, mu_wake, cp).
 
     Without ``wake_quads`` the body is non-lifting (sphere); otherwise each wake panel is
     tied to its strip's trailing-edge pair by the Kutta condition ``kutta`` (see
-    :func:`kutta_operator`).
+    :func:`kutta_operator`; None: the mesh's :func:`default_kutta`).
     """
     onset = np.asarray(onset, dtype=float)
     u2 = float(onset @ onset)
@@ -340,7 +341,6 @@ def steady_wing(
     ar = np.deg2rad(a)
     onset = speed * np.array([np.cos(ar), np.sin(ar), 0.0])
     wake = steady_wake(mesh, onset, wake_length)
-    kutta = default_kutta(mesh) if kutta is None else kutta
     mu, sigma, mu_w, cp = solve_steady(system, onset, wake, kutta)
     s_ref = span * chord
     f, m = pressure_forces(mesh, cp)
