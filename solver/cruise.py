@@ -30,7 +30,15 @@ from solver.scaling import (
     thrust_coefficient,
 )
 
-__all__ = ["Cruise", "Gait", "cruise", "cruise_reduced_frequency", "optimal_gait", "speed_range"]
+__all__ = [
+    "Cruise",
+    "Gait",
+    "cruise",
+    "cruise_reduced_frequency",
+    "optimal_gait",
+    "speed_range",
+    "start_speed",
+]
 
 #: Search interval for the cruise reduced frequency. The paper's cruise values lie in
 #: 0.27 <= k <= 1.35; the bracket is two decades wider on each side.
@@ -172,6 +180,28 @@ def cruise(
         efficiency=c_t / c_p,
         coefficients=c.name,
     )
+
+
+#: Smallest Lighthill number used for a start speed: Li = 0 (no drag) has no cruise state,
+#: so a drag-free BEM run starts at the cruise of a nearly drag-free body instead.
+START_SPEED_MIN_LIGHTHILL = 1e-6
+
+
+def start_speed(
+    aspect_ratio: float,
+    amplitude: float,
+    lighthill: float,
+    frequency: float,
+    chord: float = 0.1,
+    coeffs: ScalingCoefficients | str = NUMERICAL,
+) -> float:
+    """Scaling-law cruise speed U [m/s] for gait (f, A*): the start speed of a BEM run.
+
+    Starting a self-propelled panel-method run at the law's cruise speed shortens its
+    transient to cruise; ``lighthill`` is floored at :data:`START_SPEED_MIN_LIGHTHILL`.
+    """
+    c = cruise(aspect_ratio, amplitude, max(lighthill, START_SPEED_MIN_LIGHTHILL), coeffs)
+    return float(c.speed(frequency, chord))
 
 
 def _check_bounds(bounds) -> tuple[float, float, float, float]:

@@ -22,7 +22,7 @@ def swimmer_mesh(swimmer):
     """A meshio.Mesh of the body and wake of ``swimmer`` (a :class:`solver.bem.Swimmer`)."""
     import meshio
 
-    from solver.kinematics import rotation_z
+    from solver.panel.kinematics import rotation_z
 
     m = swimmer.mesh
     # drawn at the pose the wake's attached rows belong to (after the last step), so body

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from solver.influence import FAR_FACTOR, _tri_solid_angle
+from solver.panel.kernels import FAR_FACTOR, _tri_solid_angle
 
 __all__ = [
     "Wake",
@@ -130,7 +130,7 @@ def doublet_potential(
 ) -> np.ndarray:
     """Potential (m,) of constant doublet panels ``quads`` (n, 4, 3) at points (m, 3).
 
-    Same normalisation as :mod:`solver.influence` (Omega/4pi, positive on the normal side),
+    Same normalisation as :mod:`solver.panel.kernels` (Omega/4pi, positive on the normal side),
     exact solid angle of the two triangles near a panel and the centroid point dipole beyond
     ``far_factor`` panel diameters (the same per-pair rule as before the far field was made
     branch-free: results agree to rounding). Zero-strength panels contribute nothing.
@@ -212,13 +212,13 @@ def vortex_velocity(
 ) -> np.ndarray:
     """Velocity (m, 3) of straight vortex segments (Krasny core ``core``), float64 or float32.
 
-    ``single=False`` calls :func:`solver.influence.segment_velocity`; ``single=True`` runs
+    ``single=False`` calls :func:`solver.panel.kernels.segment_velocity`; ``single=True`` runs
     the same law in float32 with float64 sums per target (several times the throughput).
     The float32 coordinates are taken relative to the targets' centroid (subtracted in
     float64), so their rounding scales with the wake's size, not with the distance swum.
     """
     if not single:
-        from solver.influence import segment_velocity
+        from solver.panel.kernels import segment_velocity
 
         return segment_velocity(points, starts, ends, gamma, core)
     p = np.asarray(points, dtype=np.float64)
