@@ -19,8 +19,8 @@ import numpy as np
 import scipy.linalg as sla
 
 from solver.bem import BodySystem, mesh_quads
-from solver.geometry import resolve_resolution, wing_mesh
-from solver.influence import influence_matrices, panel_data, ring_velocity
+from solver.panel.geometry import resolve_resolution, wing_mesh
+from solver.panel.kernels import influence_matrices, panel_data, ring_velocity
 
 OUT = Path(__file__).parent / "results" / "bem_kernels.json"
 

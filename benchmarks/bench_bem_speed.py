@@ -92,7 +92,7 @@ def part_ptera(n_cycles: int = 4, steps: int = 50, ptera_steps: tuple = (200,)) 
     the wake, and (b) by a quadratic fit t = a n + b n^2 through the partial runs (cost per
     step linear in wake length). The ratio is reported for both.
     """
-    from solver.geometry import Resolution
+    from solver.panel.geometry import Resolution
 
     speed = FREQ * CHORD / 1.0  # k = 1
     res = Resolution(40, 20, 4)
@@ -216,7 +216,7 @@ def part_wake(steps: int = 30, cycles: int = 12) -> dict:
 
 def part_kernels() -> dict:
     """Biot-Savart and wake-potential throughput vs DGEMM, same run."""
-    from solver.wake import doublet_potential, vortex_velocity
+    from solver.panel.wake import doublet_potential, vortex_velocity
 
     rng = np.random.default_rng(0)
     n = 1500
@@ -256,7 +256,7 @@ def part_kernels() -> dict:
             t.append(time.perf_counter() - t0)
         res[f"wake_potential_{name}_M_per_s"] = m * 2000 / np.median(t) / 1e6
     # fused body source + dipole velocity, far field only (the wake points' usual case)
-    from solver.influence import body_velocity, panel_data
+    from solver.panel.kernels import body_velocity, panel_data
 
     pd = panel_data(q)
     body_velocity(pts[:10] + 10.0, pd, mu, mu, 3.0, 0.01)

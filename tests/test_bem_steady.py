@@ -5,7 +5,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from solver.bem import BodySystem, solve_steady, steady_wing
-from solver.geometry import Resolution, sphere_mesh
+from solver.panel.geometry import Resolution, sphere_mesh
 from solver.theory import helmbold_lift_slope, thick_airfoil_lift_slope
 
 A0_THICK = thick_airfoil_lift_slope(0.12)  # 2 pi (1 + 0.77 t/c) = 6.86 per rad
@@ -135,7 +135,7 @@ def test_resolution_too_small():
 
 def test_kutta_operator_panel_is_the_trailing_edge_jump():
     from solver.bem import kutta_operator
-    from solver.geometry import wing_mesh
+    from solver.panel.geometry import wing_mesh
 
     m = wing_mesh(2.0, "coarse")
     mu = np.random.default_rng(0).normal(size=m.n_panels)
@@ -148,7 +148,7 @@ def test_kutta_operator_extrapolation_is_exact_for_linear_fields():
     # mu = a + b s on each side (s the distance from the strip's trailing-edge midpoint
     # along the last two centroids): the extrapolated jump is a_upper - a_lower exactly
     from solver.bem import kutta_operator
-    from solver.geometry import wing_mesh
+    from solver.panel.geometry import wing_mesh
 
     m = wing_mesh(2.0, Resolution(12, 6, 2, chordwise="half_cosine"))
     te = m.vertices[m.te_vertices]

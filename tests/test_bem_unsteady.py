@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from solver.bem import SimulationError, Swimmer, steady_wing
-from solver.geometry import Resolution
-from solver.kinematics import CallablePitch
+from solver.panel.geometry import Resolution
+from solver.panel.kinematics import CallablePitch
 from solver.theory import garrick_leading_edge
 
 C = 0.1  # chord [m]

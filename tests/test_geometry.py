@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from solver.geometry import (
+from solver.panel.geometry import (
     RESOLUTIONS,
     Resolution,
     check_watertight,

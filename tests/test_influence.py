@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from solver.geometry import sphere_mesh, wing_mesh
-from solver.influence import (
+from solver.panel.geometry import sphere_mesh, wing_mesh
+from solver.panel.kernels import (
     FAR_FACTOR,
     body_velocity,
     influence_matrices,

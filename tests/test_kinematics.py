@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from solver.kinematics import CallablePitch, SinusoidalPitch, amplitude_to_theta0, rotation_z
+from solver.panel.kinematics import CallablePitch, SinusoidalPitch, amplitude_to_theta0, rotation_z
 
 
 def test_theta0_gives_peak_to_peak_amplitude():

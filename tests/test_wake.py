@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from solver.influence import panel_data, potential, ring_velocity
-from solver.wake import Wake, WakeParams, doublet_potential, lattice_segments, vortex_velocity
+from solver.panel.kernels import panel_data, potential, ring_velocity
+from solver.panel.wake import Wake, WakeParams, doublet_potential, lattice_segments, vortex_velocity
 
 
 def _lattice(rows=6, span=5, seed=0):

@@ -168,7 +168,7 @@ class SwimmerConfig:
             self._validate_bem()
 
     def _validate_bem(self) -> None:
-        from solver.geometry import resolve_resolution
+        from solver.panel.geometry import resolve_resolution
 
         try:
             resolve_resolution(self.resolution)
