@@ -18,9 +18,11 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ALGOS", "LearnedAgent", "find_model", "load_agent"]
+__all__ = ["ALGOS", "LearnedAgent", "algo_class", "find_model", "load_agent"]
 
-#: SB3 algorithms a run can be made with (name -> class path).
+#: The algorithm registry: the SB3 algorithms a run can be made with (name -> class name
+#: in ``stable_baselines3``). ``training.train`` trains with these and this module loads
+#: them: add an algorithm here and both know it.
 ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3"}
 
 PICKLE_WARNING = (
@@ -29,13 +31,20 @@ PICKLE_WARNING = (
 )
 
 
-def _algo_class(algo: str):
+def algo_class(algo: str) -> type:
+    """The SB3 class of algorithm ``algo`` (a key of :data:`ALGOS`, any case).
+
+    Raises ValueError naming the known algorithms when ``algo`` is not one of them.
+    """
     import stable_baselines3
 
     try:
         return getattr(stable_baselines3, ALGOS[algo.lower()])
     except KeyError:
         raise ValueError(f"algo must be one of {sorted(ALGOS)}, got {algo!r}") from None
+
+
+_algo_class = algo_class  # the former private name
 
 
 class LearnedAgent:
@@ -156,7 +165,7 @@ def load_agent(
     zip_path, norm_path = find_model(path)
     if algo is None:
         algo = _algo_from_config(zip_path.parent) or "ppo"
-    model = _algo_class(algo).load(zip_path, device="cpu")
+    model = algo_class(algo).load(zip_path, device="cpu")
     vec_normalize = None
     if norm_path is not None:
         import pickle

@@ -71,6 +71,55 @@ def test_hyperparameter_parsing_errors_and_schedules():
         parse_key_values(["novalue"])
 
 
+def test_hyperparameter_strings_are_parsed_as_data_never_executed(tmp_path):
+    import torch.nn as nn
+
+    from training.hyperparameters import parse_data_expr
+
+    marker = tmp_path / "pwned"
+    attacks = [
+        f"nn.functional.torch.os.system('touch {marker}')",
+        f"dict(net_arch=[64], x=__import__('os').system('touch {marker}'))",
+        f"dict(activation_fn=nn.ReLU.__init__.__globals__['os'].system('touch {marker}'))",
+        f"[open('{marker}', 'w') for _ in (1,)]",
+        "nn.ReLU.__subclasses__()",
+        "list(range(3))",
+        "os.system",
+    ]
+    for text in attacks:
+        with pytest.raises(ValueError, match="policy_kwargs"):
+            split_hyperparams({"policy_kwargs": text})
+        with pytest.raises(ValueError, match="normalize"):
+            split_hyperparams({"normalize": text})
+    assert not marker.exists()
+    # what the shipped files and the zoo's conventions use still parses
+    assert parse_data_expr("dict(net_arch=[64, 64], log_std_init=-1.0)") == {
+        "net_arch": [64, 64],
+        "log_std_init": -1.0,
+    }
+    assert parse_data_expr("{'norm_obs': True, 'norm_reward': False}") == {
+        "norm_obs": True,
+        "norm_reward": False,
+    }
+    kw = parse_data_expr("dict(activation_fn=nn.Tanh, net_arch=dict(pi=[8], vf=[8]))")
+    assert kw == {"activation_fn": nn.Tanh, "net_arch": {"pi": [8], "vf": [8]}}
+
+
+def test_progress_bar_total_is_the_steps_actually_run():
+    from types import SimpleNamespace
+
+    from training.train import planned_timesteps
+
+    ppo = SimpleNamespace(n_steps=64, n_envs=64)
+    assert planned_timesteps(ppo, 500_000) == 503_808  # 123 rollouts of 64 x 64
+    assert planned_timesteps(ppo, 4096) == 4096
+    step = SimpleNamespace(value="step")
+    sac = SimpleNamespace(n_envs=8, train_freq=SimpleNamespace(frequency=1, unit=step))
+    assert planned_timesteps(sac, 100) == 104
+    assert planned_timesteps(SimpleNamespace(n_envs=2), 7) == 7
+    assert planned_timesteps(ppo, 0) == 0
+
+
 # ------------------------------------------------------------------ tracking variant
 def test_tracking_keyword_validated():
     for bad in (-1, 1.5, 200):

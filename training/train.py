@@ -4,15 +4,16 @@ Hyperparameters come from ``training/hyperparams/<algo>.yml`` keyed by env id, i
 rl-baselines3-zoo layout (``n_envs``, ``n_timesteps``, ``policy``, ``normalize``,
 ``env_kwargs``, ``policy_kwargs``, ``lin_<x>`` schedules, ``noise_type``/``noise_std``; the
 rest goes to the algorithm), so ``python -m rl_zoo3.train --gym-packages swimenv --env
-swimenv/PitchingSwimmer-v0 --conf-file training/hyperparams/ppo.yml`` reads the same file.
+swimenv/PitchingSwimmer-v0 --conf-file training/hyperparams/ppo.yml`` reads the same file
+(:mod:`training.hyperparameters`; string values are parsed as data, never evaluated).
 Here the swimmer runs as the native batched :class:`swimenv.sb3.SwimmerVecEnv` (no Python
 loop over envs) under ``VecNormalize`` and ``VecMonitor``, with an ``EvalCallback``, a
-``CheckpointCallback`` (model + VecNormalize statistics), TensorBoard logs and SB3's
-progress bar. Each run writes ``runs/<algo>/<env>_<n>/``: ``config.yml`` (the resolved
-configuration), ``model.zip`` + ``vecnormalize.pkl`` (final), ``best_model.zip`` +
-``best_vecnormalize.pkl``, ``evaluations.npz``, ``monitor.csv``, ``checkpoints/``, ``tb/``
-and ``train.json`` (timesteps, wall time). ``--resume RUN_DIR`` continues from the run's
-last checkpoint up to its ``n_timesteps``.
+``CheckpointCallback`` (model + VecNormalize statistics), TensorBoard logs and a progress
+bar. Each run writes ``runs/<algo>/<env>_<n>/`` (:mod:`training.run_folder`):
+``config.yml`` (the resolved configuration), ``model.zip`` + ``vecnormalize.pkl`` (final),
+``best_model.zip`` + ``best_vecnormalize.pkl``, ``evaluations.npz``, ``monitor.csv``,
+``checkpoints/``, ``tb/`` and ``train.json`` (timesteps, wall time). ``--resume RUN_DIR``
+continues from the run's last checkpoint up to its ``n_timesteps``.
 
     swimenv-train --algo ppo --env-kwargs coefficients:experimental -n 500000
 """
@@ -20,146 +21,55 @@ last checkpoint up to its ``n_timesteps``.
 from __future__ import annotations
 
 import argparse
-import copy
-import json
-import os
-import re
+import math
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-import yaml
-
 import swimenv
+from agents.learned import ALGOS as ALGORITHMS
+from agents.learned import algo_class
+from training.common.cli import HelpFormatter, add_subcommand, plain
+from training.hyperparameters import (
+    HYPERPARAMS_DIR,
+    RUN_KEYS,
+    load_hyperparams,
+    parse_data_expr,
+    parse_key_values,
+    split_hyperparams,
+)
+from training.run_folder import (
+    RunFolder,
+    latest_checkpoint,
+    new_run,
+    resume_run,
+    save_model_files,
+    write_summary,
+)
 
 __all__ = [
+    "ALGOS",
     "HYPERPARAMS_DIR",
+    "RUN_KEYS",
     "TrainResult",
     "add_train_arguments",
+    "build_train_parser",
     "latest_checkpoint",
     "load_hyperparams",
     "main",
     "make_env",
+    "parse_data_expr",
     "parse_key_values",
+    "planned_timesteps",
     "register",
     "split_hyperparams",
     "train",
 ]
 
-HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
-ALGOS = ("ppo", "sac", "td3")
-#: Keys of a hyperparameter entry that configure the run rather than the algorithm.
-RUN_KEYS = ("n_envs", "n_timesteps", "normalize", "env_kwargs", "noise_type", "noise_std")
-
-
-def _algo_class(algo: str):
-    import stable_baselines3 as sb3
-
-    return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
-def load_hyperparams(
-    algo: str, env_id: str = swimenv.ENV_ID, path: str | Path | None = None
-) -> dict[str, Any]:
-    """The hyperparameter entry for ``env_id`` in ``<algo>.yml`` (or the file ``path``).
-
-    Falls back to the file's ``default`` entry like the zoo; raises ValueError when the
-    algorithm is unknown or the file has no entry for the env.
-    """
-    algo = algo.lower()
-    if algo not in ALGOS:
-        raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
-    file = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
-    entries = yaml.safe_load(file.read_text()) or {}
-    if env_id in entries:
-        return copy.deepcopy(entries[env_id])
-    if "default" in entries:
-        return copy.deepcopy(entries["default"])
-    raise ValueError(f"no hyperparameters for {env_id!r} in {file}")
-
-
-def parse_key_values(items: list[str] | None) -> dict[str, Any]:
-    """``["key:value", ...]`` (the zoo's ``--env-kwargs``/``--hyperparams`` syntax) to a dict;
-    values are parsed as YAML (numbers, booleans, lists like ``[0.5,2.5]``, strings)."""
-    out: dict[str, Any] = {}
-    for item in items or []:
-        key, sep, value = item.partition(":")
-        if not sep or not key:
-            raise ValueError(f"expected key:value, got {item!r}")
-        out[key] = yaml.safe_load(value) if value else None
-    return out
-
-
-def _eval_expr(text: str) -> Any:
-    """Evaluate a zoo-style ``dict(...)`` string with only dict/list and torch.nn in scope."""
-    import torch.nn as nn
-
-    if "__" in text:
-        raise ValueError(f"refusing to evaluate {text!r}")
-    return eval(text, {"__builtins__": {}}, {"dict": dict, "list": list, "nn": nn})  # noqa: S307
-
-
-def _schedule(value: Any) -> Any:
-    if isinstance(value, str):
-        match = re.fullmatch(r"lin_([-+0-9.eE]+)", value)
-        if not match:
-            raise ValueError(f"unknown schedule {value!r} (use lin_<initial value>)")
-        start = float(match.group(1))
-        return lambda progress_remaining: progress_remaining * start
-    return value
-
-
-def split_hyperparams(
-    hyperparams: dict[str, Any], n_actions: int = 2
-) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Split a zoo entry into (algorithm keywords, run settings).
-
-    Run settings: ``n_envs`` (default 1), ``n_timesteps``, ``normalize`` (VecNormalize
-    keywords or ``{}`` when off: ``None``), ``env_kwargs``. Algorithm keywords get their
-    ``policy_kwargs`` strings evaluated, ``lin_`` schedules and action noise built.
-    """
-    hp = copy.deepcopy(hyperparams)
-    run = {
-        "n_envs": int(hp.pop("n_envs", 1)),
-        "n_timesteps": int(float(hp.pop("n_timesteps", 0))),
-        "env_kwargs": dict(hp.pop("env_kwargs", None) or {}),
-    }
-    normalize = hp.pop("normalize", False)
-    if isinstance(normalize, str):
-        normalize = _eval_expr(normalize)
-    if normalize is True:
-        normalize = {}
-    if isinstance(normalize, dict) and "gamma" in hp:
-        normalize.setdefault("gamma", hp["gamma"])
-    run["normalize"] = normalize if isinstance(normalize, dict) else None
-    noise_type, noise_std = hp.pop("noise_type", None), hp.pop("noise_std", None)
-    if isinstance(hp.get("policy_kwargs"), str):
-        hp["policy_kwargs"] = _eval_expr(hp["policy_kwargs"])
-    for key in ("learning_rate", "clip_range", "clip_range_vf"):
-        if key in hp:
-            hp[key] = _schedule(hp[key])
-    if isinstance(hp.get("train_freq"), list):
-        hp["train_freq"] = tuple(hp["train_freq"])
-    if noise_type:
-        from stable_baselines3.common.noise import (
-            NormalActionNoise,
-            OrnsteinUhlenbeckActionNoise,
-        )
-
-        sigma = float(noise_std or 0.1) * np.ones(n_actions)
-        noise_cls = NormalActionNoise if "normal" in noise_type else OrnsteinUhlenbeckActionNoise
-        hp["action_noise"] = noise_cls(mean=np.zeros(n_actions), sigma=sigma)
-    hp.setdefault("policy", "MlpPolicy")
-    return hp, run
+#: Names of the algorithms (the registry is :data:`agents.learned.ALGOS`).
+ALGOS = tuple(ALGORITHMS)
 
 
 def make_env(env_id: str, n_envs: int, env_kwargs: dict[str, Any], seed: int | None = None):
@@ -189,119 +99,109 @@ class TrainResult:
     cpu_time: float = 0.0
 
 
-def _next_run_dir(root: Path, algo: str, env_id: str) -> Path:
-    folder = root / algo
-    folder.mkdir(parents=True, exist_ok=True)
-    name = env_id.split("/")[-1]
-    n = 1
-    while True:
-        try:
-            (folder / f"{name}_{n}").mkdir()
-            return folder / f"{name}_{n}"
-        except FileExistsError:
-            n += 1
+def planned_timesteps(model: Any, remaining: int) -> int:
+    """The env steps ``model.learn(remaining)`` actually runs.
 
-
-def latest_checkpoint(run_dir: str | Path) -> tuple[Path, Path | None, int] | None:
-    """(model zip, VecNormalize pickle or None, timesteps) of a run's newest checkpoint."""
-    folder = Path(run_dir) / "checkpoints"
-    best = None
-    for p in folder.glob("rl_model_*_steps.zip"):
-        m = re.fullmatch(r"rl_model_(\d+)_steps\.zip", p.name)
-        if m and (best is None or int(m.group(1)) > best[2]):
-            best = (p, None, int(m.group(1)))
-    if best is None:
-        return None
-    norm = folder / f"rl_model_vecnormalize_{best[2]}_steps.pkl"
-    return best[0], norm if norm.is_file() else None, best[2]
-
-
-def train(
-    algo: str = "ppo",
-    env_id: str = swimenv.ENV_ID,
-    env_kwargs: dict[str, Any] | None = None,
-    hyperparams: dict[str, Any] | None = None,
-    n_timesteps: int | None = None,
-    runs_root: str | Path = "runs",
-    seed: int = 0,
-    eval_freq: int = 100_000,
-    n_eval_episodes: int = 8,
-    save_freq: int = 100_000,
-    progress_bar: bool = True,
-    resume: str | Path | None = None,
-    conf_file: str | Path | None = None,
-    threads: int = 1,
-    verbose: int = 0,
-) -> TrainResult:
-    """Train ``algo`` on ``env_id`` and write the run folder (see the module docstring).
-
-    ``env_kwargs`` and ``hyperparams`` update the YAML entry (``env_kwargs`` key by key);
-    ``n_timesteps`` overrides its budget. ``eval_freq``/``save_freq`` are in total env steps
-    (0 turns the callback off). ``resume`` names an existing run folder: its config is
-    reused and training continues from the last checkpoint up to ``n_timesteps``.
+    SB3 collects whole chunks: an on-policy rollout is ``n_steps * n_envs`` steps (PPO at
+    64 x 64 runs 503,808 steps for a budget of 500,000), an off-policy collection
+    ``train_freq * n_envs`` when ``train_freq`` counts steps. Episode-counted
+    ``train_freq`` is unpredictable: then ``remaining`` itself.
     """
-    import torch
-    from stable_baselines3.common.callbacks import (
-        BaseCallback,
-        CallbackList,
-        CheckpointCallback,
-        EvalCallback,
-    )
+    if remaining <= 0:
+        return 0
+    n_envs = int(getattr(model, "n_envs", 1) or 1)
+    chunk = None
+    if getattr(model, "n_steps", None):
+        chunk = int(model.n_steps) * n_envs
+    else:
+        freq = getattr(model, "train_freq", None)
+        unit = getattr(getattr(freq, "unit", None), "value", None)
+        if freq is not None and unit == "step":
+            chunk = int(freq.frequency) * n_envs
+    if not chunk:
+        return int(remaining)
+    return int(math.ceil(remaining / chunk) * chunk)
+
+
+def _progress_callback(total: int):
+    """A progress bar over ``total`` env steps that never counts past its total."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class ProgressBar(BaseCallback):
+        def _on_training_start(self) -> None:
+            import warnings
+
+            from tqdm import TqdmExperimentalWarning
+            from tqdm.rich import tqdm
+
+            warnings.filterwarnings("ignore", category=TqdmExperimentalWarning)
+
+            self.pbar = tqdm(total=total)
+
+        def _on_step(self) -> bool:
+            self.pbar.update(min(self.training_env.num_envs, total - self.pbar.n))
+            return True
+
+        def _on_training_end(self) -> None:
+            self.pbar.refresh()
+            self.pbar.close()
+
+    return ProgressBar()
+
+
+# ------------------------------------------------------------------- phases of train()
+def _prepare_run(
+    algo, env_id, env_kwargs, hyperparams, n_timesteps, runs_root, seed, resume, conf_file
+) -> RunFolder:
+    if resume is not None:
+        return resume_run(resume, n_timesteps)
+    return new_run(
+        algo, env_id, env_kwargs, hyperparams, n_timesteps, runs_root, seed, conf_file
+    )  # fmt: skip
+
+
+def _build_envs(run: RunFolder, settings: dict[str, Any], n_eval_episodes: int, checkpoint):
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    torch.set_num_threads(max(1, int(threads)))
-    algo = algo.lower()
-    if resume is not None:
-        run_dir = Path(resume)
-        config = yaml.safe_load((run_dir / "config.yml").read_text())
-        algo, env_id, seed = config["algo"], config["env_id"], config["seed"]
-        entry = config["hyperparams"]
-        if n_timesteps is not None:
-            entry["n_timesteps"] = int(n_timesteps)
-            config["hyperparams"]["n_timesteps"] = int(n_timesteps)
-    else:
-        entry = load_hyperparams(algo, env_id, conf_file)
-        entry.update(hyperparams or {})
-        entry["env_kwargs"] = {**(entry.get("env_kwargs") or {}), **(env_kwargs or {})}
-        if n_timesteps is not None:
-            entry["n_timesteps"] = int(n_timesteps)
-        run_dir = _next_run_dir(Path(runs_root), algo, env_id)
-        config = {"algo": algo, "env_id": env_id, "seed": int(seed), "hyperparams": entry}
-        _atomic_write(run_dir / "config.yml", yaml.safe_dump(config, sort_keys=False))
-    algo_kwargs, run = split_hyperparams(entry)
-    total = run["n_timesteps"]
-    if total <= 0:
-        raise ValueError("n_timesteps must be positive (YAML entry or -n)")
-    n_envs = run["n_envs"]
-
+    env_kwargs, n_envs = settings["env_kwargs"], settings["n_envs"]
     venv = VecMonitor(
-        make_env(env_id, n_envs, run["env_kwargs"], seed), str(run_dir / "monitor.csv")
+        make_env(run.env_id, n_envs, env_kwargs, run.seed), str(run.run_dir / "monitor.csv")
     )
-    eval_env = VecMonitor(make_env(env_id, min(n_eval_episodes, 8), run["env_kwargs"], seed + 1))
-    checkpoint = latest_checkpoint(run_dir) if resume is not None else None
-    if run["normalize"] is not None:
+    eval_env = VecMonitor(make_env(run.env_id, min(n_eval_episodes, 8), env_kwargs, run.seed + 1))
+    if settings["normalize"] is not None:
         if checkpoint is not None and checkpoint[1] is not None:
             venv = VecNormalize.load(str(checkpoint[1]), venv)
             venv.training = True
         else:
-            venv = VecNormalize(venv, **run["normalize"])
+            venv = VecNormalize(venv, **settings["normalize"])
         eval_env = VecNormalize(eval_env, training=False, norm_reward=False)
+    return venv, eval_env
 
-    cls = _algo_class(algo)
-    tb = str(run_dir / "tb")
-    done = 0
+
+def _build_model(run: RunFolder, venv, algo_kwargs, checkpoint, verbose: int):
+    cls = algo_class(run.algo)
+    tb = str(run.run_dir / "tb")
     if checkpoint is not None:
         model = cls.load(checkpoint[0], env=venv, device="cpu", tensorboard_log=tb)
-        done = checkpoint[2]
-        buffer = checkpoint[0].parent / f"rl_model_replay_buffer_{done}_steps.pkl"
+        buffer = checkpoint[0].parent / f"rl_model_replay_buffer_{checkpoint[2]}_steps.pkl"
         if buffer.is_file() and hasattr(model, "load_replay_buffer"):
             model.load_replay_buffer(buffer)
-    else:
-        if resume is not None:
-            print(f"swimenv-train: no checkpoint in {run_dir}, starting over", file=sys.stderr)
-        model = cls(
-            env=venv, seed=seed, device="cpu", tensorboard_log=tb, verbose=verbose, **algo_kwargs
-        )
+        return model
+    if run.resumed:
+        print(f"swimenv-train: no checkpoint in {run.run_dir}, starting over", file=sys.stderr)
+    return cls(
+        env=venv, seed=run.seed, device="cpu", tensorboard_log=tb, verbose=verbose, **algo_kwargs
+    )
+
+
+def _callbacks(run: RunFolder, eval_env, n_envs: int, eval_freq, n_eval_episodes, save_freq):
+    from stable_baselines3.common.callbacks import (
+        BaseCallback,
+        CheckpointCallback,
+        EvalCallback,
+    )
+
+    run_dir = run.run_dir
 
     class _SaveNormOnBest(BaseCallback):
         def _on_step(self) -> bool:
@@ -318,7 +218,7 @@ def train(
                 str(run_dir / "checkpoints"),
                 name_prefix="rl_model",
                 save_vecnormalize=True,
-                save_replay_buffer=algo != "ppo",
+                save_replay_buffer=run.algo != "ppo",
             )
         )
     if eval_freq > 0:
@@ -334,52 +234,83 @@ def train(
                 verbose=0,
             )
         )
-    remaining = max(total - done, 0)
+    return callbacks
+
+
+def _learn(model, remaining: int, callbacks: list, progress_bar: bool, fresh: bool):
+    from stable_baselines3.common.callbacks import CallbackList
+
     start, cpu_start = time.perf_counter(), time.process_time()
     if remaining:
+        if progress_bar:
+            callbacks = [*callbacks, _progress_callback(planned_timesteps(model, remaining))]
         model.learn(
             remaining,
             callback=CallbackList(callbacks),
-            progress_bar=progress_bar,
-            reset_num_timesteps=checkpoint is None,
+            progress_bar=False,
+            reset_num_timesteps=fresh,
             tb_log_name="run",
         )
-    wall = time.perf_counter() - start
-    cpu = time.process_time() - cpu_start
-    model_path = run_dir / "model.zip"
-    tmp = run_dir / ".model.tmp.zip"
-    model.save(tmp)
-    os.replace(tmp, model_path)
-    norm_path = None
-    if run["normalize"] is not None:
-        norm_path = run_dir / "vecnormalize.pkl"
-        tmp = run_dir / ".vecnormalize.tmp.pkl"
-        model.get_vec_normalize_env().save(str(tmp))
-        os.replace(tmp, norm_path)
-    previous = {}
-    if (run_dir / "train.json").is_file():
-        previous = json.loads((run_dir / "train.json").read_text())
-    summary = {
-        "algo": algo,
-        "env_id": env_id,
-        "timesteps": int(model.num_timesteps),
-        "wall_time_s": wall + float(previous.get("wall_time_s", 0.0)) * (checkpoint is not None),
-        "wall_time_last_session_s": wall,
-        # CPU seconds of this process (all threads): robust to other load on shared cores
-        "cpu_time_last_session_s": cpu,
-        "resumed_from": done if checkpoint is not None else None,
-        "torch_threads": torch.get_num_threads(),
-        "cpu_count": os.cpu_count(),
-    }
-    _atomic_write(run_dir / "train.json", json.dumps(summary, indent=2))
+    return time.perf_counter() - start, time.process_time() - cpu_start
+
+
+def train(
+    algo: str = "ppo",
+    env_id: str = swimenv.ENV_ID,
+    env_kwargs: dict[str, Any] | None = None,
+    hyperparams: dict[str, Any] | None = None,
+    n_timesteps: int | None = None,
+    runs_root: str | Path = "runs",
+    seed: int = 0,
+    eval_freq: int = 100_000,
+    n_eval_episodes: int = 8,
+    save_freq: int = 100_000,
+    progress_bar: bool = True,
+    resume: str | Path | None = None,
+    conf_file: str | Path | None = None,
+    torch_threads: int = 1,
+    verbose: int = 0,
+) -> TrainResult:
+    """Train ``algo`` on ``env_id`` and write the run folder (see the module docstring).
+
+    ``env_kwargs`` and ``hyperparams`` update the YAML entry (``env_kwargs`` key by key);
+    ``n_timesteps`` overrides its budget. ``eval_freq``/``save_freq`` are in total env steps
+    (0 turns the callback off). ``resume`` names an existing run folder: its config is
+    reused and training continues from the last checkpoint up to ``n_timesteps``. The
+    phases: prepare the run folder, split the hyperparameters, build the envs and the
+    model (from the checkpoint when resuming), the callbacks, learn, save.
+    """
+    import torch
+
+    torch.set_num_threads(max(1, int(torch_threads)))
+    run = _prepare_run(
+        algo, env_id, env_kwargs, hyperparams, n_timesteps, runs_root, seed, resume, conf_file
+    )
+    algo_kwargs, settings = split_hyperparams(run.entry)
+    total = settings["n_timesteps"]
+    if total <= 0:
+        raise ValueError("n_timesteps must be positive (YAML entry or -n)")
+    checkpoint = latest_checkpoint(run.run_dir) if run.resumed else None
+    venv, eval_env = _build_envs(run, settings, n_eval_episodes, checkpoint)
+    model = _build_model(run, venv, algo_kwargs, checkpoint, verbose)
+    done = checkpoint[2] if checkpoint is not None else 0
+    callbacks = _callbacks(run, eval_env, settings["n_envs"], eval_freq, n_eval_episodes,
+                           save_freq)  # fmt: skip
+    wall, cpu = _learn(model, max(total - done, 0), callbacks, progress_bar, checkpoint is None)
+    model_path, norm_path = save_model_files(model, run.run_dir, settings["normalize"] is not None)
+    write_summary(run, model.num_timesteps, wall, cpu, done if checkpoint is not None else None,
+                  torch.get_num_threads())  # fmt: skip
     venv.close()
     eval_env.close()
-    return TrainResult(run_dir, model_path, norm_path, int(model.num_timesteps), wall, config, cpu)
+    return TrainResult(
+        run.run_dir, model_path, norm_path, int(model.num_timesteps), wall, run.config, cpu
+    )
 
 
+# ------------------------------------------------------------------------------ CLI
 def add_train_arguments(parser: argparse.ArgumentParser) -> None:
     """The training options (shared by ``swimenv-train`` and ``swimenv train``)."""
-    parser.add_argument("--algo", default="ppo", choices=ALGOS)
+    parser.add_argument("--algo", default="ppo", choices=ALGOS, help="SB3 algorithm")
     parser.add_argument("--env", default=swimenv.ENV_ID, help="env id")
     parser.add_argument(
         "--env-kwargs", nargs="+", metavar="KEY:VALUE", help="env keywords (override YAML)"
@@ -387,17 +318,24 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--hyperparams", nargs="+", metavar="KEY:VALUE", help="override YAML hyperparameters"
     )
-    parser.add_argument("-n", "--n-timesteps", type=int, default=None, help="override budget")
-    parser.add_argument("--conf-file", default=None, help="YAML (default hyperparams/<algo>.yml)")
+    parser.add_argument(
+        "-n", "--n-timesteps", type=int, default=None, help="budget (default: the YAML's)"
+    )
+    parser.add_argument(
+        "--conf-file", default=None, help="YAML file (default: hyperparams/<algo>.yml)"
+    )
     parser.add_argument("--runs", default="runs", help="root of the run folders")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=0, help="random seed")
     parser.add_argument("--eval-freq", type=int, default=100_000, help="env steps; 0: off")
-    parser.add_argument("--eval-episodes", type=int, default=8)
+    parser.add_argument("--eval-episodes", type=int, default=8, help="episodes per evaluation")
     parser.add_argument("--save-freq", type=int, default=100_000, help="env steps; 0: off")
     parser.add_argument("--resume", default=None, metavar="RUN_DIR", help="continue a run")
-    parser.add_argument("--threads", type=int, default=1, help="torch threads")
-    parser.add_argument("--no-progress-bar", action="store_true")
-    parser.add_argument("-v", "--verbose", type=int, default=0)
+    parser.add_argument(
+        "--torch-threads", "--threads", dest="torch_threads", type=int, default=1,
+        help="torch threads",
+    )  # fmt: skip
+    parser.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
+    parser.add_argument("-v", "--verbose", type=int, default=0, help="SB3 verbosity")
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -415,7 +353,7 @@ def _run(args: argparse.Namespace) -> int:
         progress_bar=not args.no_progress_bar,
         resume=args.resume,
         conf_file=args.conf_file,
-        threads=args.threads,
+        torch_threads=args.torch_threads,
         verbose=args.verbose,
     )
     print(
@@ -427,24 +365,29 @@ def _run(args: argparse.Namespace) -> int:
 
 def register(subparsers) -> None:
     """Add the ``train`` subcommand to the ``swimenv`` CLI."""
-    p = subparsers.add_parser(
-        "train",
-        help="train PPO/SAC/TD3 (hyperparams/<algo>.yml); writes runs/<algo>/<env>_<n>/",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-    )
+    p = add_subcommand(
+        subparsers, "train",
+        "train PPO/SAC/TD3 (hyperparams/<algo>.yml); writes runs/<algo>/<env>_<n>/",
+        __doc__.split("\n\n")[0],
+    )  # fmt: skip
     add_train_arguments(p)
     p.set_defaults(func=_run)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``swimenv-train`` console script."""
+def build_train_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``swimenv-train`` console script."""
     parser = argparse.ArgumentParser(
         prog="swimenv-train",
-        description=__doc__.split("\n\n")[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        description=plain(__doc__.split("\n\n")[0]),
+        formatter_class=HelpFormatter,
     )
     add_train_arguments(parser)
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``swimenv-train`` console script."""
+    args = build_train_parser().parse_args(argv)
     try:
         return _run(args)
     except ValueError as exc:
