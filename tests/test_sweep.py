@@ -29,7 +29,7 @@ def test_paper_grid_has_270_cases():
 
 def test_surrogate_case_reaches_cruise_criterion():
     case = Case(2.0, 0.4, 1.0, 0.1)
-    rec = run_case(case, solver="surrogate")
+    rec = run_case(case, backend="surrogate")
     assert rec["status"] == "ok"
     assert abs(rec["C_T_net"]) <= 1e-5
     expected = cruise(2.0, 0.4, 0.1)
@@ -42,7 +42,7 @@ def test_surrogate_case_reaches_cruise_criterion():
 
 
 def test_failed_case_is_recorded_not_raised():
-    rec = run_case(Case(2.0, 0.4, 1.0, 0.1), solver="surrogate", max_cycles=1)
+    rec = run_case(Case(2.0, 0.4, 1.0, 0.1), backend="surrogate", max_cycles=1)
     assert rec["status"] == "failed" and "no cruise" in rec["error"]
 
 
@@ -52,13 +52,13 @@ def _strip(records):
 
 def test_sweep_writes_atomically_and_skips_finished_cases(tmp_path):
     cases = grid([1.0, 2.0], [0.3], [1.0], [0.1])
-    first = run_sweep(cases, tmp_path, solver="surrogate", n_workers=1, progress=False)
+    first = run_sweep(cases, tmp_path, backend="surrogate", n_workers=1, progress=False)
     assert [r["status"] for r in first] == ["ok", "ok"]
     files = sorted((tmp_path / "cases").glob("*.json"))
     assert [f.stem for f in files] == sorted(c.key for c in cases)
     assert not list((tmp_path / "cases").glob("*.tmp"))
     stamp = [f.stat().st_mtime_ns for f in files]
-    again = run_sweep(cases, tmp_path, solver="surrogate", n_workers=1, progress=False)
+    again = run_sweep(cases, tmp_path, backend="surrogate", n_workers=1, progress=False)
     assert [f.stat().st_mtime_ns for f in files] == stamp  # nothing rerun
     assert _strip(again) == _strip(first)
     assert (tmp_path / "results.csv").read_text().count("\n") == 3
@@ -67,7 +67,7 @@ def test_sweep_writes_atomically_and_skips_finished_cases(tmp_path):
 def test_killed_sweep_resumes_to_identical_results(tmp_path):
     """SIGKILL a sweep mid-way (client, scheduler and workers); the rerun finishes the rest
     and the results equal those of an uninterrupted sweep."""
-    args = ["--solver", "surrogate", "--workers", "2", "--no-progress"]
+    args = ["--backend", "surrogate", "--workers", "2", "--no-progress"]
     grid_args = ["--aspect-ratio", "1", "2", "4", "8", "1000", "--lighthill", "0.05", "0.1"]
     n_cases = 5 * 5 * 2 * 2
     killed = tmp_path / "killed"
@@ -99,7 +99,7 @@ def test_fit_recovers_numerical_set_from_surrogate_sweep(tmp_path):
     """The surrogate swims on the NUMERICAL laws, so refitting its cruise records must give
     back the NUMERICAL constants and a perfect collapse (end-to-end check of the pipeline)."""
     cases = grid([1.0, 2.0, 6.0, 1000.0], [0.2, 0.4, 0.6], [1.0], [0.05, 0.15])
-    run_sweep(cases, tmp_path, solver="surrogate", n_workers=1, progress=False)
+    run_sweep(cases, tmp_path, backend="surrogate", n_workers=1, progress=False)
     study = fit_sweep(tmp_path, name="refit", save=tmp_path / "refit.json", plots=True)
     fitted = get_coefficients(str(tmp_path / "refit.json"))
     # cruise is stopped at |C_T,net| <= 1e-5, which bounds the error of the records
@@ -111,3 +111,20 @@ def test_fit_recovers_numerical_set_from_surrogate_sweep(tmp_path):
     assert study["collapse"]["added_mass"]["thrust_max_dev"] > 0.05
     for png in study["figures"]:
         assert Path(png).stat().st_size > 10_000
+
+
+def test_backend_option_and_the_deprecated_solver_alias():
+    from training.cli import build_parser
+
+    parser = build_parser()
+    assert parser.parse_args(["sweep", "--backend", "surrogate"]).backend == "surrogate"
+    # the former --solver still works, hidden from --help
+    assert parser.parse_args(["sweep", "--solver", "surrogate"]).backend == "surrogate"
+    assert parser.parse_args(["sweep"]).backend == "bem"
+    case = Case(2.0, 0.4, 1.0, 0.1)
+    with pytest.warns(DeprecationWarning, match="backend"):
+        old = run_case(case, solver="surrogate")
+    new = run_case(case, backend="surrogate")
+    assert old["solver"] == new["solver"] == "surrogate" and old["speed"] == new["speed"]
+    with pytest.raises(ValueError, match="backend"):
+        run_case(case, backend="panel")

@@ -4,14 +4,15 @@
 
 1. A grid of gaits (f, A*): the BEM swims each to cruise (|C_T,net| <= tol); the scaling-law
    cruise speed and power are predicted with every coefficient set available (NUMERICAL,
-   EXPERIMENTAL and, once fitted, our own ``bem`` refit); the table gives the surrogate's
-   speed and power errors relative to the BEM.
+   EXPERIMENTAL and, once fitted, our own ``bem`` refit); the table gives the laws'
+   errors as everywhere in the reports: simulated (BEM) over predicted (law), minus one.
 2. RL-like sequences with gait changes: both backends start from the same speed and play
-   the same gaits cycle by cycle; the table gives the RMS speed and power differences over
-   the sequence, i.e. how well the surrogate's cycle-averaged dynamics track the BEM's.
+   the same gaits cycle by cycle; the table gives the RMS of BEM/surrogate - 1 over the
+   sequence, i.e. how well the surrogate's cycle-averaged dynamics track the BEM's.
 3. The compute-speed ratio: wall seconds per cycle of each backend, measured in this run.
 
-Prints tables, writes ``compare.json`` (atomically) and ``compare.png`` under ``--out``.
+Prints tables (powers in mW), writes ``compare.json`` (atomically; SI units: m/s, W, s)
+and ``compare.png`` under ``--out``.
 """
 
 from __future__ import annotations
@@ -24,9 +25,13 @@ from typing import Any
 
 import numpy as np
 
-from solver.cruise import cruise
+from solver.cruise import cruise, start_speed
 from solver.scaling import get_coefficients
-from training.sweep import CHORD, DENSITY, write_json_atomic
+from training.common.cli import add_subcommand
+from training.common.io import atomic_savefig, atomic_write_json
+from training.common.metrics import law_error
+from training.common.tables import add_row, new_table, print_tables
+from training.sweep import CHORD, DENSITY
 
 __all__ = ["DEFAULT_SEQUENCES", "compare", "register"]
 
@@ -52,7 +57,10 @@ def _grid_case(
 ) -> dict[str, Any]:
     from solver.bem import Swimmer
 
-    swimmer = Swimmer(ar, li, chord=CHORD, density=DENSITY, **bem_kwargs)
+    swimmer = Swimmer(
+        ar, li, chord=CHORD, density=DENSITY,
+        initial_speed=start_speed(ar, a, li, f, CHORD), **bem_kwargs,
+    )  # fmt: skip
     start = time.perf_counter()
     res = swimmer.run_to_cruise(f, a, tol=tol, max_cycles=max_cycles, progress=False)
     wall = time.perf_counter() - start
@@ -67,12 +75,12 @@ def _grid_case(
         "bem_power": float(st.power),
         "bem_seconds_per_cycle": wall / max(res.cycles, 1),
     }
-    for name, coeffs in _coefficient_sets().items():
-        c = cruise(ar, a, li, coeffs)
+    for name, coefficients in _coefficient_sets().items():
+        c = cruise(ar, a, li, coefficients)
         u, p = float(c.speed(f, CHORD)), float(c.power(f, CHORD, DENSITY))
         row[f"law_{name}_speed"], row[f"law_{name}_power"] = u, p
-        row[f"law_{name}_speed_error"] = u / row["bem_speed"] - 1.0
-        row[f"law_{name}_power_error"] = p / row["bem_power"] - 1.0
+        row[f"law_{name}_speed_error"] = law_error(row["bem_speed"], u)
+        row[f"law_{name}_power_error"] = law_error(row["bem_power"], p)
     return row
 
 
@@ -107,10 +115,10 @@ def _sequence(
         "gaits": gaits,
         **{k: v.tolist() for k, v in arr.items()},
         "speed_rms_error": float(
-            np.sqrt(np.mean((arr["surrogate_speed"] / arr["bem_speed"] - 1) ** 2))
+            np.sqrt(np.mean(law_error(arr["bem_speed"], arr["surrogate_speed"]) ** 2))
         ),
         "power_rms_error": float(
-            np.sqrt(np.mean((arr["surrogate_power"] / arr["bem_power"] - 1) ** 2))
+            np.sqrt(np.mean(law_error(arr["bem_power"], arr["surrogate_power"]) ** 2))
         ),
         "bem_seconds_per_cycle": times["bem"] / n_cycles,
         "surrogate_seconds_per_cycle": times["surrogate"] / n_cycles,
@@ -154,6 +162,7 @@ def compare(
         np.mean([r["surrogate_seconds_per_cycle"] for r in seq_rows.values()]) if seq_rows else None
     )
     result = {
+        "units": {"speed": "m/s", "power": "W", "time": "s"},
         "aspect_ratio": aspect_ratio,
         "lighthill": lighthill,
         "bem": {**bem_kwargs, "tol": tol, "max_cycles": max_cycles},
@@ -172,24 +181,19 @@ def compare(
     }
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    write_json_atomic(out / "compare.json", result)
+    atomic_write_json(out / "compare.json", result)
     _print(result)
     _plot(result, out / "compare.png")
     return result
 
 
 def _print(result: dict[str, Any]) -> None:
-    from rich.console import Console
-    from rich.table import Table
-
-    console = Console(width=max(Console().width, 120))
-    t = Table(title=f"surrogate vs BEM at cruise (AR {result['aspect_ratio']}, "
-              f"Li {result['lighthill']}; errors = surrogate/BEM - 1)")  # fmt: skip
-    for col in ("f [Hz]", "A*", "BEM U", "BEM P [mW]", "cycles"):
-        t.add_column(col, justify="right")
+    columns = ["f [Hz]", "A*", "BEM U [m/s]", "BEM P [mW]", "cycles"]
     for name in result["coefficient_sets"]:
-        t.add_column(f"{name} dU", justify="right")
-        t.add_column(f"{name} dP", justify="right")
+        columns += [f"{name} dU", f"{name} dP"]
+    t = new_table(f"surrogate vs BEM at cruise (AR {result['aspect_ratio']}, "
+                  f"Li {result['lighthill']}; errors = BEM/law - 1)", columns)  # fmt: skip
+    tables = [t]
     for r in result["grid"]:
         cells = [
             f"{r['frequency']:g}", f"{r['amplitude']:g}", f"{r['bem_speed']:.4f}",
@@ -200,19 +204,20 @@ def _print(result: dict[str, Any]) -> None:
                 f"{r[f'law_{name}_speed_error']:+.1%}",
                 f"{r[f'law_{name}_power_error']:+.1%}",
             ]
-        t.add_row(*cells)
-    console.print(t)
+        add_row(t, *cells)
     if result["sequences"]:
-        s = Table(title="gait sequences: RMS of surrogate/BEM - 1 over the cycles")
-        for col in ("sequence", "cycles", "speed", "power", "BEM s/cycle", "surrogate s/cycle"):
-            s.add_column(col, justify="right")
+        s = new_table("gait sequences: RMS of BEM/surrogate - 1 over the cycles",
+                      ("sequence", "cycles", "speed", "power", "BEM [s/cycle]",
+                       "surrogate [s/cycle]"))  # fmt: skip
         for name, r in result["sequences"].items():
-            s.add_row(
-                name, str(len(r["bem_speed"])), f"{r['speed_rms_error']:.2%}",
+            add_row(
+                s, name, str(len(r["bem_speed"])), f"{r['speed_rms_error']:.2%}",
                 f"{r['power_rms_error']:.2%}", f"{r['bem_seconds_per_cycle']:.3g}",
                 f"{r['surrogate_seconds_per_cycle']:.2e}",
             )  # fmt: skip
-        console.print(s)
+        tables.append(s)
+    print_tables(tables, 120)
+    if result["sequences"]:
         print(f"BEM / surrogate wall time per cycle: {result['bem_over_surrogate_time']:.3g}")
 
 
@@ -233,7 +238,7 @@ def _plot(result: dict[str, Any], path: Path) -> Path:
             axes[0].bar(x + (2 * i + j) * width, vals, width, label=f"{name} {q}")
     axes[0].axhline(0, color="k", lw=0.8)
     axes[0].set_xticks(x + 0.4 - width / 2, labels, rotation=30, fontsize=7)
-    axes[0].set(ylabel="surrogate / BEM - 1 [%]", title="cruise errors per gait")
+    axes[0].set(ylabel="BEM / law - 1 [%]", title="law errors per gait (simulated / law - 1)")
     axes[0].legend(fontsize=6)
     for ax, (name, r) in zip(axes[1:], result["sequences"].items(), strict=True):
         n = np.arange(1, len(r["bem_speed"]) + 1)
@@ -241,27 +246,25 @@ def _plot(result: dict[str, Any], path: Path) -> Path:
         ax.plot(n, r["surrogate_speed"], "C0--", label="surrogate")
         ax.set(xlabel="cycle", ylabel="cycle-mean U [m/s]", title=name)
         ax.legend(fontsize=7)
-    fig.savefig(path)
+    atomic_savefig(fig, path)
     return path
 
 
 def register(subparsers) -> None:
     """Add the ``compare`` subcommand to the ``swimenv`` CLI."""
-    p = subparsers.add_parser(
-        "compare",
-        help="surrogate vs BEM on the same gaits (cruise errors, sequences, speed ratio)",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    p.add_argument("--out", default="runs/compare")
-    p.add_argument("--aspect-ratio", type=float, default=2.0)
-    p.add_argument("--lighthill", type=float, default=0.1)
-    p.add_argument("--frequency", type=float, nargs="+", default=[1.0, 2.0])
-    p.add_argument("--amplitude", type=float, nargs="+", default=[0.2, 0.4, 0.6])
-    p.add_argument("--resolution", default="coarse")
-    p.add_argument("--steps-per-cycle", type=int, default=30)
-    p.add_argument("--tol", type=float, default=1e-4, help="cruise criterion |C_T,net|")
-    p.add_argument("--max-cycles", type=int, default=40)
+    p = add_subcommand(
+        subparsers, "compare",
+        "surrogate vs BEM on the same gaits (cruise errors, sequences, speed ratio)", __doc__,
+    )  # fmt: skip
+    p.add_argument("--out", default="runs/compare", help="output folder")
+    p.add_argument("--aspect-ratio", type=float, default=2.0, help="AR = span/chord")
+    p.add_argument("--lighthill", type=float, default=0.1, help="Lighthill number Li")
+    p.add_argument("--frequency", type=float, nargs="+", default=[1.0, 2.0], help="f [Hz] grid")
+    p.add_argument("--amplitude", type=float, nargs="+", default=[0.2, 0.4, 0.6], help="A* grid")
+    p.add_argument("--resolution", default="coarse", help="BEM mesh preset (coarse, paper)")
+    p.add_argument("--steps-per-cycle", type=int, default=30, help="BEM time steps per cycle")
+    p.add_argument("--tol", type=float, default=1e-4, help="cruise criterion |C_T,net| <= tol")
+    p.add_argument("--max-cycles", type=int, default=40, help="BEM cruise cycle limit")
     p.add_argument("--no-sequences", action="store_true", help="grid only")
     p.set_defaults(func=_main)
 

@@ -7,8 +7,11 @@ the cases already on disk, so a killed sweep loses at most the cases in flight; 
 resumed sweep are identical to those of an uninterrupted one (the solvers are
 deterministic). ``<out>/results.csv`` is the table of all finished cases.
 
-    swimenv sweep --out runs/study --solver bem --resolution coarse
-    swimenv sweep --out runs/quick --solver surrogate --aspect-ratio 1 2 --lighthill 0.1
+    swimenv sweep --out runs/study --backend bem --resolution coarse
+    swimenv sweep --out runs/quick --backend surrogate --aspect-ratio 1 2 --lighthill 0.1
+
+A record names its backend in the field ``solver`` (the name the committed study files
+under ``benchmarks/results/`` use).
 """
 
 from __future__ import annotations
@@ -18,8 +21,8 @@ import csv
 import itertools
 import json
 import os
-import tempfile
 import time
+import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -27,7 +30,11 @@ from typing import Any
 
 import numpy as np
 
+from training.common.cli import add_subcommand
+from training.common.io import atomic_path, atomic_write_json
+
 __all__ = [
+    "BACKENDS",
     "PAPER_GRID",
     "Case",
     "grid",
@@ -45,7 +52,9 @@ PAPER_GRID: dict[str, list[float]] = {
     "frequency": [1.0, 2.0],
     "lighthill": [0.05, 0.1, 0.15],
 }
-SOLVERS = ("bem", "surrogate")
+#: The backends a case can run on (``SOLVERS`` is the former name).
+BACKENDS = ("bem", "surrogate")
+SOLVERS = BACKENDS
 #: Density [kg/m^3] and chord [m] of the paper's simulations.
 DENSITY, CHORD = 1000.0, 0.1
 #: Fields of a record, in the column order of results.csv.
@@ -91,23 +100,29 @@ def grid(
 
 
 def write_json_atomic(path: Path, data: Any) -> None:
-    """Write JSON to ``path`` through a temporary file and an atomic rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(data, fh, indent=1, sort_keys=True)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """Write JSON (indent 1, sorted keys) to ``path`` atomically: the sweep's file format,
+    through :func:`training.common.io.atomic_write_json`."""
+    atomic_write_json(path, data, indent=1, sort_keys=True)
+
+
+def _backend(backend: str | None, solver: str | None) -> str:
+    """The backend, from ``backend`` or the deprecated keyword ``solver``."""
+    if solver is not None:
+        warnings.warn("solver= is deprecated: use backend=", DeprecationWarning, stacklevel=3)
+        if backend is not None and backend != solver:
+            raise ValueError(f"backend={backend!r} and solver={solver!r} disagree")
+        backend = solver
+    backend = "bem" if backend is None else backend
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    return backend
 
 
 # ------------------------------------------------------------------------------ one case
-def _record(case: Case, solver: str, resolution: str, steps: int, **values: Any) -> dict[str, Any]:
+def _record(case: Case, backend: str, resolution: str, steps: int, **values: Any) -> dict[str, Any]:
     """A full record: inputs, derived coefficients in the paper's normalisations."""
     rec: dict[str, Any] = {name: None for name in FIELDS}
-    rec.update(asdict(case), key=case.key, solver=solver, resolution=resolution)
+    rec.update(asdict(case), key=case.key, solver=backend, resolution=resolution)
     rec["steps_per_cycle"] = steps
     rec.update(values)
     if rec.get("status") == "ok":
@@ -173,6 +188,7 @@ def _bem_to_cruise(
     import numba
 
     from solver.bem import Swimmer
+    from solver.cruise import start_speed
 
     numba.set_num_threads(1)
     swimmer = Swimmer(
@@ -182,6 +198,9 @@ def _bem_to_cruise(
         chord=CHORD,
         resolution=resolution,
         steps_per_cycle=steps,
+        initial_speed=start_speed(
+            case.aspect_ratio, case.amplitude, case.lighthill, case.frequency, CHORD
+        ),
     )
     result = swimmer.run_to_cruise(
         case.frequency, case.amplitude, tol=tol, max_cycles=max_cycles, progress=False
@@ -202,18 +221,21 @@ def _bem_to_cruise(
 
 def run_case(
     case: Case,
-    solver: str = "bem",
+    backend: str | None = None,
     resolution: str = "coarse",
     steps_per_cycle: int = 50,
     tol: float = 1e-5,
     max_cycles: int = 200,
+    *,
+    solver: str | None = None,
 ) -> dict[str, Any]:
-    """Swim one case to cruise and return its record; failures become ``status="failed"``."""
-    if solver not in SOLVERS:
-        raise ValueError(f"solver must be one of {SOLVERS}, got {solver!r}")
+    """Swim one case to cruise on ``backend`` (``"bem"``, the default, or
+    ``"surrogate"``) and return its record; failures become ``status="failed"``.
+    ``solver`` is the deprecated name of ``backend``."""
+    backend = _backend(backend, solver)
     start = time.perf_counter()
     try:
-        if solver == "surrogate":
+        if backend == "surrogate":
             values = _surrogate_to_cruise(case, tol, max_cycles)
         else:
             values = _bem_to_cruise(case, tol, max_cycles, resolution, steps_per_cycle)
@@ -221,9 +243,9 @@ def run_case(
     except Exception as exc:  # a failed case is data, not a crash of the sweep
         values = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
     values["wall_time"] = time.perf_counter() - start
-    res = resolution if solver == "bem" else "-"
-    steps = steps_per_cycle if solver == "bem" else 0
-    return _record(case, solver, res, steps, **values)
+    res = resolution if backend == "bem" else "-"
+    steps = steps_per_cycle if backend == "bem" else 0
+    return _record(case, backend, res, steps, **values)
 
 
 def _run_and_write(case: Case, out_dir: str, options: dict[str, Any]) -> dict[str, Any]:
@@ -251,19 +273,17 @@ def write_table(out_dir: str | Path) -> Path:
     """Write ``results.csv`` (all finished cases) atomically and return its path."""
     out = Path(out_dir)
     rows = load_records(out, status=None)
-    fd, tmp = tempfile.mkstemp(dir=out, suffix=".csv.tmp")
-    with os.fdopen(fd, "w", newline="") as fh:
+    with atomic_path(out / "results.csv") as tmp, open(tmp, "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=FIELDS, extrasaction="ignore")
         writer.writeheader()
         writer.writerows(rows)
-    os.replace(tmp, out / "results.csv")
     return out / "results.csv"
 
 
 def run_sweep(
     cases: Iterable[Case],
     out_dir: str | Path,
-    solver: str = "bem",
+    backend: str | None = None,
     resolution: str = "coarse",
     steps_per_cycle: int = 50,
     tol: float = 1e-5,
@@ -272,9 +292,13 @@ def run_sweep(
     n_workers: int | None = None,
     progress: bool = True,
     retry_failed: bool = True,
+    *,
+    solver: str | None = None,
 ) -> list[dict[str, Any]]:
     """Run the cases not yet on disk on dask and return all records of ``cases``.
 
+    ``backend`` is ``"bem"`` (default) or ``"surrogate"`` (``solver`` is its deprecated
+    name).
     ``scheduler`` is the address of a running dask scheduler; by default a LocalCluster
     with ``n_workers`` single-threaded worker processes (one per core) is started. Cases
     already finished under ``out_dir`` are skipped (failed ones are retried when
@@ -283,6 +307,7 @@ def run_sweep(
     from dask.distributed import Client, LocalCluster, as_completed
     from tqdm.auto import tqdm
 
+    backend = _backend(backend, solver)
     out = Path(out_dir)
     (out / "cases").mkdir(parents=True, exist_ok=True)
     cases = list(dict.fromkeys(cases))
@@ -295,7 +320,7 @@ def run_sweep(
     # a fixed shuffle: a sweep stopped part-way has still sampled the whole grid evenly
     pending = [pending[i] for i in np.random.default_rng(0).permutation(len(pending))]
     options = dict(
-        solver=solver, resolution=resolution, steps_per_cycle=steps_per_cycle,
+        backend=backend, resolution=resolution, steps_per_cycle=steps_per_cycle,
         tol=tol, max_cycles=max_cycles,
     )  # fmt: skip
     write_json_atomic(
@@ -312,7 +337,7 @@ def run_sweep(
             futures = client.map(
                 _run_and_write, pending, out_dir=str(out), options=options, pure=False
             )
-            bar = tqdm(total=len(pending), desc=f"sweep ({solver})", disable=not progress)
+            bar = tqdm(total=len(pending), desc=f"sweep ({backend})", disable=not progress)
             for future in as_completed(futures):
                 rec = future.result()
                 done[rec["key"]] = rec
@@ -328,12 +353,10 @@ def run_sweep(
 # ------------------------------------------------------------------------------------ CLI
 def register(subparsers) -> None:
     """Add the ``sweep`` subcommand to the ``swimenv`` CLI."""
-    p = subparsers.add_parser(
-        "sweep",
-        help="the paper's self-propelled study (Table 1) on dask, resumable",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = add_subcommand(
+        subparsers, "sweep", "the paper's self-propelled study (Table 1) on dask, resumable",
+        __doc__,
+    )  # fmt: skip
     add_arguments(p)
     p.set_defaults(func=_main)
 
@@ -341,13 +364,15 @@ def register(subparsers) -> None:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Arguments of the sweep (shared by ``swimenv sweep`` and ``python -m training.sweep``)."""
     p.add_argument("--out", default="runs/study", help="output folder (cases/, results.csv)")
-    p.add_argument("--solver", choices=SOLVERS, default="bem", help="physics of each case")
+    p.add_argument("--backend", choices=BACKENDS, default="bem", help="physics of each case")
+    # the former name of --backend: still accepted, not shown
+    p.add_argument("--solver", choices=BACKENDS, dest="backend", help=argparse.SUPPRESS)
     p.add_argument("--resolution", default="coarse", help="BEM mesh preset (coarse, paper)")
     p.add_argument("--steps-per-cycle", type=int, default=50, help="BEM time steps per cycle")
     for name, values in PAPER_GRID.items():
         p.add_argument(
             "--" + name.replace("_", "-"), type=float, nargs="+", default=values,
-            help=f"values (default: the paper's {values})",
+            help=f"values (default: the paper's {' '.join(f'{v:g}' for v in values)})",
         )  # fmt: skip
     p.add_argument("--mass-ratio", type=float, default=1.0, help="m* (paper: 1)")
     p.add_argument("--tol", type=float, default=1e-5, help="cruise criterion |C_T,net| <= tol")
@@ -363,7 +388,7 @@ def _main(args: argparse.Namespace) -> int:
     records = run_sweep(
         cases,
         args.out,
-        solver=args.solver,
+        backend=args.backend,
         resolution=args.resolution,
         steps_per_cycle=args.steps_per_cycle,
         tol=args.tol,
@@ -383,6 +408,10 @@ def _main(args: argparse.Namespace) -> int:
 if __name__ == "__main__":
     import sys
 
-    parser = argparse.ArgumentParser(prog="python -m training.sweep", description=__doc__)
+    from training.common.cli import HelpFormatter, plain
+
+    parser = argparse.ArgumentParser(
+        prog="python -m training.sweep", description=plain(__doc__), formatter_class=HelpFormatter
+    )
     add_arguments(parser)
     sys.exit(_main(parser.parse_args()))
