@@ -20,7 +20,8 @@ import scipy.linalg as sla
 
 from solver.bem import BodySystem, mesh_quads
 from solver.panel.geometry import resolve_resolution, wing_mesh
-from solver.panel.kernels import influence_matrices, panel_data, ring_velocity
+from solver.panel.kernels import influence_matrices, panel_data
+from solver.panel.velocity import ring_velocity
 
 OUT = Path(__file__).parent / "results" / "bem_kernels.json"
 

@@ -256,7 +256,8 @@ def part_kernels() -> dict:
             t.append(time.perf_counter() - t0)
         res[f"wake_potential_{name}_M_per_s"] = m * 2000 / np.median(t) / 1e6
     # fused body source + dipole velocity, far field only (the wake points' usual case)
-    from solver.panel.kernels import body_velocity, panel_data
+    from solver.panel.kernels import panel_data
+    from solver.panel.velocity import body_velocity
 
     pd = panel_data(q)
     body_velocity(pts[:10] + 10.0, pd, mu, mu, 3.0, 0.01)

@@ -2,31 +2,31 @@
 
 Everything a user of the panel method needs, importable from one place::
 
-    from solver.bem import Swimmer, steady_wing, Resolution, SimulationError
+    from solver.bem import Swimmer, Numerics, steady_wing, Resolution, SimulationError
 """
 
 from __future__ import annotations
 
-from solver.panel.geometry import PanelMesh, Resolution, resolve_resolution, wing_mesh
-from solver.panel.stepper import (
+from solver.panel.body import (
     KUTTA_CONDITIONS,
     BodySystem,
-    CruiseResult,
-    CycleStats,
     KuttaCoupling,
-    SimulationError,
-    SteadyResult,
-    Swimmer,
     default_kutta,
     kutta_operator,
     matvec,
     mesh_quads,
+)
+from solver.panel.cycles import CruiseResult, CycleStats
+from solver.panel.geometry import PanelMesh, Resolution, resolve_resolution, wing_mesh
+from solver.panel.steady import (
+    SteadyResult,
     pressure_forces,
     solve_steady,
     steady_wake,
     steady_wing,
     surface_velocity,
 )
+from solver.panel.stepper import Numerics, SimulationError, Swimmer, SwimmerState
 
 __all__ = [
     "KUTTA_CONDITIONS",
@@ -34,11 +34,13 @@ __all__ = [
     "CruiseResult",
     "CycleStats",
     "KuttaCoupling",
+    "Numerics",
     "PanelMesh",
     "Resolution",
     "SimulationError",
     "SteadyResult",
     "Swimmer",
+    "SwimmerState",
     "default_kutta",
     "kutta_operator",
     "matvec",

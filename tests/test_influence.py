@@ -4,16 +4,8 @@ import numpy as np
 import pytest
 
 from solver.panel.geometry import sphere_mesh, wing_mesh
-from solver.panel.kernels import (
-    FAR_FACTOR,
-    body_velocity,
-    influence_matrices,
-    panel_data,
-    potential,
-    ring_velocity,
-    segment_velocity,
-    source_velocity,
-)
+from solver.panel.kernels import FAR_FACTOR, influence_matrices, panel_data, potential
+from solver.panel.velocity import body_velocity, ring_velocity, segment_velocity, source_velocity
 
 _RNG = np.random.default_rng(1234)
 _ROT = np.linalg.qr(_RNG.normal(size=(3, 3)))[0]

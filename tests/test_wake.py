@@ -2,7 +2,8 @@
 
 import numpy as np
 
-from solver.panel.kernels import panel_data, potential, ring_velocity
+from solver.panel.kernels import panel_data, potential
+from solver.panel.velocity import ring_velocity
 from solver.panel.wake import Wake, WakeParams, doublet_potential, lattice_segments, vortex_velocity
 
 
@@ -38,7 +39,7 @@ def test_single_precision_rollup_error():
     a, b, gam, _ = lattice_segments(g, mu)
     v64 = vortex_velocity(pts, a, b, gam, core=0.01)
     v32 = vortex_velocity(pts, a, b, gam, core=0.01, single=True)
-    # DESIGN.md section 7: float32 with float64 sums ~1e-4 of the maximum velocity
+    # float32 with float64 sums: error ~1e-4 of the maximum velocity
     assert np.abs(v32 - v64).max() < 5e-4 * np.abs(v64).max()
 
 

@@ -1,6 +1,6 @@
 """Closed panel meshes: the NACA 0012 rectangular wing and a validation sphere.
 
-Conventions (DESIGN.md section 2), kept by every solver module:
+Conventions, kept by every solver module:
 
 * SI units; chord ``c`` (0.1 m by default), span ``s = AR c``.
 * Body frame: x chordwise, leading edge at x = 0, trailing edge at x = c, so the free
@@ -86,9 +86,10 @@ RESOLUTIONS: dict[str, Resolution] = {
     # RL backend: a few hundred panels (384), assembly + LU in a few milliseconds.
     "coarse": Resolution(n_chord=16, n_span=10, n_tip=2),
     # Ayancik et al. (Methods, appendix A): 20 spanwise x 40 chordwise per side. Half-cosine
-    # chordwise spacing (with the extrapolated Kutta condition it implies): measured in the
-    # issue-4 note, it is the one of four spacing/Kutta variants whose mean thrust and
-    # power change by < 2 % both when dt is halved and when the panels are doubled
+    # chordwise spacing (with the extrapolated Kutta condition it implies): measured
+    # (tests/test_bem_unsteady.py::test_convergence_paper_preset), it is the one of four
+    # spacing/Kutta variants whose mean thrust and power change by < 2 % both when dt is
+    # halved and when the panels are doubled
     # (cosine spacing: -3.3 % thrust under dt halving, its tiny trailing-edge panels
     # against a Kutta panel of 0.4 U dt).
     "paper": Resolution(n_chord=40, n_span=20, n_tip=4, chordwise="half_cosine"),
@@ -176,27 +177,53 @@ def naca00_half_thickness(x_over_c: np.ndarray, thickness: float = 0.12) -> np.n
     )
 
 
-def _panel_geometry(vertices: np.ndarray, panels: np.ndarray):
-    a, b, c, d = (vertices[panels[:, i]] for i in range(4))
-    cross = np.cross(c - a, d - b)
+def quad_cross(quads: np.ndarray) -> np.ndarray:
+    """``(C - A) x (D - B)`` (..., 3) of quads (..., 4, 3): twice the area times the normal.
+
+    The one definition of a panel's normal and area in the project (exact for planar
+    quads and for triangles given as quads with a repeated vertex).
+    """
+    q = np.asarray(quads)
+    return np.cross(q[..., 2, :] - q[..., 0, :], q[..., 3, :] - q[..., 1, :])
+
+
+def quad_area(quads: np.ndarray) -> np.ndarray:
+    """Areas (...,) of quads (..., 4, 3): half the length of :func:`quad_cross`."""
+    return 0.5 * np.linalg.norm(quad_cross(quads), axis=-1)
+
+
+def quad_geometry(quads: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Centroids (n, 3), unit normals (n, 3), areas (n,) and radii (n,) of quads (n, 4, 3).
+
+    The normal is :func:`quad_cross` normalised, the area half its length, the centroid the
+    area-weighted centroid of the triangles (A, B, C) and (A, C, D), the radius the largest
+    centroid-vertex distance. Used by the meshes, the kernels' panel data and the wake, so
+    all of them see the same panel. Raises ValueError on a zero-area panel.
+    """
+    q = np.asarray(quads)
+    a, b, c, d = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    cross = quad_cross(q)
     norm = np.linalg.norm(cross, axis=1)
     if np.any(norm <= 0):
-        raise ValueError("mesh has a panel of zero area")
+        raise ValueError("a panel has zero area")
     normals = cross / norm[:, None]
     areas = 0.5 * norm
-    # Area-weighted centroid of the two triangles (a, b, c) and (a, c, d).
     t1 = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
     t2 = 0.5 * np.linalg.norm(np.cross(c - a, d - a), axis=1)
     centroids = ((a + b + c) * t1[:, None] + (a + c + d) * t2[:, None]) / (3.0 * (t1 + t2)[:, None])
+    radii = np.max(np.linalg.norm(q - centroids[:, None, :], axis=2), axis=1)
+    return centroids, normals, areas, radii
+
+
+def _panel_geometry(vertices: np.ndarray, panels: np.ndarray):
+    a, b, c, d = (vertices[panels[:, i]] for i in range(4))
+    centroids, normals, areas, radii = quad_geometry(vertices[panels])
+    # local frame: t1 along the first grid direction (mean of the two edges), t2 = n x t1
     e1 = (c + d) - (a + b)
     e1 -= np.sum(e1 * normals, axis=1)[:, None] * normals
     e1 /= np.linalg.norm(e1, axis=1)[:, None]
     e2 = np.cross(normals, e1)
     frames = np.stack([e1, e2, normals], axis=1)
-    radii = np.max(
-        np.linalg.norm(vertices[panels] - centroids[:, None, :], axis=2),
-        axis=1,
-    )
     return centroids, normals, areas, frames, radii
 
 

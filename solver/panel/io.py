@@ -11,42 +11,45 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+if TYPE_CHECKING:
+    import meshio
+
 __all__ = ["VTKSeries", "swimmer_mesh", "write_swimmer_vtk"]
 
 
-def swimmer_mesh(swimmer):
-    """A meshio.Mesh of the body and wake of ``swimmer`` (a :class:`solver.bem.Swimmer`)."""
+def _state(source):
+    """The :class:`solver.panel.stepper.SwimmerState` of a Swimmer, or the state itself."""
+    return source.state() if hasattr(source, "state") else source
+
+
+def swimmer_mesh(source) -> meshio.Mesh:
+    """A meshio.Mesh of the body and wake of a Swimmer or of its :meth:`state` snapshot.
+
+    Drawn at the pose the wake's attached rows belong to (after the last step), so body
+    and wake meet at the trailing edge; mu, Cp and velocity are those of the last solve.
+    Only the public :class:`solver.panel.stepper.SwimmerState` is read.
+    """
     import meshio
 
-    from solver.panel.kinematics import rotation_z
-
-    m = swimmer.mesh
-    # drawn at the pose the wake's attached rows belong to (after the last step), so body
-    # and wake meet at the trailing edge; mu, Cp and velocity are those of the last solve
-    th = swimmer.schedule.theta(swimmer.t) if swimmer.schedule is not None else 0.0
-    rot = rotation_z(th)
-    xle = np.array([-swimmer.x, 0.0, 0.0])
-    body_pts = xle + m.vertices @ rot.T
-    nb = m.n_panels
-    if swimmer.wake is not None:
-        wq = swimmer.wake.quads().reshape(-1, 3)
-        wmu = swimmer.wake.mu.ravel()
-    else:
-        wq = np.zeros((0, 3))
-        wmu = np.zeros(0)
+    st = _state(source)
+    body_pts = st.body_vertices
+    nb = st.panels.shape[0]
+    wq = st.wake_quads().reshape(-1, 3)
+    wmu = st.wake_mu.ravel()
     nw = wmu.size
     points = np.concatenate([body_pts, wq])
     wake_cells = body_pts.shape[0] + np.arange(4 * nw).reshape(nw, 4)
-    cells = [("quad", m.panels.astype(np.int64))]
+    cells = [("quad", st.panels.astype(np.int64))]
     data = {
         "part": [np.zeros(nb)],
-        "mu": [np.asarray(swimmer.mu, dtype=float)],
-        "Cp": [np.asarray(swimmer.cp, dtype=float)],
-        "velocity": [np.asarray(swimmer.velocity, dtype=float)],
+        "mu": [np.asarray(st.mu, dtype=float)],
+        "Cp": [np.asarray(st.cp, dtype=float)],
+        "velocity": [np.asarray(st.velocity, dtype=float)],
     }
     if nw:
         cells.append(("quad", wake_cells))
@@ -57,18 +60,20 @@ def swimmer_mesh(swimmer):
     return meshio.Mesh(points, cells, cell_data=data)
 
 
-def write_swimmer_vtk(swimmer, path: str | os.PathLike) -> Path:
-    """Write the current body and wake of ``swimmer`` to ``path`` (.vtu or any meshio format)."""
+def write_swimmer_vtk(source, path: str | os.PathLike) -> Path:
+    """Write the body and wake of a Swimmer (or a state snapshot) to ``path`` (.vtu or any
+    meshio format); returns the path."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    swimmer_mesh(swimmer).write(p)
+    swimmer_mesh(source).write(p)
     return p
 
 
 class VTKSeries:
     """Per-step VTK files in ``directory`` and a ParaView collection ``<prefix>.pvd``.
 
-    :meth:`write` is called by the stepper after every step; every ``every``-th call writes
+    A step callback of :class:`solver.panel.stepper.Swimmer` (``swimmer.add_step_callback(
+    series)``, or ``swimmer.start_vtk_series``): every ``every``-th call writes
     ``<prefix>_<step>.vtu`` and rewrites the .pvd (so it stays valid if a run is killed).
     """
 
@@ -87,14 +92,19 @@ class VTKSeries:
         """Path of the .pvd collection file."""
         return self.directory / f"{self.prefix}.pvd"
 
-    def write(self, swimmer) -> None:
+    def __call__(self, swimmer, record: dict | None = None) -> None:
+        """Step-callback form of :meth:`write` (``record`` is not needed)."""
+        self.write(swimmer)
+
+    def write(self, source) -> None:
         """Write the state after a step (every ``every`` calls) and update the .pvd."""
         self._calls += 1
         if (self._calls - 1) % self.every:
             return
-        name = f"{self.prefix}_{swimmer.step_index:06d}.vtu"
-        write_swimmer_vtk(swimmer, self.directory / name)
-        self.entries.append((float(swimmer.t), name))
+        st = _state(source)
+        name = f"{self.prefix}_{st.step_index:06d}.vtu"
+        write_swimmer_vtk(st, self.directory / name)
+        self.entries.append((float(st.t), name))
         lines = [
             '<?xml version="1.0"?>',
             '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">',

@@ -1,6 +1,6 @@
-"""Pitch schedules theta(t) and the body <-> inertial frame maps of the pitching wing.
+"""Pitch schedules theta(t), the body <-> inertial frame maps, and time derivatives.
 
-Frames (DESIGN.md section 2, solver/geometry.py): the body frame has the leading edge at
+Frames (the conventions of solver/panel/geometry.py): the body frame has the leading edge at
 the origin, the chord along +x and the span along z; the wing pitches about the z axis
 through the leading edge. The inertial frame is fixed to the fluid at rest at infinity;
 the swimmer moves in -x, so its leading edge is at ``X_le = (-x_b, 0, 0)`` with ``x_b``
@@ -20,6 +20,7 @@ __all__ = [
     "PitchSchedule",
     "SinusoidalPitch",
     "amplitude_to_theta0",
+    "bdf2_derivative",
     "rotation_z",
 ]
 
@@ -115,3 +116,23 @@ class CallablePitch(PitchSchedule):
             return float(self._rate(t))
         h = self._h
         return float(self._theta(t + h) - self._theta(t - h)) / (2 * h)
+
+
+def bdf2_derivative(history: list, t: float, value: np.ndarray) -> np.ndarray:
+    """Time derivative at ``t`` of a sampled quantity from its last samples ``history``.
+
+    ``history`` holds up to two earlier ``(t_i, value_i)`` pairs, oldest first: none gives
+    zero, one the backward difference (BDF1), two the variable-step BDF2 formula (second
+    order). Used for d mu/dt at fixed body points in the unsteady Bernoulli equation.
+    """
+    if not history:
+        return np.zeros_like(value)
+    if len(history) == 1:
+        return (value - history[-1][1]) / (t - history[-1][0])
+    (t2, m2), (t1, m1) = history[-2], history[-1]
+    h1, h2 = t - t1, t1 - t2
+    return (
+        (2 * h1 + h2) / (h1 * (h1 + h2)) * value
+        - (h1 + h2) / (h1 * h2) * m1
+        + h1 / (h2 * (h1 + h2)) * m2
+    )

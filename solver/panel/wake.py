@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+from solver.panel.geometry import quad_area, quad_cross
 from solver.panel.kernels import FAR_FACTOR, _tri_solid_angle
 
 __all__ = [
@@ -61,7 +62,7 @@ class WakeParams:
     rows at a time (None: never). ``merge_after``: age in steps from which frozen rows are
     merged (None: as soon as frozen; merging right next to the free rows perturbs them by
     collapsing each group's vorticity onto its edges). ``single``: float32 roll-up kernel
-    with float64 accumulation (DESIGN.md section 7: error ~1e-4 of the maximum velocity).
+    with float64 accumulation (error ~1e-4 of the maximum velocity, tests/test_wake.py).
     """
 
     core: float
@@ -141,7 +142,10 @@ def doublet_potential(
     if q.shape[0] == 0 or p.shape[0] == 0:
         return np.zeros(p.shape[0])
     a, b, c, d = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    mom = (0.5 * _INV_4PI) * g[:, None] * np.cross(c - a, d - b)
+    mom = (0.5 * _INV_4PI) * g[:, None] * quad_cross(q)
+    # the far-field dipole sits at the vertex mean, not at the area-weighted centroid of
+    # quad_geometry: the two differ on skewed rolled-up panels, and moving it would change
+    # the wake potential beyond round-off (kept as measured)
     cen = 0.25 * (a + b + c + d)
     rad = np.max(np.linalg.norm(q - cen[:, None, :], axis=2), axis=1)
     sw = 2.0 * far_factor * rad
@@ -212,13 +216,13 @@ def vortex_velocity(
 ) -> np.ndarray:
     """Velocity (m, 3) of straight vortex segments (Krasny core ``core``), float64 or float32.
 
-    ``single=False`` calls :func:`solver.panel.kernels.segment_velocity`; ``single=True`` runs
+    ``single=False`` calls :func:`solver.panel.velocity.segment_velocity`; ``single=True`` runs
     the same law in float32 with float64 sums per target (several times the throughput).
     The float32 coordinates are taken relative to the targets' centroid (subtracted in
     float64), so their rounding scales with the wake's size, not with the distance swum.
     """
     if not single:
-        from solver.panel.kernels import segment_velocity
+        from solver.panel.velocity import segment_velocity
 
         return segment_velocity(points, starts, ends, gamma, core)
     p = np.asarray(points, dtype=np.float64)
@@ -341,14 +345,8 @@ class Wake:
             end = first + (merged[0] if merged.size else self.count.size - first)
             if end - first >= m:
                 i0, i1 = end - m, end  # the oldest m unmerged rows [i0, i1)
-                q = _quads(self.grid[i0 : i1 + 1])
-                area = 0.5 * np.linalg.norm(
-                    np.cross(q[:, :, 2] - q[:, :, 0], q[:, :, 3] - q[:, :, 1]), axis=-1
-                )
-                qm = _quads(self.grid[[i0, i1]])[0]
-                area_m = 0.5 * np.linalg.norm(
-                    np.cross(qm[:, 2] - qm[:, 0], qm[:, 3] - qm[:, 1]), axis=-1
-                )
+                area = quad_area(_quads(self.grid[i0 : i1 + 1]))
+                area_m = quad_area(_quads(self.grid[[i0, i1]])[0])
                 # keep the dipole moment sum(mu A) of the strip (the far field)
                 mu_new = (self.mu[i0:i1] * area).sum(0) / area_m
                 self.grid = np.concatenate([self.grid[: i0 + 1], self.grid[i1:]])

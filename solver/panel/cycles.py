@@ -1,0 +1,228 @@
+"""Whole pitching periods of a :class:`solver.panel.stepper.Swimmer` and the cruise search.
+
+:func:`run_cycle` plays one period of a gait (f, A*) and returns its :class:`CycleStats`
+(cycle means, normalised as in :mod:`solver.nondim`); :func:`run_to_cruise` repeats
+self-propelled cycles until the mean net thrust vanishes (the paper's |C_T,net| <= 1e-5),
+optionally correcting the speed between cycles by a Newton step on C_T,net(U).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from solver import validate
+from solver.nondim import net_thrust_coefficient, power_scale, thrust_scale
+from solver.panel.kinematics import CallablePitch, SinusoidalPitch
+
+__all__ = [
+    "MAX_SPEED_JUMP",
+    "SECANT_MIN_SPEED_CHANGE",
+    "SECANT_SLOPE_BOUNDS",
+    "CruiseResult",
+    "CycleStats",
+    "cycle_stats",
+    "run_cycle",
+    "run_to_cruise",
+]
+
+#: Newton step of the cruise search: the secant slope dC_T,net/dU of the last two cycles
+#: replaces the drag-model slope -2 (C_T,net + Li)/U only when it lies between these
+#: multiples of it (both slopes are negative). Outside, the secant is dominated by the
+#: start-up transient (the wake still remembers the previous speed) and the model is safer.
+SECANT_SLOPE_BOUNDS = (0.5, 4.0)
+#: The secant needs the two cycles' mean speeds to differ by more than this fraction of U:
+#: a smaller difference is transient noise, and dividing by it gives a meaningless slope.
+SECANT_MIN_SPEED_CHANGE = 1e-4
+#: Largest speed jump between two cycles, as a fraction of U: far from cruise a full Newton
+#: step can overshoot (into a negative speed, or a runaway the next cycle cannot recover).
+MAX_SPEED_JUMP = 0.2
+
+
+@dataclass(frozen=True)
+class CycleStats:
+    """Cycle averages of one pitching period.
+
+    Dimensional: ``speed`` (mean U), ``speed_min``, ``speed_max`` [m/s], ``thrust``,
+    ``drag`` (mean D = 1/2 rho Li S_p U^2), ``lift`` [N], ``power`` [W]; ``efficiency`` =
+    T U / P. Coefficients (S_p = s c, A = A* c): ``C_T`` = T/(rho S_p f^2 A^2), ``C_P`` =
+    P/(rho S_p f^2 A^2 U), ``C_T_net`` = (T - D)/(1/2 rho S_p U^2), ``k`` = f c/U, ``St`` =
+    f A/U. ``cycle`` is the cycle's index, ``n_steps`` its time steps, ``wake_panels`` the
+    wake size at its end.
+    """
+
+    cycle: int
+    frequency: float
+    amplitude: float
+    n_steps: int
+    speed: float
+    speed_min: float
+    speed_max: float
+    thrust: float
+    drag: float
+    power: float
+    efficiency: float
+    k: float
+    St: float
+    C_T: float
+    C_P: float
+    C_T_net: float
+    lift: float
+    wake_panels: int
+
+    def to_dict(self) -> dict:
+        """Plain-dict view (for JSON result files)."""
+        return dict(self.__dict__)
+
+
+@dataclass
+class CruiseResult:
+    """Outcome of :func:`run_to_cruise`: the last cycle and the history.
+
+    ``converged`` (|C_T,net| <= tol at the last cycle), ``cycles`` run, ``stats`` of the
+    last cycle, ``history`` of every cycle and ``speed_jumps`` [m/s] applied after each
+    (0.0 where none).
+    """
+
+    converged: bool
+    cycles: int
+    stats: CycleStats
+    history: list[CycleStats] = field(default_factory=list)
+    speed_jumps: list[float] = field(default_factory=list)
+
+
+def _start_speed(swimmer, frequency: float, amplitude: float) -> float:
+    if swimmer.U is not None:
+        return swimmer.U
+    from solver.cruise import cruise
+
+    c = cruise(swimmer.aspect_ratio, amplitude, max(swimmer.lighthill, 1e-6))
+    return float(c.speed(frequency, swimmer.chord))
+
+
+def run_cycle(
+    swimmer,
+    frequency: float,
+    amplitude: float,
+    schedule: Callable[[float], float] | None = None,
+) -> CycleStats:
+    """Run one whole pitching period of ``swimmer`` and return its :class:`CycleStats`.
+
+    The period starts at the current time with theta = 0 (theta stays continuous from
+    cycle to cycle whatever the gait); the default schedule is theta0 sin(2 pi f t'),
+    theta0 = asin(A*/2), t' the time since the cycle start. ``schedule`` may be any
+    callable theta(t') of period 1/f (A* is then only the normalising amplitude). The
+    swimmer needs a speed: ``initial_speed`` (self-propelled) or ``speed`` (fixed).
+    """
+    f = validate.positive("frequency", frequency)
+    a = validate.in_range("amplitude A*", amplitude, 0.0, 2.0, hi_closed=False)
+    swimmer.U = _start_speed(swimmer, f, a)
+    t0 = swimmer.t
+    if schedule is None:
+        sched = SinusoidalPitch.from_amplitude(a, f, t0)
+    else:
+        sched = CallablePitch(lambda t, t0=t0: schedule(t - t0))
+    n = swimmer.steps_per_cycle
+    # runaway scale: the larger of the start speed and the peak trailing-edge speed
+    swimmer.start_cycle(sched, 1.0 / (f * n), max(swimmer.U, 2 * np.pi * f * a * swimmer.chord))
+    recs = [swimmer.step() for _ in range(n)]
+    swimmer.cycle_index += 1
+    return cycle_stats(swimmer, recs, f, a)
+
+
+def cycle_stats(swimmer, records: list[dict], frequency: float, amplitude: float) -> CycleStats:
+    """Means of the step ``records`` of one period at gait (f, A*) as :class:`CycleStats`.
+
+    ``swimmer`` gives the cycle index, the dimensions (chord, density, planform S_p) and
+    the wake size; the coefficients are normalised by :mod:`solver.nondim`.
+    """
+    f, a = frequency, amplitude
+    u = np.array([r["speed"] for r in records])
+    thrust = float(np.mean([r["thrust"] for r in records]))
+    drag = float(np.mean([r["drag"] for r in records]))
+    power = float(np.mean([r["power"] for r in records]))
+    lift = float(np.mean([r["lift"] for r in records]))
+    um = float(u.mean())
+    amp = a * swimmer.chord
+    rho, s_p = swimmer.density, swimmer.s_p
+    return CycleStats(
+        cycle=swimmer.cycle_index,
+        frequency=f,
+        amplitude=a,
+        n_steps=len(records),
+        speed=um,
+        speed_min=float(u.min()),
+        speed_max=float(u.max()),
+        thrust=thrust,
+        drag=drag,
+        power=power,
+        efficiency=thrust * um / power if power != 0 else float("nan"),
+        k=f * swimmer.chord / um,
+        St=f * amp / um,
+        C_T=thrust / thrust_scale(rho, s_p, f, amp),
+        C_P=power / power_scale(rho, s_p, f, amp, um),
+        C_T_net=net_thrust_coefficient(thrust, drag, rho, s_p, um),
+        lift=lift,
+        wake_panels=swimmer.wake.n_panels,
+    )
+
+
+def _newton_jump(st: CycleStats, previous: CycleStats, lighthill: float) -> float:
+    """Speed correction [m/s] toward C_T,net = 0 after cycle ``st`` (clipped)."""
+    slope = -2.0 * (st.C_T_net + lighthill) / st.speed  # drag-model dC_T,net/dU
+    du_hist = st.speed - previous.speed
+    if abs(du_hist) > SECANT_MIN_SPEED_CHANGE * st.speed:
+        sec = (st.C_T_net - previous.C_T_net) / du_hist
+        lo, hi = SECANT_SLOPE_BOUNDS
+        if lo * slope > sec > hi * slope:  # both negative
+            slope = sec
+    du = -st.C_T_net / slope
+    return float(np.clip(du, -MAX_SPEED_JUMP * st.speed, MAX_SPEED_JUMP * st.speed))
+
+
+def run_to_cruise(
+    swimmer,
+    frequency: float,
+    amplitude: float,
+    tol: float = 1e-5,
+    max_cycles: int = 60,
+    accelerate: bool = True,
+    progress: bool = True,
+) -> CruiseResult:
+    """Self-propelled cycles until the cycle-mean |C_T,net| <= ``tol`` (paper's criterion).
+
+    Starts from the swimmer's current speed. With ``accelerate`` the mean speed is
+    corrected between cycles by a Newton step on C_T,net(U) (slope from the last two
+    cycles when they are resolved, else the drag-model slope -2 (C_T,net + Li)/U, see
+    :data:`SECANT_SLOPE_BOUNDS`), applied without an impulse (``Swimmer.shift_speed``); a
+    cycle that meets ``tol`` is always a plain cycle of the paper's dynamics, so the
+    stopping state is a true cruise state. ``progress`` shows a tqdm bar.
+    """
+    if swimmer.mode != "self_propelled":
+        raise ValueError("run_to_cruise needs mode='self_propelled'")
+    from tqdm.auto import tqdm
+
+    hist, jumps = [], []
+    bar = tqdm(total=max_cycles, disable=not progress, desc="cruise", leave=False)
+    st = None
+    converged = False
+    try:
+        for _ in range(max_cycles):
+            st = run_cycle(swimmer, frequency, amplitude)
+            hist.append(st)
+            bar.update(1)
+            bar.set_postfix(U=f"{st.speed:.5g}", CTnet=f"{st.C_T_net:.2e}")
+            if abs(st.C_T_net) <= tol:
+                converged = True
+                break
+            if accelerate and len(hist) >= 2:
+                du = _newton_jump(st, hist[-2], swimmer.lighthill)
+                swimmer.shift_speed(du)
+                jumps.append(du)
+            else:
+                jumps.append(0.0)
+    finally:
+        bar.close()
+    return CruiseResult(converged, len(hist), st, hist, jumps)

@@ -1,0 +1,100 @@
+"""Numerical parameters of the unsteady panel method, kept apart from the physics.
+
+:class:`Numerics` gathers what a :class:`solver.panel.stepper.Swimmer` needs beyond the
+problem itself (wing, fluid, gait): panel counts, time step, wake model and kernel switches,
+validated once, and turns them into the wake's :class:`solver.panel.wake.WakeParams`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from solver import validate
+from solver.panel.body import KUTTA_CONDITIONS
+from solver.panel.geometry import Resolution, resolve_resolution
+from solver.panel.kernels import FAR_FACTOR
+from solver.panel.wake import WakeParams
+
+__all__ = ["CORE_CHORDS", "MIN_STEPS_PER_CYCLE", "TE_PANEL_FACTOR", "WAKE_FAR_FACTOR", "Numerics"]
+
+#: Attached (Kutta) panel length in units of U dt (Katz & Plotkin sec. 13.8 use 0.2-0.3,
+#: the Moored-group BEM 0.4): long enough to keep the first shed row off the trailing edge.
+TE_PANEL_FACTOR = 0.4
+#: Krasny core of the wake roll-up in chords (the default of ``Numerics.core``).
+CORE_CHORDS = 0.05
+#: Multipole switch (panel diameters) for wake-on-body potentials and body-on-wake source
+#: velocities: the wake panels are long and wide, and the roll-up needs less accuracy than
+#: the body matrix; 3 diameters changed mean thrust and power by < 0.1 % against 5 (AR 2,
+#: coarse preset) and halves the step time.
+WAKE_FAR_FACTOR = 3.0
+#: Smallest number of steps per pitching period (BDF2 and the wake lumping need a few).
+MIN_STEPS_PER_CYCLE = 4
+
+
+@dataclass(frozen=True)
+class Numerics:
+    """Numerical parameters of a :class:`Swimmer` (the physics lives on the Swimmer).
+
+    ``resolution``: panel counts (a preset name or a :class:`Resolution`; stored resolved).
+    ``steps_per_cycle``: time steps per pitching period (>= 4). ``core``: Krasny core [m]
+    of the wake roll-up (None: ``CORE_CHORDS`` chords). Far-wake lumping: the newest
+    ``free_wake_cycles`` periods are free, older rows frozen and merged ``merge_rows`` at a
+    time (None: the largest divisor of the period up to a quarter of it), rows older than
+    ``wake_cycles`` periods dropped (``free_wake_cycles=None`` keeps the whole wake free,
+    ``wake_cycles=None`` never drops). ``single_precision``: float32 roll-up Biot-Savart
+    with float64 sums. ``te_factor``: attached Kutta panel length in U dt. ``far_factor``:
+    multipole switch of the body matrix, ``wake_far_factor`` of the wake couplings (panel
+    diameters). ``kutta``: the Kutta condition of :func:`solver.panel.body.kutta_operator`
+    (None: ``"extrapolated"`` for half-cosine chordwise spacing, else ``"panel"``).
+    """
+
+    resolution: str | Resolution = "coarse"
+    steps_per_cycle: int = 50
+    core: float | None = None
+    free_wake_cycles: float | None = 2.0
+    wake_cycles: float | None = 10.0
+    merge_rows: int | None = None
+    single_precision: bool = True
+    te_factor: float = TE_PANEL_FACTOR
+    far_factor: float = FAR_FACTOR
+    wake_far_factor: float = WAKE_FAR_FACTOR
+    kutta: str | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "resolution", resolve_resolution(self.resolution))
+        validate.integer("steps_per_cycle", self.steps_per_cycle, lo=MIN_STEPS_PER_CYCLE)
+        validate.optional(validate.non_negative, "core", self.core)
+        validate.optional(validate.positive, "free_wake_cycles", self.free_wake_cycles)
+        validate.optional(validate.positive, "wake_cycles", self.wake_cycles)
+        validate.optional(validate.integer, "merge_rows", self.merge_rows, lo=1)
+        for name in ("te_factor", "far_factor", "wake_far_factor"):
+            validate.positive(name, getattr(self, name))
+        validate.optional(validate.one_of, "kutta", self.kutta, KUTTA_CONDITIONS)
+        object.__setattr__(self, "single_precision", bool(self.single_precision))
+
+    def wake_params(self, chord: float) -> WakeParams:
+        """The :class:`WakeParams` of these numerics for a wing of ``chord`` [m]."""
+        n = int(self.steps_per_cycle)
+        merge_rows = self.merge_rows
+        if merge_rows is None:
+            # the largest divisor of the period not above a quarter of it: merged groups
+            # then tile whole periods (drops stay phase-aligned)
+            merge_rows = max(d for d in range(1, n // 4 + 1) if n % d == 0)
+        if self.free_wake_cycles is None:
+            free, max_steps = None, None
+        else:
+            free = max(1, int(round(self.free_wake_cycles * n)))
+            max_steps = (
+                None if self.wake_cycles is None else max(int(round(self.wake_cycles * n)), free)
+            )
+        return WakeParams(
+            core=CORE_CHORDS * chord if self.core is None else float(self.core),
+            free_steps=free,
+            merge_rows=int(merge_rows) if free is not None else 1,
+            max_steps=max_steps,
+            drop_chunk=n,
+            single=self.single_precision,
+            # one unmerged frozen period between the free and the merged wake: merging
+            # right behind the free rows changed mean thrust by 1.5 % (AR 2, k = 1)
+            merge_after=None if free is None else free + n,
+        )
