@@ -18,6 +18,8 @@ from solver.panel.body import (
 )
 from solver.panel.cycles import CruiseResult, CycleStats
 from solver.panel.geometry import PanelMesh, Resolution, resolve_resolution, wing_mesh
+from solver.panel.numerics import Numerics
+from solver.panel.state import SwimmerState
 from solver.panel.steady import (
     SteadyResult,
     pressure_forces,
@@ -26,7 +28,7 @@ from solver.panel.steady import (
     steady_wing,
     surface_velocity,
 )
-from solver.panel.stepper import Numerics, SimulationError, Swimmer, SwimmerState
+from solver.panel.stepper import SimulationError, Swimmer
 
 __all__ = [
     "KUTTA_CONDITIONS",

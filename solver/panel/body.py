@@ -24,6 +24,7 @@ import numpy as np
 import scipy.linalg as sla
 from numba import njit, prange
 
+from solver import validate
 from solver.panel.geometry import PanelMesh
 from solver.panel.kernels import FAR_FACTOR, PanelData, influence_matrices, panel_data
 
@@ -77,8 +78,7 @@ def kutta_operator(mesh: PanelMesh, kind: str | None = None) -> np.ndarray:
     through the last two panel centroids of that side. None: :func:`default_kutta`.
     """
     kind = default_kutta(mesh) if kind is None else kind
-    if kind not in KUTTA_CONDITIONS:
-        raise ValueError(f"kutta must be one of {KUTTA_CONDITIONS}, got {kind!r}")
+    validate.one_of("kutta", kind, KUTTA_CONDITIONS)
     up, lo = mesh.te_upper, mesh.te_lower
     m = up.size
     et = np.zeros((m, mesh.n_panels))

@@ -10,12 +10,16 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from solver import validate
 from solver.nondim import net_thrust_coefficient, power_scale, thrust_scale
 from solver.panel.kinematics import CallablePitch, SinusoidalPitch
+
+if TYPE_CHECKING:
+    from solver.panel.stepper import Swimmer
 
 __all__ = [
     "MAX_SPEED_JUMP",
@@ -93,7 +97,7 @@ class CruiseResult:
     speed_jumps: list[float] = field(default_factory=list)
 
 
-def _start_speed(swimmer, frequency: float, amplitude: float) -> float:
+def _start_speed(swimmer: Swimmer, frequency: float, amplitude: float) -> float:
     if swimmer.U is not None:
         return swimmer.U
     from solver.cruise import cruise
@@ -103,7 +107,7 @@ def _start_speed(swimmer, frequency: float, amplitude: float) -> float:
 
 
 def run_cycle(
-    swimmer,
+    swimmer: Swimmer,
     frequency: float,
     amplitude: float,
     schedule: Callable[[float], float] | None = None,
@@ -132,7 +136,9 @@ def run_cycle(
     return cycle_stats(swimmer, recs, f, a)
 
 
-def cycle_stats(swimmer, records: list[dict], frequency: float, amplitude: float) -> CycleStats:
+def cycle_stats(
+    swimmer: Swimmer, records: list[dict], frequency: float, amplitude: float
+) -> CycleStats:
     """Means of the step ``records`` of one period at gait (f, A*) as :class:`CycleStats`.
 
     ``swimmer`` gives the cycle index, the dimensions (chord, density, planform S_p) and
@@ -183,7 +189,7 @@ def _newton_jump(st: CycleStats, previous: CycleStats, lighthill: float) -> floa
 
 
 def run_to_cruise(
-    swimmer,
+    swimmer: Swimmer,
     frequency: float,
     amplitude: float,
     tol: float = 1e-5,

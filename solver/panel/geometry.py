@@ -28,6 +28,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from solver import validate
+
 __all__ = [
     "RESOLUTIONS",
     "PanelMesh",
@@ -322,12 +324,9 @@ def wing_mesh(
     meshed with ``n_tip`` panels across the thickness so the surface is watertight.
     See the module docstring for the panel ordering and the trailing-edge pairs.
     """
-    if not np.isfinite(aspect_ratio) or aspect_ratio <= 0:
-        raise ValueError(f"aspect_ratio must be positive and finite, got {aspect_ratio!r}")
-    if not np.isfinite(chord) or chord <= 0:
-        raise ValueError(f"chord must be positive and finite, got {chord!r}")
-    if not 0 < thickness < 1:
-        raise ValueError(f"thickness ratio must lie in (0, 1), got {thickness!r}")
+    validate.positive("aspect_ratio", aspect_ratio)
+    validate.positive("chord", chord)
+    validate.in_range("thickness ratio", thickness, 0.0, 1.0, hi_closed=False)
     res = resolve_resolution(resolution)
     nc, ns, nt = res.n_chord, res.n_span, res.n_tip
     span = aspect_ratio * chord
@@ -431,8 +430,7 @@ def sphere_mesh(n_theta: int, n_phi: int, radius: float = 1.0) -> PanelMesh:
     """
     if n_theta < 3 or n_phi < 4 or n_phi % 2:
         raise ValueError("sphere_mesh needs n_theta >= 3 and an even n_phi >= 4")
-    if not radius > 0:
-        raise ValueError("sphere radius must be positive")
+    validate.positive("sphere radius", radius)
     th = np.pi * np.arange(1, n_theta) / n_theta
     ph = 2 * np.pi * np.arange(n_phi) / n_phi
     tt, pp = np.meshgrid(th, ph, indexing="ij")

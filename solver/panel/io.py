@@ -16,18 +16,23 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from solver import validate
+
 if TYPE_CHECKING:
     import meshio
+
+    from solver.panel.state import SwimmerState
+    from solver.panel.stepper import Swimmer
 
 __all__ = ["VTKSeries", "swimmer_mesh", "write_swimmer_vtk"]
 
 
-def _state(source):
+def _state(source: Swimmer | SwimmerState) -> SwimmerState:
     """The :class:`solver.panel.stepper.SwimmerState` of a Swimmer, or the state itself."""
     return source.state() if hasattr(source, "state") else source
 
 
-def swimmer_mesh(source) -> meshio.Mesh:
+def swimmer_mesh(source: Swimmer | SwimmerState) -> meshio.Mesh:
     """A meshio.Mesh of the body and wake of a Swimmer or of its :meth:`state` snapshot.
 
     Drawn at the pose the wake's attached rows belong to (after the last step), so body
@@ -60,7 +65,7 @@ def swimmer_mesh(source) -> meshio.Mesh:
     return meshio.Mesh(points, cells, cell_data=data)
 
 
-def write_swimmer_vtk(source, path: str | os.PathLike) -> Path:
+def write_swimmer_vtk(source: Swimmer | SwimmerState, path: str | os.PathLike) -> Path:
     """Write the body and wake of a Swimmer (or a state snapshot) to ``path`` (.vtu or any
     meshio format); returns the path."""
     p = Path(path)
@@ -77,9 +82,10 @@ class VTKSeries:
     ``<prefix>_<step>.vtu`` and rewrites the .pvd (so it stays valid if a run is killed).
     """
 
-    def __init__(self, directory: str | os.PathLike, every: int = 1, prefix: str = "swimmer"):
-        if every < 1:
-            raise ValueError("every must be >= 1")
+    def __init__(
+        self, directory: str | os.PathLike, every: int = 1, prefix: str = "swimmer"
+    ) -> None:
+        validate.integer("every", every, lo=1)
         self.directory = Path(directory)
         self.directory.mkdir(parents=True, exist_ok=True)
         self.every = int(every)
@@ -92,11 +98,11 @@ class VTKSeries:
         """Path of the .pvd collection file."""
         return self.directory / f"{self.prefix}.pvd"
 
-    def __call__(self, swimmer, record: dict | None = None) -> None:
+    def __call__(self, swimmer: Swimmer, record: dict | None = None) -> None:
         """Step-callback form of :meth:`write` (``record`` is not needed)."""
         self.write(swimmer)
 
-    def write(self, source) -> None:
+    def write(self, source: Swimmer | SwimmerState) -> None:
         """Write the state after a step (every ``every`` calls) and update the .pvd."""
         self._calls += 1
         if (self._calls - 1) % self.every:

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from solver import validate
+
 __all__ = [
     "CallablePitch",
     "PitchSchedule",
@@ -31,9 +33,7 @@ def amplitude_to_theta0(amplitude: float) -> float:
     The trailing edge of a chord-c wing pitching about its leading edge sweeps
     2 c sin(theta0) peak to peak, so A* must lie in (0, 2).
     """
-    a = float(amplitude)
-    if not (np.isfinite(a) and 0.0 < a < 2.0):
-        raise ValueError(f"amplitude A* must lie in (0, 2), got {amplitude!r}")
+    a = validate.in_range("amplitude A*", amplitude, 0.0, 2.0, hi_closed=False)
     return float(np.arcsin(0.5 * a))
 
 
@@ -67,13 +67,13 @@ class SinusoidalPitch(PitchSchedule):
     t_start: float = 0.0
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.frequency) and self.frequency > 0):
-            raise ValueError(f"frequency must be positive, got {self.frequency!r}")
-        if not (np.isfinite(self.theta0) and abs(self.theta0) < np.pi / 2):
-            raise ValueError(f"theta0 must lie in (-pi/2, pi/2), got {self.theta0!r}")
+        validate.positive("frequency", self.frequency)
+        validate.in_range("theta0", self.theta0, -np.pi / 2, np.pi / 2, hi_closed=False)
 
     @classmethod
-    def from_amplitude(cls, amplitude: float, frequency: float, t_start: float = 0.0):
+    def from_amplitude(
+        cls, amplitude: float, frequency: float, t_start: float = 0.0
+    ) -> SinusoidalPitch:
         """The sinusoid of peak-to-peak trailing-edge amplitude A* (theta0 = asin(A*/2))."""
         return cls(amplitude_to_theta0(amplitude), float(frequency), float(t_start))
 

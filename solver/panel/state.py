@@ -8,6 +8,7 @@ in :mod:`solver.panel.io`, the environment's renderer) never touch the stepper's
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -58,7 +59,7 @@ class SwimmerState:
     wake_mu: np.ndarray
 
     @classmethod
-    def capture(cls, **fields) -> SwimmerState:
+    def capture(cls, **fields: Any) -> SwimmerState:
         """A snapshot of ``fields``: arrays copied (float, int for ``panels``), read-only."""
         arrays = {k: _copy(v) for k, v in fields.items() if isinstance(v, np.ndarray)}
         panels = np.array(fields["panels"], dtype=np.int64, copy=True)

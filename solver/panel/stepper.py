@@ -18,8 +18,9 @@ output: step callbacks (:mod:`solver.panel.io`) reading the public :meth:`Swimme
 from __future__ import annotations
 
 import dataclasses
+import os
 from collections.abc import Callable
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -34,16 +35,10 @@ from solver.panel.steady import steady_wake
 from solver.panel.velocity import body_velocity
 from solver.panel.wake import Wake, doublet_potential, vortex_velocity
 
-__all__ = [
-    "KUTTA_CYCLE_TOL",
-    "MODES",
-    "RUNAWAY_FACTOR",
-    "Numerics",
-    "SimulationError",
-    "StepCallback",
-    "Swimmer",
-    "SwimmerState",
-]
+if TYPE_CHECKING:
+    from solver.panel.cycles import CruiseResult, CycleStats
+
+__all__ = ["KUTTA_CYCLE_TOL", "RUNAWAY_FACTOR", "SimulationError", "StepCallback", "Swimmer"]
 
 #: Rebuild the Kutta coupling when U dt drifts outside this factor of the panel's design.
 _KUTTA_DRIFT = 2.0
@@ -173,20 +168,15 @@ class Swimmer:
         """Time, position, speed, wake and the last solution at rest at t = 0."""
         n_panels = self.mesh.n_panels
         self.U = speed
-        self.x = 0.0
-        self.t = 0.0
-        self.step_index = 0
-        self.cycle_index = 0
+        self.x = self.t = 0.0
+        self.step_index = self.cycle_index = 0
         self.dt: float | None = None
         self.schedule: PitchSchedule | None = None
-        self._kutta = None
-        self._te_len = None
+        self._kutta = self._te_len = None  # attached-panel coupling, built at the first step
         self._hist: list = []  # (t, mu) of the last two steps, for d mu / dt
         self._cycle_ref_speed = np.inf  # runaway reference, set by start_cycle
         self.wake: Wake | None = None
-        self.mu = np.zeros(n_panels)
-        self.sigma = np.zeros(n_panels)
-        self.cp = np.zeros(n_panels)
+        self.mu, self.sigma, self.cp = (np.zeros(n_panels) for _ in range(3))
         self.velocity = np.zeros((n_panels, 3))
         self.theta = 0.0
 
@@ -410,7 +400,12 @@ class Swimmer:
         self.U += du
 
     # -- cycles (solver.panel.cycles) ---------------------------------------------------
-    def run_cycle(self, frequency: float, amplitude: float, schedule=None):
+    def run_cycle(
+        self,
+        frequency: float,
+        amplitude: float,
+        schedule: Callable[[float], float] | None = None,
+    ) -> CycleStats:
         """One pitching period at gait (f, A*): see :func:`solver.panel.cycles.run_cycle`."""
         from solver.panel.cycles import run_cycle
 
@@ -424,7 +419,7 @@ class Swimmer:
         max_cycles: int = 60,
         accelerate: bool = True,
         progress: bool = True,
-    ):
+    ) -> CruiseResult:
         """Cycles until |C_T,net| <= ``tol``: see :func:`solver.panel.cycles.run_to_cruise`."""
         from solver.panel.cycles import run_to_cruise
 
@@ -471,13 +466,15 @@ class Swimmer:
             return bound, np.zeros_like(bound)
         return bound, self.wake.circulation()
 
-    def write_vtk(self, path) -> None:
+    def write_vtk(self, path: str | os.PathLike) -> None:
         """Write the body (mu, Cp, velocity) and wake (mu) of the current state to VTK."""
         from solver.panel.io import write_swimmer_vtk
 
         write_swimmer_vtk(self.state(), path)
 
-    def start_vtk_series(self, directory, every: int = 1, prefix: str = "swimmer") -> None:
+    def start_vtk_series(
+        self, directory: str | os.PathLike, every: int = 1, prefix: str = "swimmer"
+    ) -> None:
         """Write a VTK file every ``every`` steps into ``directory`` plus a ParaView .pvd.
 
         A step callback (:class:`solver.panel.io.VTKSeries`); replaces a running series.

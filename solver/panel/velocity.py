@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from solver import validate
 from solver.panel.kernels import (
     _A,
     _C,
@@ -238,8 +239,7 @@ def segment_velocity(
     g = np.ascontiguousarray(gamma, dtype=np.float64)
     if not (a.shape == b.shape and g.shape == (a.shape[0],)):
         raise ValueError("starts, ends and gamma must describe the same segments")
-    if not core >= 0:
-        raise ValueError("core must be non-negative")
+    validate.non_negative("core", core)
     return _segments_at(p, a, b, g, float(core) ** 2)
 
 
@@ -287,6 +287,5 @@ def ring_velocity(
     g = np.ascontiguousarray(mu, dtype=np.float64)
     if q.ndim != 3 or q.shape[1:] != (4, 3) or g.shape != (q.shape[0],):
         raise ValueError("quads must be (n, 4, 3) and mu (n,)")
-    if not core >= 0:
-        raise ValueError("core must be non-negative")
+    validate.non_negative("core", core)
     return _rings_at(p, q, g, float(core) ** 2)

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+from solver import validate
 from solver.panel.geometry import quad_area, quad_cross
 from solver.panel.kernels import FAR_FACTOR, _tri_solid_angle
 
@@ -74,14 +75,11 @@ class WakeParams:
     merge_after: int | None = None
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.core) and self.core >= 0):
-            raise ValueError(f"core must be a non-negative length, got {self.core!r}")
-        if self.free_steps is not None and self.free_steps < 1:
-            raise ValueError("free_steps must be >= 1 or None")
-        if self.merge_rows < 1 or self.drop_chunk < 1:
-            raise ValueError("merge_rows and drop_chunk must be >= 1")
-        if self.max_steps is not None and self.max_steps < 1:
-            raise ValueError("max_steps must be >= 1 or None")
+        validate.non_negative("core", self.core)
+        validate.optional(validate.integer, "free_steps", self.free_steps, lo=1)
+        validate.integer("merge_rows", self.merge_rows, lo=1)
+        validate.integer("drop_chunk", self.drop_chunk, lo=1)
+        validate.optional(validate.integer, "max_steps", self.max_steps, lo=1)
 
 
 @njit(cache=True)
@@ -302,7 +300,7 @@ class Wake:
         fs = self.params.free_steps
         return r if fs is None else min(r, fs + 1)
 
-    def segments(self):
+    def segments(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Shared-edge segments of the whole wake (see :func:`lattice_segments`)."""
         return lattice_segments(self.grid, self.mu)
 
