@@ -156,7 +156,10 @@ def part_ptera(n_cycles: int = 4, steps: int = 50, ptera_steps: tuple = (200,)) 
 
 def part_cruise(steps: int = 50) -> dict:
     """Paper-resolution self-propelled run to cruise."""
-    sw = Swimmer(AR, LI, resolution="paper", steps_per_cycle=steps)
+    from solver.cruise import start_speed
+
+    sw = Swimmer(AR, LI, resolution="paper", steps_per_cycle=steps,
+                 initial_speed=start_speed(AR, AMP, LI, FREQ, CHORD))  # fmt: skip
     t0 = time.perf_counter()
     r = sw.run_to_cruise(FREQ, AMP, tol=1e-5, max_cycles=40, progress=False)
     wall = time.perf_counter() - t0
@@ -179,7 +182,10 @@ def part_env(steps: int = 30, warm: int = 10, repeats: int = 5) -> dict:
     import numba
 
     out = {}
-    sw = Swimmer(AR, LI, resolution="coarse", steps_per_cycle=steps)
+    from solver.cruise import start_speed
+
+    sw = Swimmer(AR, LI, resolution="coarse", steps_per_cycle=steps,
+                 initial_speed=start_speed(AR, AMP, LI, FREQ, CHORD))  # fmt: skip
     for _ in range(warm):
         sw.run_cycle(FREQ, AMP)
     base = numba.get_num_threads()

@@ -6,7 +6,8 @@ import meshio
 import numpy as np
 import pytest
 
-from solver.bem import SimulationError, Swimmer, steady_wing
+from solver.bem import Numerics, SimulationError, Swimmer, steady_wing
+from solver.cruise import start_speed
 from solver.panel.geometry import Resolution
 from solver.panel.kinematics import CallablePitch
 from solver.theory import garrick_leading_edge
@@ -72,7 +73,8 @@ def test_self_propelled_invariance_per_cycle():
     # speeds doubled (the surrogate start, U dt, the core length are all consistent)
     out = []
     for f in (1.0, 2.0):
-        s = Swimmer(2.0, 0.1, resolution="coarse", steps_per_cycle=16)
+        u0 = start_speed(2.0, 0.4, 0.1, f, C)
+        s = Swimmer(2.0, 0.1, resolution="coarse", steps_per_cycle=16, initial_speed=u0)
         out.append([s.run_cycle(f, 0.4) for _ in range(2)])
     for a, b in zip(*out, strict=True):
         assert abs(b.speed / a.speed - 2) < 1e-9
@@ -102,8 +104,71 @@ def test_bad_arguments():
         Swimmer(2.0, 0.1, resolution="coarse").run_cycle(1.0, 2.5)
 
 
-def test_vtk_output(tmp_path):
+def test_self_propelled_needs_an_initial_speed():
+    # the panel method does not pick a start speed itself (that is the scaling law's job)
     s = Swimmer(2.0, 0.1, resolution="coarse", steps_per_cycle=8)
+    with pytest.raises(ValueError, match="initial_speed"):
+        s.run_cycle(1.0, 0.4)
+    with pytest.raises(ValueError, match="initial_speed"):
+        s.run_to_cruise(1.0, 0.4, progress=False)
+
+
+def test_numerics_dataclass_and_keywords_agree():
+    num = Numerics(resolution="coarse", steps_per_cycle=8, free_wake_cycles=1.0)
+    a = Swimmer(2.0, 0.1, numerics=num, initial_speed=0.2)
+    b = Swimmer(2.0, 0.1, resolution="coarse", steps_per_cycle=8, free_wake_cycles=1.0,
+                initial_speed=0.2)  # fmt: skip
+    assert a.numerics == b.numerics and a.steps_per_cycle == 8
+    assert a.run_cycle(1.0, 0.4) == b.run_cycle(1.0, 0.4)
+    # keywords override the fields of numerics=
+    assert Swimmer(2.0, 0.1, numerics=num, steps_per_cycle=12).numerics.steps_per_cycle == 12
+    for kwargs, word in (
+        ({"steps_per_cycle": 3}, "steps_per_cycle"),
+        ({"kutta": "implicit"}, "kutta"),
+        ({"te_factor": 0.0}, "te_factor"),
+        ({"merge_rows": 0}, "merge_rows"),
+        ({"resolution": "ultra"}, "unknown resolution"),
+    ):
+        with pytest.raises(ValueError, match=word):
+            Numerics(**kwargs)
+    with pytest.raises(TypeError):
+        Swimmer(2.0, 0.1, no_such_numerics=1)
+
+
+def test_state_view_and_step_callbacks():
+    s = Swimmer(2.0, 0.1, resolution="coarse", steps_per_cycle=8, initial_speed=0.2)
+    n_span = s.mesh.te_upper.size
+    st = s.state()
+    assert st.wake_vertices.shape == (0, n_span + 1, 3) and st.wake_mu.shape == (0, n_span)
+    assert st.wake_quads().shape == (0, 4, 3) and st.U == 0.2
+    seen = []
+
+    def record(swimmer, rec):
+        seen.append((swimmer.step_index, rec["step"]))
+
+    s.add_step_callback(record)
+    s.run_cycle(1.0, 0.4)
+    assert seen == [(i + 1, i) for i in range(8)]
+    st = s.state()
+    rows = s.wake.n_rows
+    assert st.wake_vertices.shape == (rows + 1, n_span + 1, 3)
+    assert st.wake_mu.shape == (rows, n_span)
+    np.testing.assert_array_equal(st.wake_vertices, s.wake.grid)
+    np.testing.assert_array_equal(st.wake_mu, s.wake.mu)
+    np.testing.assert_array_equal(st.wake_quads(), s.wake.quads())
+    assert st.body_vertices.shape == s.mesh.vertices.shape and st.panels.shape[1] == 4
+    assert st.t == s.t and st.x == s.x and st.U == s.U and st.step_index == 8
+    np.testing.assert_array_equal(st.mu, s.mu)
+    with pytest.raises(ValueError):
+        st.wake_mu[0, 0] = 1.0  # a read-only copy
+    s.remove_step_callback(record)
+    s.step()
+    assert len(seen) == 8
+
+
+def test_vtk_output(tmp_path):
+    s = Swimmer(2.0, 0.1, resolution="coarse", steps_per_cycle=8,
+                initial_speed=start_speed(2.0, 0.4, 0.1, 1.0, C))  # fmt: skip
     s.start_vtk_series(tmp_path / "series", every=2)
     s.run_cycle(1.0, 0.4)
     s.write_vtk(tmp_path / "state.vtu")
@@ -142,7 +207,7 @@ def _fixed(ar, k, a, res="coarse", n=32, cycles=3, **kw):
 def test_garrick_table(k):
     # 2D limit: AR 1000, A* 0.05, 40 cosine-spaced panels per side (6 strips suffice for
     # the 2D section; cosine spacing keeps the closed body's steady drag at 2e-5), 128
-    # steps per cycle. Measured (issue-4 note) at k 0.25/0.5/0.75/1/1.35: C_P -1.6 to
+    # steps per cycle. Measured at k 0.25/0.5/0.75/1/1.35: C_P -1.6 to
     # +0.4 % of Garrick; C_T -13.0/-5.4/-6.3/-7.6/-9.4 %. The 12 % thick section swims
     # below the flat plate's thrust (t/c 0.06 gives +0.9 % at k 1, but 40 panels do not
     # resolve its sharper nose: C_P +6 % there). 64 steps gave C_T -3.3 % at k 0.25: the
@@ -202,12 +267,13 @@ def test_lumping_changes_forces_below_one_percent():
 
 @pytest.mark.slow
 def test_cruise_speed_doubles_with_frequency():
-    r1 = Swimmer(2.0, 0.1, resolution="coarse", steps_per_cycle=50).run_to_cruise(
-        1.0, 0.4, progress=False
-    )
-    r2 = Swimmer(2.0, 0.1, resolution="coarse", steps_per_cycle=50).run_to_cruise(
-        2.0, 0.4, progress=False
-    )
+    r1, r2 = (
+        Swimmer(
+            2.0, 0.1, resolution="coarse", steps_per_cycle=50,
+            initial_speed=start_speed(2.0, 0.4, 0.1, f, C),
+        ).run_to_cruise(f, 0.4, progress=False)
+        for f in (1.0, 2.0)
+    )  # fmt: skip
     assert r1.converged and r2.converged
     assert abs(abs(r1.stats.C_T_net) - 0) <= 1e-5
     assert abs(r2.stats.speed / r1.stats.speed - 2) < 0.01  # 0.5 % of 2
@@ -217,9 +283,11 @@ def test_cruise_does_not_depend_on_the_gaits_played_before():
     """The Kutta panel is resized to te_factor U dt at each cycle start, so a gait settles
     to the same cruise whatever came before (before this, 4 cycles at A* = 0.45 left the
     panel 1.8x too long and the A* = 0.2 cruise came out 5.7 % faster, 17.7 % more power)."""
-    fresh = Swimmer(2.0, 0.1, resolution="coarse", steps_per_cycle=16)
+    fresh = Swimmer(2.0, 0.1, resolution="coarse", steps_per_cycle=16,
+                    initial_speed=start_speed(2.0, 0.2, 0.1, 1.5, C))  # fmt: skip
     ref = fresh.run_to_cruise(1.5, 0.2, tol=1e-5, max_cycles=60, progress=False)
-    other = Swimmer(2.0, 0.1, resolution="coarse", steps_per_cycle=16)
+    other = Swimmer(2.0, 0.1, resolution="coarse", steps_per_cycle=16,
+                    initial_speed=start_speed(2.0, 0.45, 0.1, 1.5, C))  # fmt: skip
     for _ in range(4):
         other.run_cycle(1.5, 0.45)
     after = other.run_to_cruise(1.5, 0.2, tol=1e-5, max_cycles=60, progress=False)

@@ -97,13 +97,14 @@ class CruiseResult:
     speed_jumps: list[float] = field(default_factory=list)
 
 
-def _start_speed(swimmer: Swimmer, frequency: float, amplitude: float) -> float:
-    if swimmer.U is not None:
-        return swimmer.U
-    from solver.cruise import cruise
-
-    c = cruise(swimmer.aspect_ratio, amplitude, max(swimmer.lighthill, 1e-6))
-    return float(c.speed(frequency, swimmer.chord))
+def _require_speed(swimmer: Swimmer) -> None:
+    """ValueError unless the swimmer has a speed to start from (the caller's choice)."""
+    if swimmer.U is None:
+        raise ValueError(
+            "the self-propelled swimmer has no speed: pass initial_speed= to Swimmer, e.g. "
+            "solver.cruise.start_speed(aspect_ratio, amplitude, lighthill, frequency, chord) "
+            "(the scaling law's cruise speed, which shortens the transient)"
+        )
 
 
 def run_cycle(
@@ -118,11 +119,12 @@ def run_cycle(
     cycle to cycle whatever the gait); the default schedule is theta0 sin(2 pi f t'),
     theta0 = asin(A*/2), t' the time since the cycle start. ``schedule`` may be any
     callable theta(t') of period 1/f (A* is then only the normalising amplitude). The
-    swimmer needs a speed: ``initial_speed`` (self-propelled) or ``speed`` (fixed).
+    swimmer needs a speed: ``initial_speed`` (self-propelled; ValueError without it) or
+    ``speed`` (fixed velocity).
     """
     f = validate.positive("frequency", frequency)
     a = validate.in_range("amplitude A*", amplitude, 0.0, 2.0, hi_closed=False)
-    swimmer.U = _start_speed(swimmer, f, a)
+    _require_speed(swimmer)
     t0 = swimmer.t
     if schedule is None:
         sched = SinusoidalPitch.from_amplitude(a, f, t0)
@@ -199,7 +201,8 @@ def run_to_cruise(
 ) -> CruiseResult:
     """Self-propelled cycles until the cycle-mean |C_T,net| <= ``tol`` (paper's criterion).
 
-    Starts from the swimmer's current speed. With ``accelerate`` the mean speed is
+    Starts from the swimmer's current speed (``initial_speed`` for a fresh one: ValueError
+    without it). With ``accelerate`` the mean speed is
     corrected between cycles by a Newton step on C_T,net(U) (slope from the last two
     cycles when they are resolved, else the drag-model slope -2 (C_T,net + Li)/U, see
     :data:`SECANT_SLOPE_BOUNDS`), applied without an impulse (``Swimmer.shift_speed``); a
@@ -208,6 +211,7 @@ def run_to_cruise(
     """
     if swimmer.mode != "self_propelled":
         raise ValueError("run_to_cruise needs mode='self_propelled'")
+    _require_speed(swimmer)
     from tqdm.auto import tqdm
 
     hist, jumps = [], []

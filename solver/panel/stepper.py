@@ -239,7 +239,7 @@ class Swimmer:
         if self.schedule is None or self.dt is None:
             raise RuntimeError("no pitch schedule: call run_cycle or set_schedule first")
         if self.U is None:
-            raise RuntimeError("no speed: pass initial_speed or use run_cycle/run_to_cruise")
+            raise RuntimeError("no speed: pass initial_speed= (e.g. solver.cruise.start_speed)")
         self._ensure_kutta()
         n = self.step_index
         pose = self._pose(self.t, self.x)
