@@ -92,33 +92,36 @@ class WakeView(NamedTuple):
 def wake_view(swimmer: Any) -> WakeView | None:
     """The wake sheet and pose of a :class:`solver.bem.Swimmer` (or a BEM backend holding one).
 
-    The one place that reads the solver's state for drawing: today the public attributes
-    ``swimmer.wake.grid`` / ``.mu`` (the :class:`solver.panel.wake.Wake` lattice), ``x``
-    and the pitch at the current time ``schedule.theta(t)``. Returns None when there is
-    no swimmer; before the first step the wake arrays have zero rows. Copies, so the
-    solver's arrays are never modified by drawing.
+    The one place that reads the solver's state for drawing: the read-only snapshot
+    :meth:`solver.bem.Swimmer.state` (``wake_vertices``, ``wake_mu``, ``theta`` at ``t``,
+    ``x``) plus the wing's dimensions from ``swimmer.mesh.info``. The snapshot has no
+    per-row step count, so ``steps`` comes from the wake lattice's ``count`` when it
+    matches the rows (else ones). Returns None when there is no swimmer (the surrogate);
+    before the first step the wake arrays have zero rows. The arrays are the snapshot's
+    copies, so drawing never touches the solver's own arrays.
     """
     swimmer = getattr(swimmer, "swimmer", swimmer)
-    if swimmer is None or not hasattr(swimmer, "mesh"):
+    if (
+        swimmer is None
+        or not hasattr(swimmer, "mesh")
+        or not callable(getattr(swimmer, "state", None))
+    ):
         return None
-    n_span = int(swimmer.mesh.te_vertices.size) - 1
-    wake = getattr(swimmer, "wake", None)
-    if wake is None:
-        vertices, strengths = np.zeros((0, n_span + 1, 3)), np.zeros((0, n_span))
-        steps = np.zeros(0, dtype=np.int64)
+    st = swimmer.state()
+    rows = st.wake_mu.shape[0]
+    count = getattr(getattr(swimmer, "wake", None), "count", None)
+    if count is not None and len(count) == rows:
+        steps = np.array(count, dtype=np.int64)
     else:
-        vertices, strengths = np.array(wake.grid, dtype=float), np.array(wake.mu, dtype=float)
-        steps = np.array(getattr(wake, "count", np.ones(strengths.shape[0])), dtype=np.int64)
-    schedule = getattr(swimmer, "schedule", None)
-    theta = float(schedule.theta(swimmer.t)) if schedule is not None else float(swimmer.theta)
+        steps = np.ones(rows, dtype=np.int64)
     info = swimmer.mesh.info
     return WakeView(
-        vertices,
-        strengths,
-        theta,
-        float(swimmer.x),
-        float(swimmer.chord),
-        float(info.get("span", swimmer.span)),
+        st.wake_vertices,
+        st.wake_mu,
+        float(st.theta),
+        float(st.x),
+        float(info.get("chord", swimmer.chord)),
+        float(info["span"]),
         float(info.get("thickness", 0.12)),
         steps,
     )

@@ -46,14 +46,17 @@ def bem_run():
 
 def test_wake_view_is_the_solver_wake_and_grows(bem_run):
     env, _, views = bem_run
-    wake = env.unwrapped.backend.swimmer.wake
+    swimmer = env.unwrapped.backend.swimmer
+    wake, state = swimmer.wake, swimmer.state()
     assert views[0].strengths.size == 0  # fresh swimmer: nothing shed yet
     last = views[-1]
     assert last.strengths.shape == wake.mu.shape
     assert last.strengths.size == wake.n_panels
     assert last.vertices.shape == (wake.n_rows + 1, wake.mu.shape[1] + 1, 3)
-    np.testing.assert_array_equal(last.vertices, wake.grid)
-    np.testing.assert_array_equal(last.strengths, wake.mu)
+    np.testing.assert_array_equal(last.vertices, state.wake_vertices)
+    np.testing.assert_array_equal(last.strengths, state.wake_mu)
+    np.testing.assert_array_equal(last.steps, wake.count)
+    assert (last.theta, last.x) == (state.theta, state.x)
     assert last.vertices is not wake.grid  # drawing never touches the solver's arrays
     counts = [v.strengths.size for v in views]
     assert all(b > a for a, b in zip(counts, counts[1:], strict=False)), counts
