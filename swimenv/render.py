@@ -294,8 +294,11 @@ class SwimmerRenderer:
         self.wake_side.set_array(mid)
         xz = v[..., [0, 2]]
         quads = np.stack([xz[:-1, :-1], xz[:-1, 1:], xz[1:, 1:], xz[1:, :-1]], axis=2)
-        self.wake_plan.set_verts(quads.reshape(-1, 4, 2))
-        self.wake_plan.set_array(view.strengths.ravel())
+        # panel rows wholly past the window are not drawn (a frame then costs the same
+        # however long the wake the solver keeps)
+        shown = quads[..., 0].min(axis=(1, 2)) <= _WAKE_CHORDS * c
+        self.wake_plan.set_verts(quads[shown].reshape(-1, 4, 2))
+        self.wake_plan.set_array(view.strengths[shown].ravel())
         for line, j in zip(self.tips, (0, -1), strict=True):
             line.set_data(xz[:, j, 0], xz[:, j, 1])
         lim = symmetric_limit(view)

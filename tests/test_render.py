@@ -72,7 +72,9 @@ def test_bem_frame_draws_the_wake(bem_run):
         assert r.bem
         frame = r.draw(history, 0.2)
         assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
-        # the artists hold every wake panel and the mid-span trace, coloured by mu
+        # the artists hold every wake panel and the mid-span trace, coloured by mu (this
+        # short wake lies inside the drawn window, so no panel row is culled)
+        assert view.vertices[..., 0].max() + view.x < r.ax_plan.get_xlim()[1]
         assert len(r.wake_plan.get_paths()) == view.strengths.size
         np.testing.assert_array_equal(r.wake_plan.get_array(), view.strengths.ravel())
         assert len(r.wake_side.get_segments()) == view.strengths.shape[0]
