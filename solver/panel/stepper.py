@@ -20,12 +20,13 @@ from __future__ import annotations
 import dataclasses
 import os
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from solver import validate
 from solver.nondim import body_drag, mass_from_ratio
+from solver.panel import cycles
 from solver.panel.body import BodySystem, default_kutta, kutta_operator, matvec
 from solver.panel.geometry import naca00_half_thickness, wing_mesh
 from solver.panel.kinematics import PitchSchedule, bdf2_derivative, rotation_z
@@ -34,9 +35,6 @@ from solver.panel.state import SwimmerState
 from solver.panel.steady import steady_wake
 from solver.panel.velocity import body_velocity
 from solver.panel.wake import Wake, doublet_potential, vortex_velocity
-
-if TYPE_CHECKING:
-    from solver.panel.cycles import CruiseResult, CycleStats
 
 __all__ = ["KUTTA_CYCLE_TOL", "RUNAWAY_FACTOR", "SimulationError", "StepCallback", "Swimmer"]
 
@@ -405,11 +403,9 @@ class Swimmer:
         frequency: float,
         amplitude: float,
         schedule: Callable[[float], float] | None = None,
-    ) -> CycleStats:
+    ) -> cycles.CycleStats:
         """One pitching period at gait (f, A*): see :func:`solver.panel.cycles.run_cycle`."""
-        from solver.panel.cycles import run_cycle
-
-        return run_cycle(self, frequency, amplitude, schedule)
+        return cycles.run_cycle(self, frequency, amplitude, schedule)
 
     def run_to_cruise(
         self,
@@ -419,11 +415,11 @@ class Swimmer:
         max_cycles: int = 60,
         accelerate: bool = True,
         progress: bool = True,
-    ) -> CruiseResult:
+    ) -> cycles.CruiseResult:
         """Cycles until |C_T,net| <= ``tol``: see :func:`solver.panel.cycles.run_to_cruise`."""
-        from solver.panel.cycles import run_to_cruise
-
-        return run_to_cruise(self, frequency, amplitude, tol, max_cycles, accelerate, progress)
+        return cycles.run_to_cruise(
+            self, frequency, amplitude, tol, max_cycles, accelerate, progress
+        )
 
     # -- state, callbacks and output ----------------------------------------------------
     def state(self) -> SwimmerState:
