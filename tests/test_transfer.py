@@ -50,6 +50,8 @@ def test_structure_and_files(tiny):
     assert p["frequency"] == pytest.approx(2.0) and p["amplitude"] == pytest.approx(0.3)
     assert p["speed_error"] == pytest.approx(p["speed"] / TARGET - 1)
     assert p["law_speed"] > 0 and p["law_power"] > 0
+    assert p["law_speed_error"] == pytest.approx(p["speed"] / p["law_speed"] - 1)
+    assert p["law_power_error"] == pytest.approx(p["power"] / p["law_power"] - 1)
     assert row["power_gap"] == pytest.approx(p["power"] / row["bem_best"]["power"] - 1)
     assert row["law_optimum"]["speed"] == pytest.approx(TARGET)
     for key in ("k_bem", "k_law", "eta_bem", "eta_law", "law_speed_error"):
@@ -107,8 +109,12 @@ def test_cruise_table_law_errors():
         "power_constant": 1.0,
     }
     (row,) = cruise_table([rec], SwimmerConfig())
-    assert row["law_speed_error"] == pytest.approx(0.5 / row["k_law"] - 1)
-    assert row["law_power_error_same_speed"] == pytest.approx(row["power_constant_law"] - 1)
+    # law errors are simulated (BEM) over predicted (law) minus one: at one gait
+    # U_BEM/U_law = k_law/k_BEM, and P = (P/U^3) U^3
+    assert row["law_speed_error"] == pytest.approx(row["k_law"] / 0.5 - 1)
+    assert row["law_power_error_same_speed"] == pytest.approx(1 / row["power_constant_law"] - 1)
+    same_gait = 1.0 / (row["power_constant_law"] * (0.5 / row["k_law"]) ** 3) - 1
+    assert row["law_power_error_same_gait"] == pytest.approx(same_gait)
     a = {
         "amplitude": 0.4,
         "frequency": 1.0,
@@ -134,7 +140,26 @@ def test_cli_help(capsys):
     with pytest.raises(SystemExit) as exc:
         cli.main(["transfer", "--help"])
     assert exc.value.code == 0
-    assert "BEM" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "BEM" in text and "`" not in text  # reST markup shown as plain text
+    # each default shown once: by the formatter, or by the help text itself
+    flat = " ".join(text.split())
+    assert "(default: 1.5)" in flat and "(default: None)" not in flat
+    assert "(default: the env's)" in flat and "env's) (default" not in flat
+
+
+def test_settings_dataclass_and_keywords_agree(tmp_path):
+    from training.transfer import TransferSettings
+
+    agent = FixedGaitAgent(SwimmerConfig(), 2.0, 0.3)
+    kw = {**TINY, "cycles": 1, "check_frequency": None, "amplitudes": [0.3]}
+    settings = TransferSettings(out_dir=tmp_path / "a", plot=False, **kw)
+    a = run_transfer(settings, agent=agent, agent_label="fixed")
+    b = run_transfer(agent=agent, agent_label="fixed", out_dir=tmp_path / "b", plot=False, **kw)
+    assert a["targets"][0]["policy"]["power"] == b["targets"][0]["policy"]["power"]
+    assert a["fidelity"] == b["fidelity"] and a["invariance_check"] is None
+    with pytest.raises(TypeError):
+        run_transfer(settings, agent=agent, no_such_setting=1)
 
 
 @pytest.mark.slow

@@ -1,0 +1,110 @@
+"""The ``swimenv transfer`` subcommand: options and entry point."""
+
+from __future__ import annotations
+
+import argparse
+
+from training.common.cli import add_subcommand
+from training.transfer.run import AMPLITUDES, TransferSettings, run_transfer
+
+__all__ = ["register"]
+
+
+def register(subparsers) -> None:
+    """Add the ``transfer`` subcommand (surrogate policy on the BEM) to the ``swimenv`` CLI."""
+    import training.transfer as package
+
+    p = add_subcommand(
+        subparsers, "transfer",
+        "surrogate-trained policy on the BEM vs the BEM's own best gait (power gap)",
+        "\n\n".join(
+            part for part in package.__doc__.split("\n\n") if not part.startswith("The package")
+        ),
+    )  # fmt: skip
+    p.add_argument(
+        "run_dir",
+        nargs="?",
+        default=None,
+        help="trained run folder (trusted pickles); default: train PPO here",
+    )
+    who = p.add_mutually_exclusive_group()
+    who.add_argument(
+        "--scaling-optimal",
+        action="store_true",
+        help="use the scaling-law optimal agent as the policy",
+    )
+    who.add_argument(
+        "--fixed-gait",
+        nargs=2,
+        type=float,
+        metavar=("F", "A"),
+        help="use a fixed gait (f [Hz], A*) as the policy",
+    )
+    p.add_argument("--targets", nargs="+", type=float, default=None, help="target speeds [m/s]")
+    p.add_argument("--n-targets", type=int, default=3, help="targets over the default range")
+    p.add_argument("--amplitudes", nargs="+", type=float, default=list(AMPLITUDES),
+                   help="A* grid of the BEM search")  # fmt: skip
+    p.add_argument("--cruise-frequency", type=float, default=1.5, help="f of the BEM search")
+    p.add_argument(
+        "--check-frequency", type=float, default=1.0, help="f of the invariance check run (0: skip)"
+    )
+    p.add_argument("--cycles", type=int, default=30, help="policy cycles per target")
+    p.add_argument("--settle", type=int, default=10, help="settled means over the last cycles")
+    p.add_argument("--tol", type=float, default=1e-4, help="BEM cruise |C_T,net| <= tol")
+    p.add_argument("--max-cycles", type=int, default=40, help="BEM cruise cycle limit")
+    p.add_argument(
+        "--cruise-settle-cycles",
+        type=int,
+        default=15,
+        help="free cycles after the first BEM cruise, then cruise again (0: stop at the first)",
+    )
+    p.add_argument("--resolution", default="coarse", help="BEM mesh preset (coarse, paper)")
+    p.add_argument("--steps-per-cycle", type=int, default=None,
+                   help="BEM time steps per cycle (default: the env's)")  # fmt: skip
+    p.add_argument("--aspect-ratio", type=float, default=2.0, help="AR = span/chord")
+    p.add_argument("--lighthill", type=float, default=0.1, help="Lighthill number Li")
+    p.add_argument("--coefficients", default="numerical", help="scaling-law set")
+    p.add_argument("--timesteps", type=int, default=None,
+                   help="PPO budget if training here (default: ppo.yml)")  # fmt: skip
+    p.add_argument("--out", default="runs/transfer", help="output folder")
+    p.add_argument("--seed", type=int, default=0, help="seed of the PPO trained here")
+    p.add_argument("--no-progress-bar", action="store_true", help="no progress bars")
+    p.set_defaults(func=_main)
+
+
+def _main(args: argparse.Namespace) -> int:
+    from agents import FixedGaitAgent, ScalingOptimalAgent
+    from swimenv.envs.task import SwimmerConfig
+
+    agent, label = None, None
+    config = SwimmerConfig(
+        aspect_ratio=args.aspect_ratio, lighthill=args.lighthill, coefficients=args.coefficients
+    )
+    if args.scaling_optimal:
+        agent, label = ScalingOptimalAgent(config), "scaling-optimal"
+    elif args.fixed_gait:
+        agent = FixedGaitAgent(config, *args.fixed_gait)
+        label = f"fixed-{args.fixed_gait[0]:g}-{args.fixed_gait[1]:g}"
+    settings = TransferSettings(
+        targets=args.targets,
+        n_targets=args.n_targets,
+        amplitudes=args.amplitudes,
+        cruise_frequency=args.cruise_frequency,
+        check_frequency=args.check_frequency or None,
+        cycles=args.cycles,
+        settle=args.settle,
+        tol=args.tol,
+        max_cycles=args.max_cycles,
+        cruise_settle_cycles=args.cruise_settle_cycles,
+        resolution=args.resolution,
+        steps_per_cycle=args.steps_per_cycle,
+        aspect_ratio=args.aspect_ratio,
+        lighthill=args.lighthill,
+        coefficients=args.coefficients,
+        out_dir=args.out,
+        train_timesteps=args.timesteps,
+        seed=args.seed,
+        progress=not args.no_progress_bar,
+    )
+    run_transfer(settings, run_dir=args.run_dir, agent=agent, agent_label=label)
+    return 0
