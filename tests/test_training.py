@@ -325,7 +325,10 @@ def test_cli_evaluate(tmp_path, tiny_run):
                    "--fixed-gait", "1.5", "0.4"])  # fmt: skip
     assert rc == 0
     data = json.loads((tmp_path / "evaluation.json").read_text())
-    assert set(data["agents"]) == {result.run_dir.name, "fixed", REFERENCE}
+    # a learned agent is named by its algorithm; its run folder is recorded next to it
+    assert set(data["agents"]) == {"ppo", "fixed", REFERENCE}
+    assert data["runs"] == {"ppo": str(result.run_dir)}
+    assert data["units"]["power"] == "W"
 
 
 def test_learn_main_job_smoke(tmp_path):

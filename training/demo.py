@@ -1,12 +1,11 @@
 """``swimenv demo``: one episode with the scaling-optimal gait and with a fixed gait.
 
-Prints a table (speed, power, efficiency, simulated vs scaling-law prediction) and writes
-a PNG of the speed and power traces.
+Prints a table (speed, power, efficiency, simulated vs scaling-law prediction; powers in
+mW) and writes a PNG of the speed and power traces and ``demo.json`` (SI units: m/s, W).
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -16,6 +15,11 @@ import numpy as np
 
 import swimenv  # noqa: F401  (registers the env id)
 from agents import FixedGaitAgent, ScalingOptimalAgent
+from training.common import episode as _episode
+from training.common.cli import add_subcommand
+from training.common.io import atomic_savefig, atomic_write_json
+from training.common.metrics import speed_error
+from training.common.tables import add_row, new_table, print_tables
 
 __all__ = ["EpisodeTrace", "register", "run_demo", "run_episode"]
 
@@ -34,19 +38,11 @@ class EpisodeTrace:
 
 
 def run_episode(env: gym.Env, agent: Any, name: str, seed: int, cycles: int) -> EpisodeTrace:
-    """Run ``agent`` for ``cycles`` steps (or until the episode ends) from ``reset(seed)``."""
-    obs, _ = env.reset(seed=seed)
-    rows: list[dict[str, float]] = []
-    total = 0.0
-    for _ in range(cycles):
-        action, _ = agent.predict(obs, deterministic=True)
-        obs, reward, terminated, truncated, info = env.step(action)
-        total += float(reward)
-        rows.append(info)
-        if terminated or truncated:
-            break
-    keys = [k for k, v in rows[0].items() if isinstance(v, float)]
-    return EpisodeTrace(name, {k: np.array([r[k] for r in rows]) for k in keys}, total)
+    """Run ``agent`` for ``cycles`` steps (or until the episode ends) from ``reset(seed)``;
+    every float-valued info key is recorded (by :func:`training.common.episode.run_episode`).
+    """
+    ep = _episode.run_episode(env, agent, seed, cycles, keys=None)
+    return EpisodeTrace(name, ep.traces, ep.total_reward)
 
 
 def run_demo(
@@ -59,10 +55,13 @@ def run_demo(
     seed: int = 0,
     coefficients: str = "numerical",
 ) -> dict[str, Any]:
-    """Run the demo episodes, print the table, write ``traces.png`` and ``demo.json``."""
-    from rich.console import Console
-    from rich.table import Table
+    """Run the demo episodes, print the table, write ``traces.png`` and ``demo.json``.
 
+    Per agent ``demo.json`` holds the settled (last 10 cycles) gait, speed ``speed``
+    [m/s], power ``power`` [W] and efficiency with the scaling-law prediction for the same
+    gait (``law_speed``, ``law_power``, ``law_efficiency``), the speed error U/U_t - 1 and
+    the return.
+    """
     kwargs: dict[str, Any] = dict(
         aspect_ratio=aspect_ratio, lighthill=lighthill, coefficients=coefficients, initial_speed=0.0
     )
@@ -77,24 +76,12 @@ def run_demo(
     agents = {"scaling-optimal": optimal, "fixed": FixedGaitAgent(env, *fixed_gait)}
     traces = [run_episode(env, agent, name, seed, cycles) for name, agent in agents.items()]
 
-    table = Table(
-        title=f"swimenv demo: AR={aspect_ratio}, Li={lighthill}, target {target_speed:.4g} m/s, "
-        f"{cycles} cycles from rest (settled = mean of last 10)"
-    )
-    for col in (
-        "agent",
-        "f [Hz]",
-        "A*",
-        "U [m/s]",
-        "U law [m/s]",
-        "P [mW]",
-        "P law [mW]",
-        "eta",
-        "eta law",
-        "U/U_target - 1",
-        "return",
-    ):
-        table.add_column(col, justify="right")
+    table = new_table(
+        f"swimenv demo: AR={aspect_ratio}, Li={lighthill}, target {target_speed:.4g} m/s, "
+        f"{cycles} cycles from rest (settled = mean of last 10)",
+        ("agent", "f [Hz]", "A*", "U [m/s]", "U law [m/s]", "P [mW]", "P law [mW]", "eta",
+         "eta law", "U/U_target - 1", "return"),
+    )  # fmt: skip
     summary = []
     for tr in traces:
         row = {
@@ -102,36 +89,42 @@ def run_demo(
             "frequency": tr.settled("frequency"),
             "amplitude": tr.settled("amplitude"),
             "speed": tr.settled("speed"),
-            "predicted_speed": tr.settled("predicted_speed"),
+            "law_speed": tr.settled("predicted_speed"),
             "power": tr.settled("power"),
-            "predicted_power": tr.settled("predicted_power"),
+            "law_power": tr.settled("predicted_power"),
             "efficiency": tr.settled("efficiency"),
-            "predicted_efficiency": tr.settled("predicted_efficiency"),
-            "speed_error": tr.settled("speed") / target_speed - 1.0,
+            "law_efficiency": tr.settled("predicted_efficiency"),
+            "speed_error": speed_error(tr.settled("speed"), target_speed),
             "return": tr.total_reward,
         }
         summary.append(row)
-        table.add_row(
+        add_row(
+            table,
             tr.name,
             f"{row['frequency']:.3f}",
             f"{row['amplitude']:.3f}",
             f"{row['speed']:.4f}",
-            f"{row['predicted_speed']:.4f}",
+            f"{row['law_speed']:.4f}",
             f"{1e3 * row['power']:.3f}",
-            f"{1e3 * row['predicted_power']:.3f}",
+            f"{1e3 * row['law_power']:.3f}",
             f"{row['efficiency']:.4f}",
-            f"{row['predicted_efficiency']:.4f}",
+            f"{row['law_efficiency']:.4f}",
             f"{row['speed_error']:+.2%}",
             f"{row['return']:.1f}",
         )
-    Console(width=max(Console().width, 130)).print(table)
+    print_tables([table], 130)
     print(f"scaling-law optimum: {gait}")
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     png = _plot(traces, target_speed, out / "traces.png")
-    result = {"target_speed": target_speed, "optimal_gait": gait.__dict__, "episodes": summary}
-    (out / "demo.json").write_text(json.dumps(result, indent=2, default=float))
+    result = {
+        "units": {"speed": "m/s", "power": "W", "frequency": "Hz"},
+        "target_speed": target_speed,
+        "optimal_gait": gait.__dict__,
+        "episodes": summary,
+    }
+    atomic_write_json(out / "demo.json", result)
     print(f"wrote {png} and {out / 'demo.json'}")
     return result
 
@@ -154,19 +147,16 @@ def _plot(traces: list[EpisodeTrace], target: float, path: Path) -> Path:
     ax_p.set(xlabel="cycle", ylabel="cycle-mean power P [mW]", title="power (dotted: law)")
     ax_u.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path)
+    atomic_savefig(fig, path)
     return path
 
 
 def register(subparsers) -> None:
     """Add the ``demo`` subcommand to the ``swimenv`` CLI."""
-    import argparse
-
-    demo = subparsers.add_parser(
-        "demo",
-        help="episode with the scaling-optimal gait and a fixed gait: table and PNG",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-    )
+    demo = add_subcommand(
+        subparsers, "demo", "episode with the scaling-optimal gait and a fixed gait: table and PNG",
+        __doc__,
+    )  # fmt: skip
     demo.add_argument("--out", default="swimenv_demo", help="output folder")
     demo.add_argument("--aspect-ratio", type=float, default=2.0, help="AR = span/chord")
     demo.add_argument("--lighthill", type=float, default=0.1, help="Lighthill number Li")
@@ -174,7 +164,7 @@ def register(subparsers) -> None:
     demo.add_argument("--fixed-frequency", type=float, default=1.5, help="fixed gait f [Hz]")
     demo.add_argument("--fixed-amplitude", type=float, default=0.4, help="fixed gait A*")
     demo.add_argument("--cycles", type=int, default=100, help="pitching cycles per episode")
-    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--seed", type=int, default=0, help="seed of the episodes")
     demo.add_argument(
         "--coefficients", default="numerical", help="scaling-law set: numerical, experimental, path"
     )

@@ -28,7 +28,10 @@ from solver.scaling import (
     fit_coefficients,
     scaling_terms,
 )
-from training.sweep import load_records, write_json_atomic
+from training.common.cli import add_subcommand
+from training.common.io import atomic_savefig, atomic_write_json
+from training.common.tables import add_row, new_table, print_tables
+from training.sweep import load_records
 
 __all__ = ["fit_sweep", "register"]
 
@@ -63,7 +66,7 @@ def fit_sweep(
         level: fit_coefficients(data, name=name, source=source, level=level)
         for level in CORRECTION_LEVELS
     }
-    coeffs, report = fits["full"]
+    fitted, report = fits["full"]
     base = fits["added_mass"][1]
     shares = {}
     for label, attr in (("thrust", "thrust_max_dev"), ("power", "power_max_dev")):
@@ -81,7 +84,7 @@ def fit_sweep(
         "n_cases": len(records),
         "solver": solver,
         "resolution": resolution,
-        "coefficients": coeffs.to_dict(),
+        "coefficients": fitted.to_dict(),
         "paper_numerical": NUMERICAL.to_dict(),
         "collapse": {level: rep.to_dict() for level, (_, rep) in fits.items()},
         "correction_shares": shares,
@@ -93,47 +96,44 @@ def fit_sweep(
     }
     out = Path(out_dir) if out_dir is not None else Path(sweep_dir)
     out.mkdir(parents=True, exist_ok=True)
-    write_json_atomic(out / "study.json", study)
-    coeffs.save(out / f"{name}.json")
+    atomic_write_json(out / "study.json", study, indent=1, sort_keys=True)
+    fitted.save(out / f"{name}.json")
     if save is not None:
-        coeffs.save(save)
+        fitted.save(save)
     if plots:
-        study["figures"] = [str(p) for p in _figures(data, coeffs, out)]
-    _print(study, coeffs)
+        study["figures"] = [str(p) for p in _figures(data, fitted, out)]
+    _print(study, fitted)
     return study
 
 
-def _print(study: dict[str, Any], coeffs: ScalingCoefficients) -> None:
-    from rich.console import Console
-    from rich.table import Table
-
-    table = Table(title=f"scaling-law refit to {study['n_cases']} cases ({study['solver']})")
-    table.add_column("set")
-    for i in range(1, 7):
-        table.add_column(f"c{i}", justify="right")
-    table.add_row("fit", *(f"{v:.4g}" for v in coeffs.thrust + coeffs.power))
-    table.add_row("paper NUMERICAL", *(f"{v:.4g}" for v in NUMERICAL.thrust + NUMERICAL.power))
-    console = Console()
-    console.print(table)
-    col = Table(title="collapse (dynamic-pressure form, fraction of full scale)")
-    for name in ("level", "thrust max", "thrust rms", "power max", "power rms"):
-        col.add_column(name, justify="right")
+def _print(study: dict[str, Any], fitted: ScalingCoefficients) -> None:
+    table = new_table(
+        f"scaling-law refit to {study['n_cases']} cases ({study['solver']})",
+        ["set", *(f"c{i}" for i in range(1, 7))], first_left=True,
+    )  # fmt: skip
+    add_row(table, "fit", *(f"{v:.4g}" for v in fitted.thrust + fitted.power))
+    add_row(table, "paper NUMERICAL", *(f"{v:.4g}" for v in NUMERICAL.thrust + NUMERICAL.power))
+    col = new_table(
+        "collapse (dynamic-pressure form, fraction of full scale)",
+        ("level", "thrust max", "thrust rms", "power max", "power rms"),
+    )
     for level, rep in study["collapse"].items():
-        col.add_row(
+        add_row(
+            col,
             level,
             f"{rep['thrust_max_dev']:.2%}",
             f"{rep['thrust_rms_dev']:.2%}",
             f"{rep['power_max_dev']:.2%}",
             f"{rep['power_rms_dev']:.2%}",
         )
-    console.print(col)
+    print_tables([table, col], 80)
     print(
         f"cruise k {study['k_range'][0]:.3f}-{study['k_range'][1]:.3f} (paper 0.27-1.35), "
         f"St {study['St_range'][0]:.3f}-{study['St_range'][1]:.3f} (paper 0.1-0.32)"
     )
 
 
-def _figures(data: dict[str, np.ndarray], coeffs: ScalingCoefficients, out: Path) -> list[Path]:
+def _figures(data: dict[str, np.ndarray], fitted: ScalingCoefficients, out: Path) -> list[Path]:
     from matplotlib import colormaps
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.colors import LogNorm
@@ -146,8 +146,8 @@ def _figures(data: dict[str, np.ndarray], coeffs: ScalingCoefficients, out: Path
     inv_am = (ar + 1) / ar
     ct_star, cp_star = data["C_T"] * inv_am, data["C_P"] * inv_am
     dyn = 2 * data["St"] ** 2
-    ct_pred = coeffs.c1 + coeffs.c2 * terms["phi2"] + coeffs.c3 * terms["phi3"]
-    cp_pred = coeffs.c4 + coeffs.c5 * terms["phi5"] + coeffs.c6 * terms["phi6"]
+    ct_pred = fitted.c1 + fitted.c2 * terms["phi2"] + fitted.c3 * terms["phi3"]
+    cp_pred = fitted.c4 + fitted.c5 * terms["phi5"] + fitted.c6 * terms["phi6"]
     paths = []
 
     def new(ncols: int):
@@ -162,7 +162,7 @@ def _figures(data: dict[str, np.ndarray], coeffs: ScalingCoefficients, out: Path
     fig.colorbar(sc, ax=(a1, a2), label="AR")
     fig.suptitle("cruise thrust and power coefficients vs reduced frequency")
     paths.append(out / "coefficients_vs_k.png")
-    fig.savefig(paths[-1])
+    atomic_savefig(fig, paths[-1])
 
     fig, (a1, a2) = new(2)
     for ax, meas, pred, label in (
@@ -179,7 +179,7 @@ def _figures(data: dict[str, np.ndarray], coeffs: ScalingCoefficients, out: Path
     fig.colorbar(sc, ax=(a1, a2), label="AR")
     fig.suptitle("collapse: slope-one line and +/-5 % of full scale")
     paths.append(out / "collapse_dynamic.png")
-    fig.savefig(paths[-1])
+    atomic_savefig(fig, paths[-1])
 
     # Appendix C: each law is a plane; seen edge-on, residual from the plane vs position along it
     fig, (a1, a2) = new(2)
@@ -195,25 +195,23 @@ def _figures(data: dict[str, np.ndarray], coeffs: ScalingCoefficients, out: Path
     fig.colorbar(sc, ax=(a1, a2), label="AR")
     fig.suptitle("edge-on view of the thrust and power planes (Appendix C)")
     paths.append(out / "planes_edge_on.png")
-    fig.savefig(paths[-1])
+    atomic_savefig(fig, paths[-1])
     return paths
 
 
 def register(subparsers) -> None:
     """Add the ``fit`` subcommand to the ``swimenv`` CLI."""
-    p = subparsers.add_parser(
-        "fit",
-        help="refit c1..c6 to a sweep, report the collapse, draw the paper's figures",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = add_subcommand(
+        subparsers, "fit",
+        "refit c1..c6 to a sweep, report the collapse, draw the paper's figures", __doc__,
+    )  # fmt: skip
     p.add_argument("--sweep", required=True, help="sweep output folder (with cases/)")
     p.add_argument("--out", default=None, help="folder for study.json and PNGs (default: sweep)")
     p.add_argument("--name", default="bem", help="name of the fitted coefficient set")
     p.add_argument(
         "--save", default=None, help="also save the set here (e.g. solver/data/bem.json)"
     )
-    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--no-plots", action="store_true", help="no figures")
     p.set_defaults(func=_main)
 
 

@@ -7,17 +7,21 @@ agent swim 5 target speeds and the tracking variant. The tables give per target 
 settled speed error and the power gap to the optimum; the summary checks the benchmark
 targets (|speed error| <= 2 %, power gap <= 5 %, averaged over the targets) and writes
 ``<out>/learn.json`` with the per-set ``evaluation.json`` and figures in ``<out>/<set>/``.
+Each set's training run folder (``runs/ppo/PitchingSwimmer-v0_<n>``) is printed when it
+starts and listed in the summary table and in ``learn.json`` (``run_dir``).
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
 import platform
 import time
 from pathlib import Path
 from typing import Any
+
+from training.common.cli import add_subcommand
+from training.common.io import atomic_write_json
+from training.common.tables import add_row, new_table, print_tables, styled
 
 __all__ = ["SPEED_TOLERANCE", "POWER_TOLERANCE", "register", "run_learn"]
 
@@ -48,9 +52,6 @@ def run_learn(
     (e.g. ``{"n_envs": 8}`` for a smoke run). Training wall time is measured around
     ``model.learn`` only.
     """
-    from rich.console import Console
-    from rich.table import Table
-
     from agents import LearnedAgent
     from training.evaluate import REFERENCE, run_evaluation
     from training.train import train
@@ -58,10 +59,14 @@ def run_learn(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     results: dict[str, Any] = {}
-    for coeffs in coefficient_sets:
-        env_kwargs = {"aspect_ratio": aspect_ratio, "lighthill": lighthill, "coefficients": coeffs}
+    for coefficients in coefficient_sets:
+        env_kwargs = {
+            "aspect_ratio": aspect_ratio,
+            "lighthill": lighthill,
+            "coefficients": coefficients,
+        }
         if show:
-            print(f"== PPO on the surrogate, {coeffs} scaling laws (AR {aspect_ratio}, Li "
+            print(f"== PPO on the surrogate, {coefficients} scaling laws (AR {aspect_ratio}, Li "
                   f"{lighthill}) ==")  # fmt: skip
         tr = train(
             "ppo",
@@ -74,6 +79,8 @@ def run_learn(
             eval_freq=eval_freq,
             save_freq=save_freq,
         )
+        if show:
+            print(f"{coefficients}: run folder {tr.run_dir}")
         # the run was made by this process: its pickles are trusted
         import pickle
 
@@ -88,7 +95,7 @@ def run_learn(
         ev = run_evaluation(
             {"ppo": agent},
             env_kwargs,
-            out_dir=out / coeffs,
+            out_dir=out / coefficients,
             run_dir=tr.run_dir,
             n_targets=n_targets,
             tracking_changes=tracking_changes,
@@ -97,7 +104,7 @@ def run_learn(
         )
         s = ev["agents"]["ppo"]
         tracking = ev["tracking"]["agents"] if ev["tracking"] else None
-        results[coeffs] = {
+        results[coefficients] = {
             "run_dir": str(tr.run_dir),
             "timesteps": tr.timesteps,
             "train_wall_time_s": tr.wall_time,
@@ -113,7 +120,7 @@ def run_learn(
                 s["mean_abs_speed_error"] <= SPEED_TOLERANCE
                 and s["mean_power_gap"] <= POWER_TOLERANCE
             ),
-            "evaluation": str(out / coeffs / "evaluation.json"),
+            "evaluation": str(out / coefficients / "evaluation.json"),
         }
     summary = {
         "task": {"aspect_ratio": aspect_ratio, "lighthill": lighthill, "backend": "surrogate"},
@@ -129,21 +136,20 @@ def run_learn(
         },
         "finished": time.strftime("%Y-%m-%dT%H:%M:%S"),
     }
-    tmp = out / f".learn.json.tmp{os.getpid()}"
-    tmp.write_text(json.dumps(summary, indent=2))
-    os.replace(tmp, out / "learn.json")
+    atomic_write_json(out / "learn.json", summary)
     if show:
-        table = Table(
-            title="PPO vs the scaling-law optimum (means over the targets; benchmark: "
-            f"|U/U_t-1| <= {SPEED_TOLERANCE:.0%}, P/P_opt-1 <= {POWER_TOLERANCE:.0%})"
-        )
-        for col in ("laws", "steps", "train wall/CPU [s]", "|U/U_t-1|", "P/P_opt-1", "same-U gap",
-                    "tracking err vs opt", "energy vs opt", "benchmark"):  # fmt: skip
-            table.add_column(col, justify="right")
-        for coeffs, r in results.items():
+        table = new_table(
+            "PPO vs the scaling-law optimum (means over the targets; benchmark: "
+            f"|U/U_t-1| <= {SPEED_TOLERANCE:.0%}, P/P_opt-1 <= {POWER_TOLERANCE:.0%})",
+            ("laws", "run folder", "steps", "train wall/CPU [s]", "|U/U_t-1|", "P/P_opt-1",
+             "same-U gap", "tracking err vs opt", "energy vs opt", "benchmark"),
+        )  # fmt: skip
+        for coefficients, r in results.items():
             t = r["tracking"]["ppo"] if r["tracking"] else None
-            table.add_row(
-                coeffs,
+            add_row(
+                table,
+                coefficients,
+                r["run_dir"],
                 f"{r['timesteps']}",
                 f"{r['train_wall_time_s']:.0f} / {r['train_cpu_time_s']:.0f}",
                 f"{r['mean_abs_speed_error']:.2%}",
@@ -151,31 +157,32 @@ def run_learn(
                 f"{r['mean_power_gap_equal_speed']:+.2%}",
                 f"x{t['tracking_error_ratio']:.2f}" if t else "-",
                 f"x{t['energy_ratio']:.3f}" if t else "-",
-                "[green]PASS[/green]" if r["passed"] else "[red]FAIL[/red]",
+                styled("[green]PASS[/green]" if r["passed"] else "[red]FAIL[/red]"),
             )
-        Console(width=max(Console().width, 120)).print(table)
+        print_tables([table], 140)
         print(f"wrote {out / 'learn.json'}")
     return summary
 
 
 def register(subparsers) -> None:
     """Add the ``learn`` subcommand (the README's main job) to the ``swimenv`` CLI."""
-    p = subparsers.add_parser(
-        "learn",
-        help="main job: train PPO on the surrogate, evaluate vs the scaling-law optimum",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-    )
-    p.add_argument("--coefficients", nargs="+", default=["numerical", "experimental"])
-    p.add_argument("--aspect-ratio", type=float, default=2.0)
-    p.add_argument("--lighthill", type=float, default=0.1)
-    p.add_argument("--timesteps", type=int, default=None, help="default: ppo.yml n_timesteps")
-    p.add_argument("--n-envs", type=int, default=None, help="override ppo.yml n_envs")
-    p.add_argument("--n-targets", type=int, default=5)
+    p = add_subcommand(
+        subparsers, "learn",
+        "main job: train PPO on the surrogate, evaluate vs the scaling-law optimum", __doc__,
+    )  # fmt: skip
+    p.add_argument("--coefficients", nargs="+", default=["numerical", "experimental"],
+                   help="scaling-law sets, one PPO run each")  # fmt: skip
+    p.add_argument("--aspect-ratio", type=float, default=2.0, help="AR = span/chord")
+    p.add_argument("--lighthill", type=float, default=0.1, help="Lighthill number Li")
+    p.add_argument("--timesteps", type=int, default=None,
+                   help="PPO budget (default: ppo.yml n_timesteps)")  # fmt: skip
+    p.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: ppo.yml)")
+    p.add_argument("--n-targets", type=int, default=5, help="evaluation target speeds")
     p.add_argument("--tracking-changes", type=int, default=3, help="0: skip tracking")
     p.add_argument("--out", default="swimenv_learn", help="evaluation output folder")
     p.add_argument("--runs", default="runs", help="root of the training run folders")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--no-progress-bar", action="store_true")
+    p.add_argument("--seed", type=int, default=0, help="random seed")
+    p.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
     p.set_defaults(func=_main)
 
 

@@ -13,6 +13,8 @@ import re
 __all__ = ["HelpFormatter", "add_subcommand", "plain"]
 
 _ROLE = re.compile(r":[a-z]+:`~?([^`]+)`")
+#: Help text that already states its default: "(default ...", "default: ...", "%(default)s".
+_SAYS_DEFAULT = re.compile(r"\(default|default:|%\(default\)", re.IGNORECASE)
 
 
 def plain(text: str | None) -> str | None:
@@ -31,8 +33,7 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
             text = text.replace("%", "%%")
         default = action.default
         if (
-            "default" in text.lower()
-            or "%(default)" in text
+            _SAYS_DEFAULT.search(text)
             or default is None
             or default is argparse.SUPPRESS
             or isinstance(default, bool)

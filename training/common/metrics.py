@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "REFERENCE",
     "law_error",
     "power_gap",
     "power_gap_equal_speed",
@@ -28,6 +29,11 @@ __all__ = [
     "settled_means",
     "speed_error",
 ]
+
+
+#: Name of the reference agent (:class:`agents.ScalingOptimalAgent`) that power gaps of
+#: ``evaluate`` and ``learn`` are measured against.
+REFERENCE = "scaling-optimal"
 
 
 def ratio_error(value: Any, reference: Any) -> Any:
