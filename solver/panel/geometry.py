@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from solver import validate
+from solver.panel.quads import quad_geometry
 
 __all__ = [
     "RESOLUTIONS",
@@ -179,44 +180,6 @@ def naca00_half_thickness(x_over_c: np.ndarray, thickness: float = 0.12) -> np.n
     )
 
 
-def quad_cross(quads: np.ndarray) -> np.ndarray:
-    """``(C - A) x (D - B)`` (..., 3) of quads (..., 4, 3): twice the area times the normal.
-
-    The one definition of a panel's normal and area in the project (exact for planar
-    quads and for triangles given as quads with a repeated vertex).
-    """
-    q = np.asarray(quads)
-    return np.cross(q[..., 2, :] - q[..., 0, :], q[..., 3, :] - q[..., 1, :])
-
-
-def quad_area(quads: np.ndarray) -> np.ndarray:
-    """Areas (...,) of quads (..., 4, 3): half the length of :func:`quad_cross`."""
-    return 0.5 * np.linalg.norm(quad_cross(quads), axis=-1)
-
-
-def quad_geometry(quads: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Centroids (n, 3), unit normals (n, 3), areas (n,) and radii (n,) of quads (n, 4, 3).
-
-    The normal is :func:`quad_cross` normalised, the area half its length, the centroid the
-    area-weighted centroid of the triangles (A, B, C) and (A, C, D), the radius the largest
-    centroid-vertex distance. Used by the meshes, the kernels' panel data and the wake, so
-    all of them see the same panel. Raises ValueError on a zero-area panel.
-    """
-    q = np.asarray(quads)
-    a, b, c, d = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    cross = quad_cross(q)
-    norm = np.linalg.norm(cross, axis=1)
-    if np.any(norm <= 0):
-        raise ValueError("a panel has zero area")
-    normals = cross / norm[:, None]
-    areas = 0.5 * norm
-    t1 = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
-    t2 = 0.5 * np.linalg.norm(np.cross(c - a, d - a), axis=1)
-    centroids = ((a + b + c) * t1[:, None] + (a + c + d) * t2[:, None]) / (3.0 * (t1 + t2)[:, None])
-    radii = np.max(np.linalg.norm(q - centroids[:, None, :], axis=2), axis=1)
-    return centroids, normals, areas, radii
-
-
 def _panel_geometry(vertices: np.ndarray, panels: np.ndarray):
     a, b, c, d = (vertices[panels[:, i]] for i in range(4))
     centroids, normals, areas, radii = quad_geometry(vertices[panels])
@@ -308,6 +271,89 @@ def _finish(vertices, panels, neighbours, **extra) -> PanelMesh:
     )
 
 
+def _wing_stations(
+    res: Resolution, chord: float, span: float, thickness: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Chordwise stations x (n_chord + 1,), half thickness yt there, spanwise stations z."""
+    nc, ns = res.n_chord, res.n_span
+    if res.chordwise == "cosine":
+        x = 0.5 * chord * (1.0 - np.cos(np.pi * np.arange(nc + 1) / nc))
+    else:
+        x = chord * (1.0 - np.cos(0.5 * np.pi * np.arange(nc + 1) / nc))
+    x[-1] = chord
+    yt = chord * naca00_half_thickness(x / chord, thickness)
+    yt[0] = yt[-1] = 0.0
+    z = -0.5 * span * np.cos(np.pi * np.arange(ns + 1) / ns)
+    z[0], z[-1] = -0.5 * span, 0.5 * span
+    return x, yt, z
+
+
+def _wing_strips(x: np.ndarray, yt: np.ndarray, z: np.ndarray, nc: int):
+    """Vertices (a list of one (2 nc, 3) loop per z station), the vertex ids (ns + 1, 2 nc),
+    the strip panels (ns 2 nc, 4), their neighbours (ns, 2 nc, 4) and panel ids (ns, 2 nc).
+
+    Section loop: TE, lower surface forward, LE, upper surface aft.
+    """
+    ns = z.size - 1
+    m = 2 * nc
+    k = np.arange(m)
+    xi = np.where(k <= nc, nc - k, k - nc)
+    sx = x[xi]
+    sy = np.where(k <= nc, -yt[xi], yt[xi])
+    verts = [np.column_stack([sx, sy, np.full(m, zj)]) for zj in z]
+    vid = np.arange((ns + 1) * m).reshape(ns + 1, m)
+    jj, pp = np.meshgrid(np.arange(ns), np.arange(m), indexing="ij")
+    p1 = (pp + 1) % m
+    wing = np.stack([vid[jj, pp], vid[jj + 1, pp], vid[jj + 1, p1], vid[jj, p1]], axis=-1)
+    wing = wing.reshape(-1, 4)
+    pid = np.arange(ns * m).reshape(ns, m)
+    nb_w = np.full((ns, m, 4), -1, dtype=np.int64)
+    nb_w[:, 1:, 0] = pid[:, :-1]  # previous along the loop (not across the TE)
+    nb_w[:, :-1, 1] = pid[:, 1:]
+    nb_w[1:, :, 2] = pid[:-1, :]  # previous strip (not across onto the cap)
+    nb_w[:-1, :, 3] = pid[1:, :]
+    return verts, vid, wing, nb_w, pid
+
+
+def _tip_cap(
+    side: int, loop: np.ndarray, x: np.ndarray, yt: np.ndarray, zj: float, nt: int, nv: int,
+    base: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """Flat tip cap at z = ``zj`` on the section ``loop`` of vertex ids (2 nc,).
+
+    Grid (i along the chord 0..nc, q across the thickness 0..nt); new interior vertices
+    are numbered from ``nv``, panels from ``base``. ``side`` 0 (z = -s/2) reverses the
+    panel order so the normal points to -z. Returns the interior vertices, the panels
+    (nc nt, 4) and their neighbours (nc nt, 4).
+    """
+    nc = x.size - 1
+    m = 2 * nc
+    ii, qq = np.meshgrid(np.arange(nc + 1), np.arange(nt + 1), indexing="ij")
+    cid = np.empty((nc + 1, nt + 1), dtype=np.int64)
+    cid[:, 0] = loop[nc - np.arange(nc + 1)]  # lower surface nodes at x_i
+    cid[:, nt] = loop[(nc + np.arange(nc + 1)) % m]  # upper surface nodes
+    cid[0, :] = loop[nc]
+    cid[nc, :] = loop[0]
+    inner = (ii > 0) & (ii < nc) & (qq > 0) & (qq < nt)
+    n_in = int(inner.sum())
+    cid[inner] = nv + np.arange(n_in)
+    eta = -1.0 + 2.0 * qq[inner] / nt
+    verts = np.column_stack([x[ii[inner]], eta * yt[ii[inner]], np.full(n_in, zj)])
+    ci, cq = np.meshgrid(np.arange(nc), np.arange(nt), indexing="ij")
+    quad = np.stack(
+        [cid[ci, cq], cid[ci + 1, cq], cid[ci + 1, cq + 1], cid[ci, cq + 1]], axis=-1
+    ).reshape(-1, 4)
+    if side == 0:  # outward normal -z: reverse the counter-clockwise (+z) order
+        quad = quad[:, ::-1]
+    cpid = base + np.arange(nc * nt).reshape(nc, nt)
+    nb = np.full((nc, nt, 4), -1, dtype=np.int64)
+    nb[1:, :, 0] = cpid[:-1, :]
+    nb[:-1, :, 1] = cpid[1:, :]
+    nb[:, 1:, 2] = cpid[:, :-1]
+    nb[:, :-1, 3] = cpid[:, 1:]
+    return verts, quad, nb.reshape(-1, 4)
+
+
 def wing_mesh(
     aspect_ratio: float,
     resolution: str | Resolution = "paper",
@@ -330,68 +376,18 @@ def wing_mesh(
     res = resolve_resolution(resolution)
     nc, ns, nt = res.n_chord, res.n_span, res.n_tip
     span = aspect_ratio * chord
-    if res.chordwise == "cosine":
-        x = 0.5 * chord * (1.0 - np.cos(np.pi * np.arange(nc + 1) / nc))
-    else:
-        x = chord * (1.0 - np.cos(0.5 * np.pi * np.arange(nc + 1) / nc))
-    x[-1] = chord
-    yt = chord * naca00_half_thickness(x / chord, thickness)
-    yt[0] = yt[-1] = 0.0
-    z = -0.5 * span * np.cos(np.pi * np.arange(ns + 1) / ns)
-    z[0], z[-1] = -0.5 * span, 0.5 * span
-
-    # Section loop: TE, lower surface forward, LE, upper surface aft.
+    x, yt, z = _wing_stations(res, chord, span, thickness)
     m = 2 * nc
-    k = np.arange(m)
-    xi = np.where(k <= nc, nc - k, k - nc)
-    sx = x[xi]
-    sy = np.where(k <= nc, -yt[xi], yt[xi])
-    verts = [np.column_stack([sx, sy, np.full(m, zj)]) for zj in z]
-    vid = np.arange((ns + 1) * m).reshape(ns + 1, m)
-
-    jj, pp = np.meshgrid(np.arange(ns), np.arange(m), indexing="ij")
-    p1 = (pp + 1) % m
-    wing = np.stack([vid[jj, pp], vid[jj + 1, pp], vid[jj + 1, p1], vid[jj, p1]], axis=-1)
-    wing = wing.reshape(-1, 4)
+    verts, vid, wing, nb_w, pid = _wing_strips(x, yt, z, nc)
     nw = ns * m
-    pid = np.arange(nw).reshape(ns, m)
-    nb_w = np.full((ns, m, 4), -1, dtype=np.int64)
-    nb_w[:, 1:, 0] = pid[:, :-1]  # previous along the loop (not across the TE)
-    nb_w[:, :-1, 1] = pid[:, 1:]
-    nb_w[1:, :, 2] = pid[:-1, :]  # previous strip (not across onto the cap)
-    nb_w[:-1, :, 3] = pid[1:, :]
-
-    # Tip caps: grid (i along chord 0..nc, q across thickness 0..nt).
     nv = (ns + 1) * m
     cap_panels, cap_nb = [], []
-    ii, qq = np.meshgrid(np.arange(nc + 1), np.arange(nt + 1), indexing="ij")
     for side, j in ((0, 0), (1, ns)):
-        cid = np.empty((nc + 1, nt + 1), dtype=np.int64)
-        cid[:, 0] = vid[j, nc - np.arange(nc + 1)]  # lower surface nodes at x_i
-        cid[:, nt] = vid[j, (nc + np.arange(nc + 1)) % m]  # upper surface nodes
-        cid[0, :] = vid[j, nc]
-        cid[nc, :] = vid[j, 0]
-        inner = (ii > 0) & (ii < nc) & (qq > 0) & (qq < nt)
-        n_in = int(inner.sum())
-        cid[inner] = nv + np.arange(n_in)
-        eta = -1.0 + 2.0 * qq[inner] / nt
-        verts.append(np.column_stack([x[ii[inner]], eta * yt[ii[inner]], np.full(n_in, z[j])]))
-        nv += n_in
-        ci, cq = np.meshgrid(np.arange(nc), np.arange(nt), indexing="ij")
-        quad = np.stack(
-            [cid[ci, cq], cid[ci + 1, cq], cid[ci + 1, cq + 1], cid[ci, cq + 1]], axis=-1
-        ).reshape(-1, 4)
-        if side == 0:  # outward normal -z: reverse the counter-clockwise (+z) order
-            quad = quad[:, ::-1]
-        base = nw + side * nc * nt
-        cpid = base + np.arange(nc * nt).reshape(nc, nt)
-        nb = np.full((nc, nt, 4), -1, dtype=np.int64)
-        nb[1:, :, 0] = cpid[:-1, :]
-        nb[:-1, :, 1] = cpid[1:, :]
-        nb[:, 1:, 2] = cpid[:, :-1]
-        nb[:, :-1, 3] = cpid[:, 1:]
+        cap_verts, quad, nb = _tip_cap(side, vid[j], x, yt, z[j], nt, nv, nw + side * nc * nt)
+        verts.append(cap_verts)
+        nv += cap_verts.shape[0]
         cap_panels.append(quad)
-        cap_nb.append(nb.reshape(-1, 4))
+        cap_nb.append(nb)
 
     vertices = np.concatenate(verts, axis=0)
     panels = np.concatenate([wing, *cap_panels], axis=0).astype(np.int64)

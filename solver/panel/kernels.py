@@ -35,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from solver.panel.geometry import quad_geometry
+from solver.panel.quads import quad_geometry
 
 __all__ = [
     "FAR_FACTOR",
@@ -83,7 +83,7 @@ def panel_data(quads: np.ndarray) -> PanelData:
     """Pack quadrilaterals ``quads`` (n, 4, 3) (counter-clockwise seen from the normal side).
 
     Normal, area, centroid and radius are those of
-    :func:`solver.panel.geometry.quad_geometry` (the normal ``(C - A) x (D - B)`` normalised,
+    :func:`solver.panel.quads.quad_geometry` (the normal ``(C - A) x (D - B)`` normalised,
     the area half its length). Raises ValueError on zero-area or non-finite panels.
     """
     q = np.asarray(quads, dtype=np.float64)

@@ -19,11 +19,11 @@ from solver.panel.body import BodySystem, kutta_operator
 from solver.panel.geometry import (
     PanelMesh,
     Resolution,
-    quad_geometry,
     resolve_resolution,
     wing_mesh,
 )
 from solver.panel.kernels import FAR_FACTOR
+from solver.panel.quads import quad_geometry
 from solver.panel.velocity import ring_velocity
 
 __all__ = [
@@ -135,6 +135,25 @@ def solve_steady(
     return mu, sigma, mu_w, cp
 
 
+def _trefftz(
+    mesh: PanelMesh, wake: np.ndarray, mu_w: np.ndarray, speed: float, s_ref: float
+) -> tuple[float, float]:
+    """Trefftz-plane induced drag and Kutta-Joukowski lift coefficients of a flat wake.
+
+    The normal velocity of the wake sheet at mid-length (far from both ends, so it is the
+    2D cross-flow of the trailing vortices); D = -(rho/2) sum mu_w v_n dz, L = rho U sum
+    mu_w dz, both per q S_ref.
+    """
+    mid = wake.mean(axis=1)
+    wn = quad_geometry(wake)[1]
+    vn = np.einsum("pk,pk->p", ring_velocity(mid, wake, mu_w), wn)
+    dz = np.diff(mesh.vertices[mesh.te_vertices][:, 2])
+    q = 0.5 * speed**2  # per unit density
+    cdi = float(-0.5 * np.sum(mu_w * vn * dz)) / (q * s_ref)
+    cl_kj = float(speed * np.sum(mu_w * dz)) / (q * s_ref)
+    return cdi, cl_kj
+
+
 def steady_wing(
     aspect_ratio: float,
     alpha_deg: float,
@@ -163,7 +182,7 @@ def steady_wing(
     mesh = wing_mesh(aspect_ratio, res, chord=chord, thickness=thickness)
     span = mesh.info["span"]
     if wake_length is None:
-        wake_length = 100.0 * max(span, chord)
+        wake_length = 100.0 * max(span, chord)  # its far edge then changes CL by < 1e-4
     wake_length = validate.positive("wake_length", wake_length)
     system = BodySystem.from_mesh(mesh, far_factor=far_factor)
     ar = np.deg2rad(a)
@@ -177,15 +196,7 @@ def steady_wing(
     cl = float(f @ lift_dir) / s_ref
     cd_p = float(f @ drag_dir) / s_ref
     cm = float(m[2]) / (s_ref * chord)
-    # Trefftz plane: normal velocity of the wake sheet at mid-length (far from both ends,
-    # so it is the 2D cross-flow of the trailing vortices); D = -(rho/2) sum mu_w v_n dz.
-    mid = wake.mean(axis=1)
-    wn = quad_geometry(wake)[1]
-    vn = np.einsum("pk,pk->p", ring_velocity(mid, wake, mu_w), wn)
-    dz = np.diff(mesh.vertices[mesh.te_vertices][:, 2])
-    q = 0.5 * speed**2  # per unit density
-    cdi = float(-0.5 * np.sum(mu_w * vn * dz)) / (q * s_ref)
-    cl_kj = float(speed * np.sum(mu_w * dz)) / (q * s_ref)
+    cdi, cl_kj = _trefftz(mesh, wake, mu_w, speed, s_ref)
     return SteadyResult(
         aspect_ratio=float(aspect_ratio),
         alpha_deg=a,

@@ -38,8 +38,8 @@ import numpy as np
 from numba import njit, prange
 
 from solver import validate
-from solver.panel.geometry import quad_area, quad_cross
 from solver.panel.kernels import FAR_FACTOR, _tri_solid_angle
+from solver.panel.quads import quad_area, quad_cross
 
 __all__ = [
     "Wake",
