@@ -23,7 +23,7 @@ from training.common.cli import add_subcommand
 from training.common.io import atomic_write_json
 from training.common.tables import add_row, new_table, print_tables, styled
 
-__all__ = ["SPEED_TOLERANCE", "POWER_TOLERANCE", "register", "run_learn"]
+__all__ = ["SPEED_TOLERANCE", "POWER_TOLERANCE", "register", "run_learn", "summary_table"]
 
 #: Benchmark targets: mean |settled speed error| and mean power gap to the optimum.
 SPEED_TOLERANCE = 0.02
@@ -138,30 +138,37 @@ def run_learn(
     }
     atomic_write_json(out / "learn.json", summary)
     if show:
-        table = new_table(
-            "PPO vs the scaling-law optimum (means over the targets; benchmark: "
-            f"|U/U_t-1| <= {SPEED_TOLERANCE:.0%}, P/P_opt-1 <= {POWER_TOLERANCE:.0%})",
-            ("laws", "run folder", "steps", "train wall/CPU [s]", "|U/U_t-1|", "P/P_opt-1",
-             "same-U gap", "tracking err vs opt", "energy vs opt", "benchmark"),
-        )  # fmt: skip
-        for coefficients, r in results.items():
-            t = r["tracking"]["ppo"] if r["tracking"] else None
-            add_row(
-                table,
-                coefficients,
-                r["run_dir"],
-                f"{r['timesteps']}",
-                f"{r['train_wall_time_s']:.0f} / {r['train_cpu_time_s']:.0f}",
-                f"{r['mean_abs_speed_error']:.2%}",
-                f"{r['mean_power_gap']:+.2%}",
-                f"{r['mean_power_gap_equal_speed']:+.2%}",
-                f"x{t['tracking_error_ratio']:.2f}" if t else "-",
-                f"x{t['energy_ratio']:.3f}" if t else "-",
-                styled("[green]PASS[/green]" if r["passed"] else "[red]FAIL[/red]"),
-            )
-        print_tables([table], 140)
+        print_tables([summary_table(results)], 140)
         print(f"wrote {out / 'learn.json'}")
     return summary
+
+
+def summary_table(results: dict[str, Any]) -> Any:
+    """The rich table of :func:`run_learn`'s ``results``: per coefficient set its run
+    folder, steps, training time, speed error, power gaps, tracking and benchmark verdict."""
+    table = new_table(
+        "PPO vs the scaling-law optimum (means over the targets; benchmark: "
+        f"|U/U_t-1| <= {SPEED_TOLERANCE:.0%}, P/P_opt-1 <= {POWER_TOLERANCE:.0%})",
+        ("laws", "run folder", "steps", "train wall/CPU [s]", "|U/U_t-1|", "P/P_opt-1",
+         "same-U gap", "tracking err vs opt", "energy vs opt", "benchmark"),
+    )  # fmt: skip
+    table.columns[1].overflow = "fold"  # the whole run folder, wrapped if need be
+    for coefficients, r in results.items():
+        t = r["tracking"]["ppo"] if r["tracking"] else None
+        add_row(
+            table,
+            coefficients,
+            r["run_dir"],
+            f"{r['timesteps']}",
+            f"{r['train_wall_time_s']:.0f} / {r['train_cpu_time_s']:.0f}",
+            f"{r['mean_abs_speed_error']:.2%}",
+            f"{r['mean_power_gap']:+.2%}",
+            f"{r['mean_power_gap_equal_speed']:+.2%}",
+            f"x{t['tracking_error_ratio']:.2f}" if t else "-",
+            f"x{t['energy_ratio']:.3f}" if t else "-",
+            styled("[green]PASS[/green]" if r["passed"] else "[red]FAIL[/red]"),
+        )
+    return table
 
 
 def register(subparsers) -> None:
