@@ -12,11 +12,11 @@ wall and CPU time, and the machine (CPU count, load average: the cores may be sh
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import tempfile
 from pathlib import Path
 
+from training.common.io import atomic_write_json
 from training.learn import run_learn
 
 RESULTS = Path(__file__).resolve().parent / "results" / "training.json"
@@ -41,10 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     summary["machine"]["load_average_before"] = load_before
     summary["machine"]["load_average_after"] = os.getloadavg()
     summary["work_dir"] = str(work)
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    tmp = RESULTS.with_name(f".{RESULTS.name}.tmp{os.getpid()}")
-    tmp.write_text(json.dumps(summary, indent=2))
-    os.replace(tmp, RESULTS)
+    atomic_write_json(RESULTS, summary)
     for coeffs, r in summary["results"].items():
         print(
             f"{coeffs}: mean |U/U_t-1| {r['mean_abs_speed_error']:.3%}, mean P/P_opt-1 "
