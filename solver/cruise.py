@@ -19,6 +19,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import brentq, minimize_scalar
 
+from solver import validate
+from solver.nondim import body_drag, planform_area, power_scale
 from solver.scaling import (
     NUMERICAL,
     ScalingCoefficients,
@@ -28,6 +30,7 @@ from solver.scaling import (
     phi2,
     power_coefficient,
     thrust_coefficient,
+    thrust_law,
 )
 
 __all__ = [
@@ -69,8 +72,8 @@ class Cruise:
     def power(self, frequency: ArrayLike, chord: float = 0.1, density: float = 1000.0):
         """Cycle-mean power P = rho S_p f^2 A^2 U C_P [W] at cruise (S_p = AR c^2)."""
         f = np.asarray(frequency, dtype=float)
-        s_p = self.aspect_ratio * chord**2
-        return density * s_p * (f * self.amplitude * chord) ** 2 * self.speed(f, chord) * self.C_P
+        s_p = planform_area(self.aspect_ratio, chord)
+        return power_scale(density, s_p, f, self.amplitude * chord, self.speed(f, chord)) * self.C_P
 
 
 @dataclass(frozen=True)
@@ -93,10 +96,10 @@ class Gait:
 
 
 def _validate(aspect_ratio: float, lighthill: float) -> None:
+    # AR = inf is the 2D limit, so aspect_ratio is checked by hand (validate wants finite)
     if not (aspect_ratio > 0):
         raise ValueError(f"aspect_ratio must be positive, got {aspect_ratio!r}")
-    if not (np.isfinite(lighthill) and lighthill > 0):
-        raise ValueError(f"lighthill must be positive and finite, got {lighthill!r}")
+    validate.positive("lighthill", lighthill)
 
 
 def _validate_amplitude(amplitude: np.ndarray) -> None:
@@ -127,7 +130,7 @@ def cruise_reduced_frequency(
     phi2_scan = phi2(_K_SCAN)
 
     def residual_scan(a: float) -> np.ndarray:
-        c_t = am * (c.c1 + c.c2 * phi2_scan * circ - c.c3 * a * inv_am)
+        c_t = thrust_law(phi2_scan, a, am, circ, inv_am, c.c1, c.c2, c.c3)
         return 2.0 * (_K_SCAN * a) ** 2 * c_t - lighthill
 
     out = np.empty_like(amps)
@@ -206,16 +209,11 @@ def start_speed(
 
 def _check_bounds(bounds) -> tuple[float, float, float, float]:
     try:
-        (f_lo, f_hi), (a_lo, a_hi) = bounds
-        f_lo, f_hi, a_lo, a_hi = (float(v) for v in (f_lo, f_hi, a_lo, a_hi))
+        f_pair, a_pair = bounds
     except (TypeError, ValueError) as exc:
         raise ValueError("bounds must be ((f_min, f_max), (A_min, A_max))") from exc
-    if not (0 < f_lo <= f_hi < np.inf):
-        raise ValueError(f"frequency bounds must satisfy 0 < f_min <= f_max, got {(f_lo, f_hi)}")
-    if not (0 < a_lo <= a_hi <= 2):
-        raise ValueError(
-            f"amplitude bounds must satisfy 0 < A_min <= A_max <= 2, got {(a_lo, a_hi)}"
-        )
+    f_lo, f_hi = validate.interval("frequency bounds (f_min, f_max)", f_pair, 0.0, np.inf)
+    a_lo, a_hi = validate.interval("amplitude bounds (A_min, A_max)", a_pair, 0.0, 2.0)
     return f_lo, f_hi, a_lo, a_hi
 
 
@@ -256,8 +254,7 @@ def optimal_gait(
     f meets a frequency bound, and interior maxima refined by bounded Brent search.
     Raises ValueError when no gait in the bounds cruises at the target.
     """
-    if not (np.isfinite(target_speed) and target_speed > 0):
-        raise ValueError(f"target_speed must be positive and finite, got {target_speed!r}")
+    validate.positive("target_speed", target_speed)
     f_lo, f_hi, a_lo, a_hi = _check_bounds(bounds)
     c = get_coefficients(coeffs)
     U = float(target_speed)
@@ -319,8 +316,7 @@ def optimal_gait(
     k = k_of(best_a)
     St = k * best_a
     eta = eta_of(best_a)
-    s_p = aspect_ratio * chord**2
-    drag_power = 0.5 * density * lighthill * s_p * U**3
+    drag_power = body_drag(density, lighthill, planform_area(aspect_ratio, chord), U) * U
     return Gait(
         # the root solve can land a few ulps outside a frequency bound: clip onto it
         frequency=min(max(k * U / chord, f_lo), f_hi),

@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike
 from scipy.special import ellipe, hankel2
 
@@ -48,9 +49,13 @@ __all__ = [
     "get_coefficients",
     "phi2",
     "power_coefficient",
+    "power_law_x",
+    "power_law_x_nb",
     "scaling_terms",
     "theodorsen",
     "thrust_coefficient",
+    "thrust_law",
+    "thrust_law_nb",
 ]
 
 DATA_DIR = Path(__file__).parent / "data"
@@ -300,8 +305,38 @@ def thrust_coefficient(
         raise ValueError("thrust_coefficient: amplitude A* must be positive")
     circ = _ratio(ar, 1.0, 2.0)
     inv_am = _ratio(ar, 1.0, 0.0)
-    c_t_star = c.c1 + c.c2 * phi2(k) * circ - c.c3 * amplitude * inv_am
-    return c_t_star * _ratio(ar, 0.0, 1.0)
+    return thrust_law(phi2(k), amplitude, _ratio(ar, 0.0, 1.0), circ, inv_am, c.c1, c.c2, c.c3)
+
+
+def thrust_law(phi2_value, amplitude, am, circ, inv_am, c1, c2, c3):
+    """The thrust law C_T = [c1 + c2 phi2* + c3 phi3*] AR/(AR+1) from its pieces.
+
+    ``phi2_value`` is phi2(k), ``amplitude`` A*, ``am`` = AR/(AR+1), ``circ`` =
+    (AR+1)/(AR+2) and ``inv_am`` = (AR+1)/AR, so phi2* = phi2 circ and phi3* = -A* inv_am.
+    This is the one place the thrust law is written: :func:`thrust_coefficient`, the cruise
+    solver and (through :func:`thrust_law_nb`, the same source compiled by numba) the
+    surrogate's kernels evaluate it. Broadcasts over numpy arrays.
+    """
+    return (c1 + c2 * phi2_value * circ - c3 * amplitude * inv_am) * am
+
+
+def power_law_x(x, amplitude, g, am, circ, c4, c5, c6):
+    """x C_P = P / (rho S_p (f c)^3 A*^2), the power law in x = 1/k = U/(f c) (finite at U = 0).
+
+    With St = A*/x and k* = x/r2, r2 = x^2 + 4 A*^2, the law C_P = [c4 + c5 phi5* +
+    c6 phi6*] AR/(AR+1) times x is am [c4 x + circ A*^2 (c5 g k*/(1 + g k*) + c6 g/r2)],
+    ``g`` = gamma, ``am`` = AR/(AR+1), ``circ`` = (AR+1)/(AR+2). The surrogate's kernels
+    evaluate it through :func:`power_law_x_nb` (same source, compiled); it equals
+    :func:`power_coefficient` times x (tests/test_scaling.py). Broadcasts over numpy arrays.
+    """
+    r2 = x * x + 4.0 * amplitude * amplitude
+    gks = g * x / r2  # gamma k*
+    return am * (c4 * x + circ * amplitude * amplitude * (c5 * gks / (1.0 + gks) + c6 * g / r2))
+
+
+#: numba twins of the laws above for compiled kernels (same source, tested equal)
+thrust_law_nb = njit(cache=True, inline="always", fastmath=True)(thrust_law)
+power_law_x_nb = njit(cache=True, inline="always", fastmath=True)(power_law_x)
 
 
 def power_coefficient(

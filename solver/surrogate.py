@@ -15,27 +15,42 @@ interpolation error below 1e-6 of the exact laws (tests/test_surrogate.py).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from functools import lru_cache
 
 import numba as nb
 import numpy as np
 
+from solver import validate
+from solver.cycle_result import CYCLE_FIELDS, CycleBatch
+from solver.nondim import body_drag, body_drag_nb, mass_from_ratio, planform_area, thrust_scale_nb
 from solver.scaling import (
     NUMERICAL,
     ScalingCoefficients,
     _gamma_of_q,
     get_coefficients,
     phi2,
+    power_law_x_nb,
+    thrust_law_nb,
 )
 
-__all__ = ["CYCLE_FIELDS", "CycleBatch", "SurrogateModel"]
+__all__ = [
+    "CYCLE_FIELDS",
+    "PACKED_SIZE",
+    "CycleBatch",
+    "SurrogateModel",
+    "one_cycle",
+    "one_cycle_packed",
+]
 
 #: Nodes of the interpolation tables (see module docstring for the accuracy it buys).
 TABLE_SIZE = 4097
 #: Largest x = 1/k tabulated (k >= 1e-3, three decades below the paper's cruise range);
 #: faster swimming is clamped there, where the thrust law is already strongly negative.
+#: (The kernels read it as a compile-time constant: numba freezes module globals.)
 X_MAX = 1000.0
+#: Above this q = 2 AR / sqrt(x^2 + 4 A*^2) the elliptic factor gamma is 1 to double
+#: precision (gamma - 1 ~ ln(q)/q^2), and q/(1+q) would round to 1.
+Q_GAMMA_ONE = 1e12
 
 # indices into the packed parameter vector handed to the kernels
 _RHO, _SP, _C, _LI, _M, _AM, _CIRC, _INVAM, _AR = range(9)
@@ -68,40 +83,38 @@ def _interp(table, w, w_max):
     return table[i] * (1.0 - t) + table[i + 1] * t
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True, fastmath=True, inline="always")
 def _x_of(u, f, chord):
     x = u / (f * chord)
     if x < 0.0:
         x = 0.0
-    if x > 1000.0:  # X_MAX
-        x = 1000.0
+    if x > X_MAX:
+        x = X_MAX
     return x
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True, fastmath=True, inline="always")
 def _net_force(u, f, a, p, c, psi, w_max):
     """Thrust and drag [N] at speed u for gait (f, A*)."""
     x = _x_of(u, f, p[_C])
     phi = _interp(psi, x / (1.0 + x), w_max) * (1.0 + x * x)
-    scale = p[_RHO] * p[_SP] * (f * a * p[_C]) ** 2
-    thrust = scale * p[_AM] * (c[0] + c[1] * p[_CIRC] * phi - c[2] * a * p[_INVAM])
-    drag = 0.5 * p[_RHO] * p[_LI] * p[_SP] * u * abs(u)
+    scale = thrust_scale_nb(p[_RHO], p[_SP], f, a * p[_C])
+    thrust = scale * thrust_law_nb(phi, a, p[_AM], p[_CIRC], p[_INVAM], c[0], c[1], c[2])
+    drag = body_drag_nb(p[_RHO], p[_LI], p[_SP], u)
     return thrust, drag
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True, fastmath=True, inline="always")
 def _power(u, f, a, p, c, gtab):
     """Cycle-mean power [W] at speed u for gait (f, A*) (finite at u = 0)."""
     x = _x_of(u, f, p[_C])
-    r2 = x * x + 4.0 * a * a
-    q = 2.0 * p[_AR] / np.sqrt(r2)
-    if q > 1e12:
+    q = 2.0 * p[_AR] / np.sqrt(x * x + 4.0 * a * a)
+    if q > Q_GAMMA_ONE:
         g = 1.0
     else:
         g = _interp(gtab, q / (1.0 + q), 1.0) / min(q, 1.0)
-    gks = g * x / r2  # gamma k*
-    bracket = c[3] * x + p[_CIRC] * a * a * (c[4] * gks / (1.0 + gks) + c[5] * g / r2)
-    return p[_RHO] * p[_SP] * (f * p[_C]) ** 3 * a * a * p[_AM] * bracket
+    x_cp = power_law_x_nb(x, a, g, p[_AM], p[_CIRC], c[3], c[4], c[5])
+    return p[_RHO] * p[_SP] * (f * p[_C]) ** 3 * a * a * x_cp
 
 
 #: Largest h * |dF/dU| / M per RK4 step. RK4 is stable to 2.78 on the negative real
@@ -111,7 +124,7 @@ STIFFNESS_LIMIT = 0.5
 MAX_SPLIT = 4096
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True, fastmath=True, inline="always")
 def _rk4(u, h, f, a, p, c, psi, w_max):
     inv_m = 1.0 / p[_M]
     t1, d1 = _net_force(u, f, a, p, c, psi, w_max)
@@ -126,10 +139,12 @@ def _rk4(u, h, f, a, p, c, psi, w_max):
 
 
 @nb.njit(cache=True, fastmath=True)
-def _one_cycle(i, u0, f, a, n_sub, p, c, psi, gtab, w_max, out, trace):
-    """RK4 over one period; Simpson means of U, T, D, P over the n_sub + 1 nodes.
+def one_cycle(i, u0, f, a, n_sub, p, c, psi, gtab, w_max, out, trace):
+    """Row ``i`` of ``out`` (CYCLE_FIELDS) and ``trace``: one period at gait (f, A*) from u0.
 
-    Between nodes the step is split so that h |dF/dU| / M <= STIFFNESS_LIMIT: a light
+    RK4 over one period; Simpson means of U, T, D, P over the n_sub + 1 nodes. ``p``,
+    ``c``, ``psi``, ``gtab``, ``w_max`` are :meth:`SurrogateModel.kernel_args`. Between
+    nodes the step is split so that h |dF/dU| / M <= STIFFNESS_LIMIT: a light
     swimmer (small m*) at high speed and low frequency relaxes within a fraction of a cycle.
     """
     h = 1.0 / (f * n_sub)
@@ -168,6 +183,20 @@ def _one_cycle(i, u0, f, a, n_sub, p, c, psi, gtab, w_max, out, trace):
     out[i, 6] = s_p * norm
 
 
+#: Layout of the vector of :meth:`SurrogateModel.packed`: w_max, n_sub, p (9), c1..c6.
+_PK_W, _PK_N, _PK_P, _PK_C = 0, 1, 2, 11
+PACKED_SIZE = _PK_C + 6
+
+
+@nb.njit(cache=True, inline="always")
+def one_cycle_packed(i, u0, f, a, model, tabs, out, trace):
+    """:func:`one_cycle` with the model as :meth:`SurrogateModel.packed` gives it."""
+    n_sub = int(model[_PK_N])
+    p = model[_PK_P:_PK_C]
+    c = model[_PK_C:PACKED_SIZE]
+    one_cycle(i, u0, f, a, n_sub, p, c, tabs[0], tabs[1], model[_PK_W], out, trace)
+
+
 @nb.njit(cache=True)
 def _count_nonfinite(out):
     bad = 0
@@ -182,40 +211,15 @@ def _count_nonfinite(out):
 @nb.njit(cache=True)
 def _cycles_serial(u0, f, a, n_sub, p, c, psi, gtab, w_max, out, trace):
     for i in range(u0.size):
-        _one_cycle(i, u0[i], f[i], a[i], n_sub, p, c, psi, gtab, w_max, out, trace)
+        one_cycle(i, u0[i], f[i], a[i], n_sub, p, c, psi, gtab, w_max, out, trace)
     return _count_nonfinite(out)
 
 
 @nb.njit(cache=True, parallel=True)
 def _cycles_parallel(u0, f, a, n_sub, p, c, psi, gtab, w_max, out, trace):
     for i in nb.prange(u0.size):
-        _one_cycle(i, u0[i], f[i], a[i], n_sub, p, c, psi, gtab, w_max, out, trace)
+        one_cycle(i, u0[i], f[i], a[i], n_sub, p, c, psi, gtab, w_max, out, trace)
     return _count_nonfinite(out)
-
-
-#: Columns of :attr:`CycleBatch.values`.
-CYCLE_FIELDS = ("speed_end", "speed_mean", "speed_min", "speed_max", "thrust", "drag", "power")
-
-
-@dataclass
-class CycleBatch:
-    """Results of one pitching cycle for a batch of swimmers.
-
-    ``values`` has shape (n, 7), columns :data:`CYCLE_FIELDS` (SI units: m/s, N, W; means
-    are over the cycle); ``speed_trace`` has shape (n, n_sub + 1), U at the integrator
-    nodes. The named properties are column views.
-    """
-
-    values: np.ndarray
-    speed_trace: np.ndarray
-
-    speed_end = property(lambda self: self.values[:, 0])
-    speed_mean = property(lambda self: self.values[:, 1])
-    speed_min = property(lambda self: self.values[:, 2])
-    speed_max = property(lambda self: self.values[:, 3])
-    thrust = property(lambda self: self.values[:, 4])
-    drag = property(lambda self: self.values[:, 5])
-    power = property(lambda self: self.values[:, 6])
 
 
 #: Batches at least this large use the multi-threaded kernel (thread start-up costs more
@@ -230,7 +234,8 @@ class SurrogateModel:
     ``lighthill`` Li and ``mass_ratio`` m* are the paper's groups. ``n_sub`` output nodes per
     cycle (even, for Simpson means; RK4 steps are split further where the dynamics are
     stiff). The inertial time scale M/(dD/dU) = k/Li cycles is several cycles at the
-    paper's parameters, so the default 4 agrees with 64 to 1e-5 (tests/test_surrogate.py).
+    paper's parameters, so the default 8 agrees with 64 to 1e-6 and the env's 4 to 1e-5
+    (tests/test_surrogate.py). A cycle's ``speed_trace`` holds U at the n_sub + 1 nodes.
     """
 
     def __init__(
@@ -243,26 +248,17 @@ class SurrogateModel:
         coeffs: ScalingCoefficients | str = NUMERICAL,
         n_sub: int = 8,
     ) -> None:
-        for name, value in (
-            ("aspect_ratio", aspect_ratio),
-            ("lighthill", lighthill),
-            ("mass_ratio", mass_ratio),
-            ("chord", chord),
-            ("density", density),
-        ):
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be positive and finite, got {value!r}")
-        if n_sub < 2 or n_sub % 2:
+        self.aspect_ratio = validate.positive("aspect_ratio", aspect_ratio)
+        self.lighthill = validate.positive("lighthill", lighthill)
+        self.mass_ratio = validate.positive("mass_ratio", mass_ratio)
+        self.chord = validate.positive("chord", chord)
+        self.density = validate.positive("density", density)
+        self.n_sub = validate.integer("n_sub", n_sub, lo=2)
+        if self.n_sub % 2:
             raise ValueError(f"n_sub must be an even integer >= 2, got {n_sub!r}")
         self.coeffs = get_coefficients(coeffs)
-        self.aspect_ratio = float(aspect_ratio)
-        self.lighthill = float(lighthill)
-        self.mass_ratio = float(mass_ratio)
-        self.chord = float(chord)
-        self.density = float(density)
-        self.n_sub = int(n_sub)
-        self.planform_area = self.aspect_ratio * self.chord**2  # S_p = s c = AR c^2
-        self.mass = self.mass_ratio * self.density * self.planform_area * self.chord
+        self.planform_area = planform_area(self.aspect_ratio, self.chord)  # S_p = AR c^2
+        self.mass = mass_from_ratio(self.mass_ratio, self.density, self.planform_area, self.chord)
         ar = self.aspect_ratio
         self._p = np.array(
             [
@@ -278,12 +274,25 @@ class SurrogateModel:
             ]
         )
         self._c = self.coeffs.as_array()
-        self._psi, self._gtab, self._w_max = _tables()
+        psi, gtab, self._w_max = _tables()
+        self._tabs = np.stack([psi, gtab])
+        self._psi, self._gtab = self._tabs[0], self._tabs[1]
+        self._packed = np.concatenate([[self._w_max, self.n_sub], self._p, self._c])
 
     def drag(self, speed: np.ndarray) -> np.ndarray:
         """Body drag D = 1/2 rho Li S_p U^2 [N]."""
         speed = np.asarray(speed, dtype=float)
-        return 0.5 * self.density * self.lighthill * self.planform_area * speed * np.abs(speed)
+        return body_drag(self.density, self.lighthill, self.planform_area, speed)
+
+    def packed(self) -> tuple[np.ndarray, np.ndarray]:
+        """(model, tabs): the model as :func:`one_cycle_packed` takes it, for callers that
+        fuse a cycle into a bigger compiled step (the env's step kernel).
+
+        ``model`` (PACKED_SIZE,) holds w_max, n_sub, the physical parameters (rho, S_p, c,
+        Li, M, AR/(AR+1), (AR+1)/(AR+2), (AR+1)/AR, AR) and c1..c6; ``tabs`` (2, n) the
+        phi2 and gamma tables. Both are the model's own arrays: do not write to them.
+        """
+        return self._packed, self._tabs
 
     def run_cycles(
         self, speed: np.ndarray, frequency: np.ndarray, amplitude: np.ndarray
@@ -292,7 +301,7 @@ class SurrogateModel:
         u0 = np.ascontiguousarray(speed, dtype=np.float64).reshape(-1)
         f = np.ascontiguousarray(frequency, dtype=np.float64).reshape(-1)
         a = np.ascontiguousarray(amplitude, dtype=np.float64).reshape(-1)
-        batch = CycleBatch(np.empty((u0.size, 7)), np.empty((u0.size, self.n_sub + 1)))
+        batch = CycleBatch.empty(u0.size, self.n_sub + 1)
         self.run_cycles_into(u0, f, a, batch)
         return batch
 

@@ -20,7 +20,7 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from swimenv import MAX_EPISODE_STEPS
-from swimenv.envs.task import INFO_KEYS
+from swimenv.envs.task import FAILURE_KEY, INFO_KEYS
 from swimenv.envs.vector import PitchingSwimmerVectorEnv
 
 __all__ = ["SwimmerVecEnv"]
@@ -31,7 +31,8 @@ class SwimmerVecEnv(VecEnv):
 
     Keywords are those of ``swimenv/PitchingSwimmer-v0``; ``max_episode_steps`` truncates
     episodes (reported with ``infos[i]["TimeLimit.truncated"]``). ``infos[i]`` carries the
-    physical quantities of the step (the env's info keys) as floats.
+    physical quantities of the step (the env's info keys) as floats, and ``failure``
+    (None, or why the sub-env's episode terminated), as the single env's info does.
     """
 
     def __init__(
@@ -64,10 +65,10 @@ class SwimmerVecEnv(VecEnv):
         obs, reward, terminated, truncated, info = self.venv.step(self._actions)
         dones = terminated | truncated
         columns = np.column_stack([info[key] for key in INFO_KEYS]).tolist()
-        infos: list[dict[str, Any]] = [dict(zip(INFO_KEYS, row, strict=True)) for row in columns]
-        if "failure" in info:
-            for i in np.nonzero(info["_failure"])[0]:
-                infos[i]["failure"] = info["failure"][i]
+        infos: list[dict[str, Any]] = [
+            {**dict(zip(INFO_KEYS, row, strict=True)), FAILURE_KEY: failure}
+            for row, failure in zip(columns, info[FAILURE_KEY], strict=True)
+        ]
         for i in np.nonzero(dones)[0]:
             infos[i]["terminal_observation"] = info["final_obs"][i]
             infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])

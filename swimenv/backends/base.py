@@ -4,39 +4,58 @@ A backend owns the simulation state of a batch of ``n_envs`` swimmers and advanc
 pitching cycle at a time. The env knows nothing of panels or scaling laws: it maps actions
 to gaits, asks the backend for a cycle, and turns the result into observation and reward.
 A backend that cannot continue (solver blow-up) reports it per swimmer in ``failure``
-instead of returning NaN.
+instead of returning NaN. Every backend reports a cycle as the neutral
+:class:`solver.cycle_result.CycleBatch`.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
-from solver.surrogate import CycleBatch
+from solver import validate
+from solver.cycle_result import CycleBatch
 
-__all__ = ["Backend", "CycleOutcome"]
+__all__ = ["Backend", "CompiledCycle", "CycleOutcome"]
 
 
 @dataclass
 class CycleOutcome:
-    """One cycle for the batch: the physics, and a failure reason per swimmer (or None)."""
+    """One cycle for the batch: the physics, and a failure reason per swimmer (or None).
+
+    ``ok`` is True when no swimmer failed (computed once, at construction).
+    """
 
     cycle: CycleBatch
     failure: list[str | None]
+    ok: bool = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.ok = all(f is None for f in self.failure)
+
+
+class CompiledCycle(NamedTuple):
+    """What a backend with a numba cycle hands the env's fused step kernel.
+
+    ``model`` and ``tabs`` are :meth:`solver.surrogate.SurrogateModel.packed`; ``speed`` is
+    the backend's own state vector and ``batch`` its result buffer, both written in place
+    by the kernel; :meth:`Backend.outcome` then reads the failures from ``batch``.
+    """
+
+    model: np.ndarray
+    tabs: np.ndarray
+    speed: np.ndarray
+    batch: CycleBatch
 
 
 class Backend(ABC):
     """Batched swimmer simulation advanced one pitching cycle per call."""
 
-    #: short name used in ``gym.make(..., backend=name)``
-    name: str = ""
-
     def __init__(self, n_envs: int) -> None:
-        if n_envs < 1:
-            raise ValueError(f"n_envs must be >= 1, got {n_envs}")
-        self.n_envs = int(n_envs)
+        self.n_envs = validate.integer("n_envs", n_envs, lo=1)
         self.speed = np.zeros(self.n_envs)
 
     @abstractmethod
@@ -46,3 +65,13 @@ class Backend(ABC):
     @abstractmethod
     def run_cycle(self, frequency: np.ndarray, amplitude: np.ndarray) -> CycleOutcome:
         """Advance every swimmer by one cycle of the gait (f [Hz], A*), theta continuous."""
+
+    def compiled_cycle(self) -> CompiledCycle | None:
+        """The backend's cycle as a numba kernel can run it, or None (the default: the env
+        then calls :meth:`run_cycle`). A backend returning one also implements
+        :meth:`outcome`."""
+        return None
+
+    def outcome(self) -> CycleOutcome:
+        """The :class:`CycleOutcome` of the cycle a fused kernel just wrote into the batch."""
+        raise NotImplementedError(f"{type(self).__name__} has no compiled cycle")

@@ -3,7 +3,8 @@
 The simulation persists across env steps: the wake, the speed and the pitch phase carry
 over, and each step runs one whole pitching period at the new gait (theta = 0 at every
 cycle boundary, so theta is continuous). ``reset`` builds a fresh swimmer at the given
-speed. A solver failure (``SimulationError``: non-finite values, wake through the body,
+speed, passed explicitly: no path leaves the panel method to pick a start speed. A
+solver failure (``SimulationError``: non-finite values, wake through the body,
 runaway speed) is reported as the step's ``failure`` and the swimmer is discarded.
 """
 
@@ -12,7 +13,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from solver.surrogate import CycleBatch
+from solver import validate
+from solver.cycle_result import CycleBatch
 from swimenv.backends.base import Backend, CycleOutcome
 
 __all__ = ["BEMBackend"]
@@ -22,29 +24,35 @@ class BEMBackend(Backend):
     """A single self-propelled BEM swimmer behind the backend interface.
 
     ``swimmer_kwargs`` go to :class:`solver.bem.Swimmer` (aspect_ratio, lighthill,
-    mass_ratio, chord, density, resolution, steps_per_cycle, ...). The solver's numba
-    kernels run on ``num_threads`` threads during a cycle (default 1: measured at the
+    mass_ratio, chord, density, resolution, steps_per_cycle, ...) except ``mode`` and
+    ``initial_speed``, which the backend sets (self-propelled, started at the speed given
+    to :meth:`reset`). The solver's numba kernels run on ``bem_threads`` threads during a
+    cycle (default 1: measured at the
     coarse preset, 30 steps per cycle, 2 cores, 4.3 cycles/s on one thread and 6.8 on two
     when the cores are idle, but 1.75 on two beside one busy process, since a parallel
     region then waits for its descheduled worker; run several env processes for
     parallelism on a shared machine). None leaves numba's setting alone.
     """
 
-    name = "bem"
-
-    def __init__(self, n_envs: int = 1, num_threads: int | None = 1, **swimmer_kwargs) -> None:
+    def __init__(self, n_envs: int = 1, bem_threads: int | None = 1, **swimmer_kwargs) -> None:
         if n_envs != 1:
             raise ValueError(
                 "the BEM backend simulates one swimmer per env: use gym.make (or a "
                 "Sync/AsyncVectorEnv of single envs), not the native vector env"
             )
         super().__init__(1)
+        for key in ("mode", "initial_speed"):
+            if key in swimmer_kwargs:
+                raise ValueError(
+                    f"BEMBackend sets {key!r} itself (self-propelled, started at the speed "
+                    "given to reset); do not pass it"
+                )
         self.swimmer_kwargs = dict(swimmer_kwargs)
-        self.num_threads = num_threads
+        self.bem_threads = validate.optional(validate.integer, "bem_threads", bem_threads, lo=1)
         self.steps_per_cycle = int(self.swimmer_kwargs.get("steps_per_cycle", 50))
         self.swimmer = None
         self._dead: str | None = None
-        self._batch = CycleBatch(np.empty((1, 7)), np.empty((1, self.steps_per_cycle + 1)))
+        self._batch = CycleBatch.empty(1, self.steps_per_cycle + 1)
 
     def reset(self, speed: np.ndarray, mask: np.ndarray | None = None) -> None:
         """Start a fresh swimmer (new wake) moving at ``speed`` [m/s] (> 0)."""
@@ -53,6 +61,7 @@ class BEMBackend(Backend):
         u0 = float(np.asarray(speed, dtype=float).reshape(-1)[0])
         if not (np.isfinite(u0) and u0 > 0):
             raise ValueError(f"the BEM swimmer needs a positive initial speed, got {u0!r}")
+        # the start speed is always passed: the panel method is never left to choose one
         self.swimmer = Swimmer(mode="self_propelled", initial_speed=u0, **self.swimmer_kwargs)
         self.speed[:] = u0
         self._dead = None
@@ -62,13 +71,13 @@ class BEMBackend(Backend):
         from solver.bem import SimulationError
 
         batch = self._batch
-        if self.swimmer is None or self._dead is not None:
+        if self.swimmer is None or self._dead is not None or self.swimmer.U is None:
             batch.values[:] = np.nan
             return CycleOutcome(batch, [self._dead or "the BEM swimmer was not reset"])
         u_start = float(self.speed[0])
         previous = numba.get_num_threads()
-        if self.num_threads is not None:
-            numba.set_num_threads(min(self.num_threads, numba.config.NUMBA_NUM_THREADS))
+        if self.bem_threads is not None:
+            numba.set_num_threads(min(self.bem_threads, numba.config.NUMBA_NUM_THREADS))
         try:
             stats = self.swimmer.run_cycle(float(frequency[0]), float(amplitude[0]))
         except SimulationError as exc:

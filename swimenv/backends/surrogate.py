@@ -4,10 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from solver.surrogate import CycleBatch, SurrogateModel
-from swimenv.backends.base import Backend, CycleOutcome
+from solver.cycle_result import CycleBatch
+from solver.surrogate import SurrogateModel
+from swimenv.backends.base import Backend, CompiledCycle, CycleOutcome
 
 __all__ = ["SurrogateBackend"]
+
+#: Failure reason of a swimmer whose cycle is not finite.
+NON_FINITE = "non-finite speed, thrust or power in the surrogate integrator"
 
 
 class SurrogateBackend(Backend):
@@ -15,17 +19,16 @@ class SurrogateBackend(Backend):
 
     Each cycle starts at theta = 0 and ends there (whole periods of
     theta0 sin(2 pi f t)), so the pitch angle is continuous across gait changes. The
-    returned :class:`CycleBatch` is a buffer reused by the next call: copy what you keep.
+    returned :class:`~solver.cycle_result.CycleBatch` is a buffer reused by the next call:
+    copy what you keep. The cycle is also offered compiled (:meth:`compiled_cycle`), for
+    the env's one-kernel step.
     """
-
-    name = "surrogate"
 
     def __init__(self, model: SurrogateModel, n_envs: int = 1) -> None:
         super().__init__(n_envs)
         self.model = model
-        self._batch = CycleBatch(np.empty((n_envs, 7)), np.empty((n_envs, model.n_sub + 1)))
-        self._no_failure: list[str | None] = [None] * n_envs
-        self._ok = CycleOutcome(cycle=self._batch, failure=self._no_failure)
+        self._batch = CycleBatch.empty(self.n_envs, model.n_sub + 1)
+        self._ok = CycleOutcome(cycle=self._batch, failure=[None] * self.n_envs)
 
     def reset(self, speed: np.ndarray, mask: np.ndarray | None = None) -> None:
         """Set the speed [m/s] of the swimmers in ``mask`` (all when None)."""
@@ -41,10 +44,20 @@ class SurrogateBackend(Backend):
         if self.model.run_cycles_into(self.speed, frequency, amplitude, batch) == 0:
             self.speed[:] = batch.values[:, 0]
             return self._ok
-        finite = np.isfinite(batch.values).all(axis=1)
-        failure: list[str | None] = [
-            None if ok else "non-finite speed, thrust or power in the surrogate integrator"
-            for ok in finite
-        ]
+        outcome = self.outcome()
+        finite = np.array([f is None for f in outcome.failure])
         self.speed[:] = np.where(finite, batch.speed_end, self.speed)
-        return CycleOutcome(cycle=batch, failure=failure)
+        return outcome
+
+    def compiled_cycle(self) -> CompiledCycle:
+        """The packed model, this backend's speeds and its batch buffer (see base class)."""
+        model, tabs = self.model.packed()
+        return CompiledCycle(model, tabs, self.speed, self._batch)
+
+    def outcome(self) -> CycleOutcome:
+        """Failures of the batch's last cycle: a swimmer fails when a value is not finite."""
+        finite = np.isfinite(self._batch.values).all(axis=1)
+        if finite.all():
+            return self._ok
+        failure: list[str | None] = [None if ok else NON_FINITE for ok in finite]
+        return CycleOutcome(cycle=self._batch, failure=failure)

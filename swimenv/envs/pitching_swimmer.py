@@ -12,9 +12,19 @@ from solver.surrogate import SurrogateModel
 from swimenv.backends.base import Backend
 from swimenv.backends.bem import BEMBackend
 from swimenv.backends.surrogate import SurrogateBackend
-from swimenv.envs.task import INFO_KEYS, OBS_NAMES, SwimmerConfig, SwimmerTask
+from swimenv.envs import kernels
+from swimenv.envs.task import (
+    N_OBS,
+    OBS_NAMES,
+    SwimmerConfig,
+    SwimmerTask,
+    info_dict,
+)
 
 __all__ = ["ActionBox", "PitchingSwimmerEnv", "action_space", "make_backend", "observation_space"]
+
+#: Action dtypes the compiled step takes as they are (others are copied to float64 first).
+_FLOATS = (np.dtype(np.float32), np.dtype(np.float64))
 
 
 class ActionBox(spaces.Box):
@@ -26,14 +36,15 @@ class ActionBox(spaces.Box):
     the parent.
     """
 
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._span = self.high - self.low
+
     def sample(self, mask=None, probability=None):  # noqa: D102 - same contract as Box
-        if mask is not None or probability is not None:
+        if mask is not None or probability is not None or self.dtype != np.float32:
             return super().sample(mask=mask, probability=probability)
-        if self.dtype != np.float32:
-            return super().sample()
         # U[0, 1) in float32 scaled onto [low, high): one generator call, no masks
-        span = self.high - self.low
-        return self.low + span * self.np_random.random(self.shape, dtype=np.float32)
+        return self.low + self._span * self.np_random.random(self.shape, dtype=np.float32)
 
 
 def action_space() -> ActionBox:
@@ -41,11 +52,10 @@ def action_space() -> ActionBox:
     return ActionBox(-1.0, 1.0, shape=(2,), dtype=np.float32)
 
 
-def observation_space() -> spaces.Box:
-    """Box of the observation (see :data:`swimenv.envs.task.OBS_NAMES`)."""
-    low = np.array([-np.inf, 0.0, -np.inf, -np.inf, -1.0, -1.0], dtype=np.float32)
-    high = np.array([np.inf, np.inf, np.inf, np.inf, 1.0, 1.0], dtype=np.float32)
-    return spaces.Box(low, high, dtype=np.float32)
+def observation_space(task: SwimmerTask) -> spaces.Box:
+    """Finite Box of the observation (see :data:`swimenv.envs.task.OBS_NAMES`): the task's
+    bounds (:class:`swimenv.envs.task.SwimmerTask`), to which observations are clipped."""
+    return spaces.Box(task.obs_low, task.obs_high, dtype=np.float32)
 
 
 def make_backend(config: SwimmerConfig, n_envs: int = 1) -> Backend:
@@ -60,7 +70,7 @@ def make_backend(config: SwimmerConfig, n_envs: int = 1) -> Backend:
             density=config.density,
             resolution=config.resolution,
             steps_per_cycle=config.steps_per_cycle,
-            num_threads=config.bem_threads,
+            bem_threads=config.bem_threads,
         )
     if config.backend == "surrogate":
         model = SurrogateModel(
@@ -108,17 +118,23 @@ class PitchingSwimmerEnv(gym.Env):
 
     ## Observation Space
 
-    ``Box(6,)`` float32. U_s is the fastest cruise speed reachable inside the action box,
-    D_s = 1/2 rho Li S_p U_s^2 and P_s = D_s U_s.
+    ``Box(6,)`` float32 with finite bounds. U_s is the fastest cruise speed reachable
+    inside the action box, D_s = 1/2 rho Li S_p U_s^2 and P_s = D_s U_s. U_max is the
+    largest of U_s and the largest initial speed; the power and thrust bounds are twice
+    (``OBS_MARGIN``) the extremes of the scaling laws over the action box for speeds in
+    (0, U_max], widened to include 0. The surrogate's observations lie inside these bounds
+    (its speed relaxes toward cruise); every observation is clipped to them, which only
+    a BEM outlier could reach. ``env.unwrapped.task.decode_observation(obs)`` turns an
+    observation back into SI values by name.
 
-    | Num | Observation   | Meaning                                            |
-    |-----|---------------|----------------------------------------------------|
-    | 0   | speed         | U / U_s at the end of the last cycle               |
-    | 1   | target_speed  | U_target / U_s                                     |
-    | 2   | power         | last cycle's mean power / P_s                      |
-    | 3   | thrust        | last cycle's mean thrust / D_s                     |
-    | 4   | frequency     | last gait's frequency, normalised like the action  |
-    | 5   | amplitude     | last gait's A*, normalised like the action         |
+    | Num | Observation   | Meaning                                            | Bounds        |
+    |-----|---------------|----------------------------------------------------|---------------|
+    | 0   | speed         | U / U_s at the end of the last cycle               | [0, 2 U_max/U_s] |
+    | 1   | target_speed  | U_target / U_s                                     | [0, 1]        |
+    | 2   | power         | last cycle's mean power / P_s                      | from the laws |
+    | 3   | thrust        | last cycle's mean thrust / D_s                     | from the laws |
+    | 4   | frequency     | last gait's frequency, normalised like the action  | [-1, 1]       |
+    | 5   | amplitude     | last gait's A*, normalised like the action         | [-1, 1]       |
 
     ## Rewards
 
@@ -148,16 +164,30 @@ class PitchingSwimmerEnv(gym.Env):
     ## Episode End
 
     * Termination: only on a solver failure (non-finite state; for the BEM also wake
-      through the body or runaway speed); ``info["failure"]`` says why.
+      through the body or runaway speed); ``info["failure"]`` then says why (a str).
     * Truncation: ``max_episode_steps`` (200 cycles when made with ``gym.make``).
 
     ## Info
 
-    Per step: ``speed`` (cycle mean), ``speed_end``, ``speed_min``, ``speed_max``,
-    ``target_speed``, ``power``, ``thrust``, ``drag``, ``efficiency``, ``frequency``,
-    ``amplitude``, ``k``, ``St``, ``C_T``, ``C_P`` (SI units), and the scaling-law cruise
-    prediction for the same gait: ``predicted_speed``, ``predicted_power``,
-    ``predicted_efficiency``.
+    The same keys on every step and at reset (floats, SI units, except ``failure``):
+
+    | Key                  | Meaning                                                   |
+    |----------------------|-----------------------------------------------------------|
+    | speed                | mean speed of the cycle [m/s]                             |
+    | speed_end            | speed at the end of the cycle (the observed one)          |
+    | speed_min, speed_max | extremes of the speed within the cycle                    |
+    | target_speed         | target of the cycle just run                              |
+    | power, thrust, drag  | cycle means [W], [N], [N]                                 |
+    | efficiency           | thrust * speed / power                                    |
+    | frequency, amplitude | the gait: f [Hz] and A*                                   |
+    | k, St, C_T, C_P      | f c / U, k A*, T/(rho S_p f^2 A^2), P/(rho S_p f^2 A^2 U) |
+    | predicted_speed      | scaling-law cruise speed of the same gait [m/s]           |
+    | predicted_power      | scaling-law cruise power of the same gait [W]             |
+    | predicted_efficiency | scaling-law cruise efficiency of the same gait            |
+    | failure              | None, or why the episode terminated (str)                 |
+
+    At reset no cycle has run: ``speed``, ``speed_end``, ``speed_min`` and ``speed_max``
+    are U_0, ``target_speed`` the target, ``failure`` None and every other key NaN.
 
     ## Arguments
 
@@ -210,66 +240,104 @@ class PitchingSwimmerEnv(gym.Env):
         self.backend = make_backend(self.config, 1)
         self.render_mode = render_mode
         self.action_space = action_space()
-        self.observation_space = observation_space()
+        self.observation_space = observation_space(self.task)
         self.obs_names = OBS_NAMES
         self._target = np.zeros(1)
-        self._steps = np.zeros(1, dtype=np.int64)
+        self._steps = np.zeros(1, dtype=np.int64)  # cycles done (array for switch_targets)
         self._switches = np.zeros((1, 0), dtype=np.int64)
+        self._tracking = self.config.target_changes > 0
         # per-step buffers (the single env is a batch of one)
         self._action = np.zeros((1, 2))
         self._freq, self._amp, self._gait = np.zeros(1), np.zeros(1), np.zeros((1, 2))
-        self._obs = np.zeros((1, 6), dtype=np.float32)
-        self._reward = np.zeros(1)
-        self._info = np.zeros((1, len(INFO_KEYS)))
+        self._obs = np.zeros((1, N_OBS), dtype=np.float32)
+        self._info = self.task.info_buffer(1)
+        self._obs_row, self._info_row = self._obs[0], self._info[0]
+        compiled = self.backend.compiled_cycle()
+        if compiled is None:
+            self._kernel = None
+        else:  # one compiled call per step: action -> gait -> cycle -> outputs
+            self._kernel = kernels.fused_kernel(1)
+            self._kernel_args = (
+                compiled.speed,
+                self._target,
+                np.concatenate([self.task.params, compiled.model]),
+                self.task.tables,
+                compiled.tabs,
+                compiled.batch.values,
+                compiled.batch.speed_trace,
+                self._obs,
+                self._info,
+            )
         self._renderer = None
         self._history: list[dict[str, Any]] = []
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Start an episode: sample target and initial speed (see *Starting State*)."""
         super().reset(seed=seed)
-        self._target, speed = self.task.sample_start(self.np_random, 1)
+        self._target[:], speed = self.task.sample_start(self.np_random, 1)
         self._switches = self.task.sample_switches(self.np_random, 1)
         self._steps[:] = 0
         self.backend.reset(speed)
         zero = np.zeros(1)
         obs = self.task.observation(speed, self._target, zero, zero, np.zeros((1, 2)))
         self._history = []
-        info = {"target_speed": float(self._target[0]), "speed": float(speed[0])}
+        info = info_dict(self.task.reset_info(speed, self._target)[0].tolist())
         if self.render_mode == "human":
             self.render()
         return obs[0], info
 
     def step(self, action):
         """Run one pitching cycle at the gait ``action`` selects."""
+        if self._kernel is None:
+            return self._step_generic(action)
+        if type(action) is not np.ndarray or action.shape != (2,) or action.dtype not in _FLOATS:
+            self._action[0] = action  # any array-like that broadcasts to (2,)
+            action = self._action[0]
+        bad = self._kernel(action, *self._kernel_args)
+        if bad < 0:
+            raise ValueError(f"action must be finite, got {action!r}")
+        if self._tracking:
+            self._steps += 1
+            self.task.switch_targets(
+                self.np_random, self._steps, self._switches, self._target, self._obs
+            )
+        if bad:
+            return self._failed(self.backend.outcome().failure[0])
+        values = self._info_row.tolist()  # the info columns, then the reward
+        info = info_dict(values)
+        if self.render_mode is not None:
+            self._record(info, self._kernel_args[6])
+        return self._obs_row.copy(), values[-1], False, False, info
+
+    def _step_generic(self, action):
+        """A step through the backend's ``run_cycle`` (backends without a compiled cycle)."""
         self._action[0] = action
         self.task.gait_into(self._action, self._freq, self._amp, self._gait)
         outcome = self.backend.run_cycle(self._freq, self._amp)
-        cycle, failure = outcome.cycle, outcome.failure[0]
         self.task.outputs_into(
-            cycle,
-            self._freq,
-            self._amp,
-            self._gait,
-            self._target,
-            self._obs,
-            self._reward,
-            self._info,
+            outcome.cycle, self._freq, self._amp, self._gait, self._target, self._obs, self._info
         )
-        info = dict(zip(INFO_KEYS, self._info[0].tolist(), strict=True))
         self._steps += 1
         self.task.switch_targets(
             self.np_random, self._steps, self._switches, self._target, self._obs
         )
-        if failure is not None:
-            info["failure"] = failure
-            obs = np.nan_to_num(self._obs[0], nan=0.0, posinf=0.0, neginf=0.0)
-            # a failure scores as a 100 % speed error
-            return obs, -self.config.speed_weight, True, False, info
+        if not outcome.ok:
+            return self._failed(outcome.failure[0])
+        info = info_dict(self._info_row.tolist())
         if self.render_mode is not None:
-            self._history.append({**info, "trace": cycle.speed_trace[0].copy()})
-            if self.render_mode == "human":
-                self.render()
-        return self._obs[0].copy(), float(self._reward[0]), False, False, info
+            self._record(info, outcome.cycle.speed_trace)
+        return self._obs_row.copy(), float(self._info_row[-1]), False, False, info
+
+    def _failed(self, failure: str):
+        info = info_dict(self._info_row.tolist(), failure)
+        obs = np.nan_to_num(self._obs_row, nan=0.0, posinf=0.0, neginf=0.0)
+        # a failure scores as a 100 % speed error
+        return obs, -self.config.speed_weight, True, False, info
+
+    def _record(self, info: dict[str, Any], trace: np.ndarray) -> None:
+        self._history.append({**info, "trace": trace[0].copy()})
+        if self.render_mode == "human":
+            self.render()
 
     def render(self):
         """An RGB frame (rgb_array) or a window (human): side view and traces."""

@@ -2,28 +2,45 @@
 
 :class:`SwimmerConfig` validates every constructor keyword once; :class:`SwimmerTask`
 turns actions into gaits, cycle results into observations, rewards and info, and holds the
-scaling-law cruise tables used for the per-step predictions. Everything is numpy-batched
-over a leading env axis, so the single env is the batch of one.
+scaling-law cruise tables used for the per-step predictions and the observation bounds.
+Everything is batched over a leading env axis, so the single env is the batch of one; the
+compiled per-step maths is in ``swimenv/envs/kernels.py``.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any
 
-import numba as nb
 import numpy as np
 
 from solver.cruise import cruise_reduced_frequency, speed_range
-from solver.scaling import ScalingCoefficients, get_coefficients, power_coefficient
-from solver.surrogate import CycleBatch
+from solver.cycle_result import CycleBatch
+from solver.nondim import body_drag, planform_area, power_scale, thrust_scale
+from solver.scaling import ScalingCoefficients, power_coefficient, thrust_coefficient
+from swimenv.envs import kernels
+from swimenv.envs.config import BACKENDS, SwimmerConfig
 
-__all__ = ["INFO_KEYS", "OBS_NAMES", "SwimmerConfig", "SwimmerTask"]
+__all__ = [
+    "BACKENDS",
+    "FAILURE_KEY",
+    "RESET_INFO_KEYS",
+    "INFO_KEYS",
+    "N_OBS",
+    "OBS_INDEX",
+    "OBS_NAMES",
+    "SwimmerConfig",
+    "SwimmerTask",
+    "info_dict",
+]
 
 #: Names of the observation components, in order.
 OBS_NAMES = ("speed", "target_speed", "power", "thrust", "frequency", "amplitude")
+#: Width of the observation vector.
+N_OBS = len(OBS_NAMES)
+#: Column of each observation component.
+OBS_INDEX = {name: j for j, name in enumerate(OBS_NAMES)}
+assert N_OBS == kernels.N_OBS, "swimenv/envs/kernels.py writes the observation by column"
 #: Keys of the per-step ``info`` (SI units), in the column order of the info array.
 INFO_KEYS = (
     "speed",
@@ -45,8 +62,12 @@ INFO_KEYS = (
     "predicted_power",
     "predicted_efficiency",
 )
+#: The info key that is not a number: None on every step that did not fail (and at
+#: reset), else the reason the episode terminated (str).
+FAILURE_KEY = "failure"
+#: Info keys that are known before any cycle has run; at reset every other key is NaN.
+RESET_INFO_KEYS = ("speed", "speed_end", "speed_min", "speed_max", "target_speed")
 
-BACKENDS = ("surrogate", "bem")
 #: Fraction of the reachable cruise-speed interval used for default targets: away from
 #: both ends so that every target has a family of gaits to choose from.
 DEFAULT_TARGET_FRACTION = (0.15, 0.75)
@@ -54,137 +75,12 @@ DEFAULT_TARGET_FRACTION = (0.15, 0.75)
 #: with A* (k ~ 1/A* does not), so linear interpolation of St(A*), C_P(A*) on 257 nodes
 #: over 0.2-0.6 is good to 5e-7 (1.4e-5 if k were tabulated).
 N_CRUISE_TABLE = 257
-
-
-def _positive(name: str, value: Any, lo: float = 0.0, hi: float = math.inf, closed: bool = False):
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    ok = (lo <= v <= hi) if closed else (lo < v <= hi)
-    if not (math.isfinite(v) and ok):
-        bracket = "[" if closed else "("
-        raise ValueError(f"{name} must lie in {bracket}{lo}, {hi}], got {value!r}")
-    return v
-
-
-def _interval(name: str, value: Any, lo: float, hi: float) -> tuple[float, float]:
-    try:
-        a, b = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a pair (low, high), got {value!r}") from None
-    if not (math.isfinite(a) and math.isfinite(b) and lo < a <= b <= hi):
-        raise ValueError(f"{name} must satisfy {lo} < low <= high <= {hi}, got {value!r}")
-    return a, b
-
-
-@dataclass(frozen=True)
-class SwimmerConfig:
-    """Validated keywords of ``swimenv/PitchingSwimmer-v0`` (see the env docstring)."""
-
-    backend: str = "surrogate"
-    aspect_ratio: float = 2.0
-    lighthill: float = 0.1
-    mass_ratio: float = 1.0
-    chord: float = 0.1
-    density: float = 1000.0
-    coefficients: str | ScalingCoefficients = "numerical"
-    frequency_range: tuple[float, float] = (0.5, 2.5)
-    amplitude_range: tuple[float, float] = (0.2, 0.6)
-    target_speed: float | None = None
-    target_speed_range: tuple[float, float] | None = None
-    initial_speed: float | None = None
-    initial_speed_ratio: tuple[float, float] = (0.5, 1.5)
-    speed_weight: float = 10.0
-    power_weight: float = 0.1
-    n_substeps: int = 4
-    target_changes: int = 0
-    target_horizon: int = 200
-    resolution: Any = "coarse"
-    steps_per_cycle: int = 30
-    bem_threads: int = 1
-    coeffs: ScalingCoefficients = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        if self.backend not in BACKENDS:
-            raise ValueError(f"backend must be one of {BACKENDS}, got {self.backend!r}")
-        fix = object.__setattr__
-        fix(self, "aspect_ratio", _positive("aspect_ratio", self.aspect_ratio, 1.0, 1000.0, True))
-        fix(self, "lighthill", _positive("lighthill", self.lighthill, 0.0, 2.0))
-        fix(self, "mass_ratio", _positive("mass_ratio", self.mass_ratio, 0.0, 1e4))
-        fix(self, "chord", _positive("chord", self.chord, 0.0, 100.0))
-        fix(self, "density", _positive("density", self.density, 0.0, 1e5))
-        try:
-            coeffs = get_coefficients(self.coefficients)
-        except ValueError as exc:
-            raise ValueError(f"coefficients: {exc}") from None
-        fix(self, "coeffs", coeffs)
-        fix(self, "frequency_range", _interval("frequency_range", self.frequency_range, 0.0, 1e3))
-        fix(self, "amplitude_range", _interval("amplitude_range", self.amplitude_range, 0.0, 2.0))
-        if self.target_speed is not None and self.target_speed_range is not None:
-            raise ValueError("give target_speed or target_speed_range, not both")
-        if self.target_speed is not None:
-            fix(self, "target_speed", _positive("target_speed", self.target_speed, 0.0, 1e3))
-        if self.target_speed_range is not None:
-            fix(
-                self,
-                "target_speed_range",
-                _interval("target_speed_range", self.target_speed_range, 0.0, 1e3),
-            )
-        if self.initial_speed is not None:
-            fix(
-                self,
-                "initial_speed",
-                _positive("initial_speed", self.initial_speed, 0.0, 1e3, True),
-            )
-        fix(
-            self,
-            "initial_speed_ratio",
-            _interval("initial_speed_ratio", self.initial_speed_ratio, -1e-300, 10.0),
-        )
-        fix(self, "speed_weight", _positive("speed_weight", self.speed_weight, 0.0, 1e6, True))
-        fix(self, "power_weight", _positive("power_weight", self.power_weight, 0.0, 1e6, True))
-        if not (isinstance(self.n_substeps, int | np.integer) and 2 <= self.n_substeps <= 1024):
-            raise ValueError(
-                f"n_substeps must be an even integer in [2, 1024], got {self.n_substeps!r}"
-            )
-        if self.n_substeps % 2:
-            raise ValueError(f"n_substeps must be even (Simpson means), got {self.n_substeps!r}")
-        if not (isinstance(self.target_horizon, int | np.integer) and self.target_horizon >= 2):
-            raise ValueError(
-                f"target_horizon must be an integer >= 2 (cycles), got {self.target_horizon!r}"
-            )
-        if not (
-            isinstance(self.target_changes, int | np.integer)
-            and 0 <= self.target_changes < self.target_horizon
-        ):
-            raise ValueError(
-                "target_changes must be an integer in [0, target_horizon), "
-                f"got {self.target_changes!r}"
-            )
-        fix(self, "target_changes", int(self.target_changes))
-        fix(self, "target_horizon", int(self.target_horizon))
-        if self.backend == "bem":
-            self._validate_bem()
-
-    def _validate_bem(self) -> None:
-        from solver.panel.geometry import resolve_resolution
-
-        try:
-            resolve_resolution(self.resolution)
-        except ValueError as exc:
-            raise ValueError(f"resolution: {exc}") from None
-        if not (isinstance(self.steps_per_cycle, int | np.integer) and self.steps_per_cycle >= 8):
-            raise ValueError(
-                f"steps_per_cycle must be an integer >= 8 for the BEM, got {self.steps_per_cycle!r}"
-            )
-        bt = self.bem_threads
-        if not (isinstance(bt, int | np.integer) and not isinstance(bt, bool) and bt >= 1):
-            raise ValueError(f"bem_threads must be an integer >= 1, got {bt!r}")
-        if self.initial_speed is not None and self.initial_speed <= 0:
-            raise ValueError("initial_speed must be > 0 with backend='bem' (no start from rest)")
-        if self.initial_speed is None and self.initial_speed_ratio[0] <= 0:
-            raise ValueError("initial_speed_ratio must be > 0 with backend='bem'")
+#: Observation bounds are this factor beyond the extremes the scaling laws reach inside the
+#: action box at the speeds the swimmer can have (the surrogate stays inside them; the BEM's
+#: cycle means differ from the laws by tens of percent at most; both are clipped to them).
+OBS_MARGIN = 2.0
+#: Nodes per axis (f, A*, U) of the grid on which the observation bounds are evaluated.
+N_BOUNDS_GRID = (9, 9, 33)
 
 
 @lru_cache(maxsize=64)
@@ -198,12 +94,51 @@ def _cruise_tables(
     return amps, ks * amps, cps
 
 
+@lru_cache(maxsize=64)
+def _law_extremes(
+    aspect_ratio: float,
+    chord: float,
+    density: float,
+    coeffs: ScalingCoefficients,
+    f_range: tuple[float, float],
+    a_range: tuple[float, float],
+    u_max: float,
+) -> tuple[float, float, float, float]:
+    """(P_min, P_max, T_min, T_max) of the scaling laws over the action box, 0 < U <= u_max.
+
+    Evaluated on an ``N_BOUNDS_GRID`` grid of (f, A*, U) including the corners (thrust and
+    power are smooth and close to monotone in each variable there); U starts just above 0,
+    where both laws have a finite limit.
+    """
+    n_f, n_a, n_u = N_BOUNDS_GRID
+    f = np.linspace(*f_range, n_f)[:, None, None]
+    a = np.linspace(*a_range, n_a)[None, :, None]
+    u = np.linspace(u_max * 1e-6, u_max, n_u)[None, None, :]
+    s_p = planform_area(aspect_ratio, chord)
+    k = f * chord / u
+    power = power_scale(density, s_p, f, a * chord, u) * power_coefficient(
+        k, k * a, aspect_ratio, coeffs
+    )
+    thrust = thrust_scale(density, s_p, f, a * chord) * thrust_coefficient(
+        k, a, aspect_ratio, coeffs
+    )
+    return float(power.min()), float(power.max()), float(thrust.min()), float(thrust.max())
+
+
 class SwimmerTask:
-    """Batched maths of the task for a validated :class:`SwimmerConfig`."""
+    """Batched maths of the task for a validated :class:`SwimmerConfig`.
+
+    Observation scales: U_s = the fastest reachable cruise speed, D_s = 1/2 rho Li S_p
+    U_s^2, P_s = D_s U_s. Observation bounds (``obs_low``, ``obs_high``): speed in
+    [0, OBS_MARGIN max(U_s, largest U_0)] / U_s, target in [0, 1], power and thrust in
+    OBS_MARGIN times the range of the scaling laws over the action box at those speeds
+    (widened to include 0), gait in [-1, 1]. The surrogate's values lie inside them; the
+    observation is clipped to them (which only a BEM outlier would ever reach).
+    """
 
     def __init__(self, config: SwimmerConfig) -> None:
         self.config = cfg = config
-        self.planform_area = cfg.aspect_ratio * cfg.chord**2
+        self.planform_area = planform_area(cfg.aspect_ratio, cfg.chord)
         bounds = (cfg.frequency_range, cfg.amplitude_range)
         try:
             self.amps, self.st_cruise, self.cp_cruise = _cruise_tables(
@@ -232,22 +167,54 @@ class SwimmerTask:
             )
         # scales that make the observation O(1)
         self.speed_scale = hi
-        self.drag_scale = 0.5 * cfg.density * cfg.lighthill * self.planform_area * hi**2
+        self.drag_scale = body_drag(cfg.density, cfg.lighthill, self.planform_area, hi)
         self.power_scale = self.drag_scale * hi
-        self._bounds = np.array([*cfg.frequency_range, *cfg.amplitude_range])
-        self._consts = np.array(
-            [
-                cfg.density,
-                self.planform_area,
-                cfg.chord,
-                cfg.lighthill,
-                self.speed_scale,
-                self.drag_scale,
-                self.power_scale,
-                cfg.speed_weight,
-                cfg.power_weight,
-            ]
+        self.obs_low, self.obs_high = self._observation_bounds()
+        self.params = kernels.task_params(
+            cfg.frequency_range,
+            cfg.amplitude_range,
+            (cfg.density, self.planform_area, cfg.chord, cfg.lighthill),
+            (self.speed_scale, self.drag_scale, self.power_scale),
+            (cfg.speed_weight, cfg.power_weight),
+            self.obs_low,
+            self.obs_high,
         )
+        self.tables = np.ascontiguousarray(np.stack([self.amps, self.st_cruise, self.cp_cruise]))
+
+    def _observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        cfg = self.config
+        if cfg.initial_speed is not None:
+            u0_max = cfg.initial_speed
+        else:
+            u0_max = self.target_range[1] * cfg.initial_speed_ratio[1]
+        u_max = max(self.speed_scale, u0_max)  # the surrogate relaxes towards cruise
+        p_min, p_max, t_min, t_max = _law_extremes(
+            cfg.aspect_ratio,
+            cfg.chord,
+            cfg.density,
+            cfg.coeffs,
+            cfg.frequency_range,
+            cfg.amplitude_range,
+            u_max,
+        )
+        m = OBS_MARGIN
+        low = [
+            0.0,
+            0.0,
+            m * min(p_min, 0.0) / self.power_scale,
+            m * min(t_min, 0.0) / self.drag_scale,
+            -1.0,
+            -1.0,
+        ]
+        high = [
+            m * u_max / self.speed_scale,
+            1.0,
+            m * max(p_max, 0.0) / self.power_scale,
+            m * max(t_max, 0.0) / self.drag_scale,
+            1.0,
+            1.0,
+        ]
+        return np.array(low, dtype=np.float32), np.array(high, dtype=np.float32)
 
     # ------------------------------------------------------------------ actions and resets
     def gait_into(
@@ -255,7 +222,7 @@ class SwimmerTask:
     ) -> None:
         """Map actions (n, 2) in [-1, 1] (clipped) to f [Hz] and A*; ``gait`` gets the
         clipped action. Raises ValueError on NaN or infinite actions."""
-        if not _gait_kernel(actions, self._bounds, frequency, amplitude, gait):
+        if not kernels.gait_kernel(actions, self.params, frequency, amplitude, gait):
             raise ValueError(f"action must be finite, got {actions!r}")
 
     def sample_start(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -303,7 +270,7 @@ class SwimmerTask:
         if n:
             lo, hi = self.target_range
             target[mask] = rng.uniform(lo, hi, n) if hi > lo else lo
-            obs[mask, 1] = target[mask] / self.speed_scale
+            obs[mask, OBS_INDEX["target_speed"]] = target[mask] / self.speed_scale
         return mask
 
     # --------------------------------------------------------------- observation and reward
@@ -315,14 +282,46 @@ class SwimmerTask:
         thrust: np.ndarray,
         gait: np.ndarray,
     ) -> np.ndarray:
-        """Observation rows (n, 6), float32: see :data:`OBS_NAMES`."""
-        obs = np.empty((speed.shape[0], 6), dtype=np.float32)
-        obs[:, 0] = speed / self.speed_scale
-        obs[:, 1] = target / self.speed_scale
-        obs[:, 2] = power / self.power_scale
-        obs[:, 3] = thrust / self.drag_scale
-        obs[:, 4:] = gait
+        """Observation rows (n, N_OBS), float32, clipped to the bounds: see :data:`OBS_NAMES`."""
+        obs = np.empty((speed.shape[0], N_OBS), dtype=np.float32)
+        obs[:, OBS_INDEX["speed"]] = speed / self.speed_scale
+        obs[:, OBS_INDEX["target_speed"]] = target / self.speed_scale
+        obs[:, OBS_INDEX["power"]] = power / self.power_scale
+        obs[:, OBS_INDEX["thrust"]] = thrust / self.drag_scale
+        obs[:, OBS_INDEX["frequency"] :] = gait
+        np.clip(obs, self.obs_low, self.obs_high, out=obs)
         return obs
+
+    def decode_observation(self, obs: np.ndarray) -> dict[str, np.ndarray]:
+        """The physical values behind observation row(s) ``obs`` (..., N_OBS), by name.
+
+        ``speed`` and ``target_speed`` [m/s], ``power`` [W], ``thrust`` [N], ``frequency``
+        [Hz] and ``amplitude`` (A*) of the last gait, as float64 (scalars for one row).
+        """
+        obs = np.asarray(obs, dtype=np.float64)
+        col = {name: obs[..., j] for name, j in OBS_INDEX.items()}
+        (f_lo, f_hi), (a_lo, a_hi) = self.config.frequency_range, self.config.amplitude_range
+        return {
+            "speed": col["speed"] * self.speed_scale,
+            "target_speed": col["target_speed"] * self.speed_scale,
+            "power": col["power"] * self.power_scale,
+            "thrust": col["thrust"] * self.drag_scale,
+            "frequency": f_lo + 0.5 * (col["frequency"] + 1.0) * (f_hi - f_lo),
+            "amplitude": a_lo + 0.5 * (col["amplitude"] + 1.0) * (a_hi - a_lo),
+        }
+
+    @staticmethod
+    def info_buffer(n: int) -> np.ndarray:
+        """An (n, len(INFO_KEYS) + 1) buffer: the info columns, then the reward."""
+        return np.empty((n, len(INFO_KEYS) + 1))
+
+    def reset_info(self, speed: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """Info rows (n, len(INFO_KEYS)) at reset: U_0 for the speeds, the target, NaN for
+        everything a cycle would give (none has run)."""
+        info = np.full((speed.shape[0], len(INFO_KEYS)), np.nan)
+        for key in RESET_INFO_KEYS:
+            info[:, INFO_KEYS.index(key)] = target if key == "target_speed" else speed
+        return info
 
     def outputs_into(
         self,
@@ -332,99 +331,31 @@ class SwimmerTask:
         gait: np.ndarray,
         target: np.ndarray,
         obs: np.ndarray,
-        reward: np.ndarray,
         info: np.ndarray,
     ) -> None:
-        """Observation (n, 6), reward (n,) and info (n, len(INFO_KEYS)) of a cycle.
+        """Observation (n, N_OBS) and info rows (:meth:`info_buffer`) of a cycle.
 
-        Reward: -w_U |U_mean/U_t - 1| - w_P P_mean / (1/2 rho Li S_p U_t^3). Info columns
-        follow :data:`INFO_KEYS`, including the scaling-law cruise prediction for the gait.
+        Reward (the info buffer's last column): -w_U |U_mean/U_t - 1| - w_P P_mean /
+        (1/2 rho Li S_p U_t^3). Info columns follow :data:`INFO_KEYS`, including the
+        scaling-law cruise prediction for the gait.
         """
-        _outputs_kernel(
-            cycle.values,
-            frequency,
-            amplitude,
-            gait,
-            target,
-            self._consts,
-            self.amps,
-            self.st_cruise,
-            self.cp_cruise,
-            obs,
-            reward,
-            info,
+        kernels.outputs_kernel(
+            cycle.values, frequency, amplitude, gait, target, self.params, self.tables, obs, info
         )
 
 
-@nb.njit(cache=True)
-def _gait_kernel(actions, bounds, frequency, amplitude, gait):
-    ok = True
-    for i in range(actions.shape[0]):
-        for j in range(2):
-            v = actions[i, j]
-            if not np.isfinite(v):
-                ok = False
-                v = 0.0
-            gait[i, j] = min(max(v, -1.0), 1.0)
-        frequency[i] = bounds[0] + 0.5 * (gait[i, 0] + 1.0) * (bounds[1] - bounds[0])
-        amplitude[i] = bounds[2] + 0.5 * (gait[i, 1] + 1.0) * (bounds[3] - bounds[2])
-    return ok
+def _compile_info_dict():
+    # a dict display with the keys written out builds ~30 % faster than dict(zip(...)),
+    # and the info dict is a fifth of a single env step: generate it from INFO_KEYS once
+    items = ", ".join(f"{key!r}: values[{j}]" for j, key in enumerate(INFO_KEYS))
+    source = (
+        f"def info_dict(values, failure=None):\n    return {{{items}, {FAILURE_KEY!r}: failure}}\n"
+    )
+    namespace: dict[str, Any] = {}
+    exec(source, namespace)  # noqa: S102 - the source is built from the constant key names
+    return namespace["info_dict"]
 
 
-@nb.njit(cache=True)
-def _table(x, grid, values):
-    """Linear interpolation on the uniform grid of the cruise tables."""
-    n = grid.size
-    width = grid[n - 1] - grid[0]
-    if width <= 0.0:
-        return values[0]
-    s = (x - grid[0]) / width * (n - 1)
-    if s <= 0.0:
-        return values[0]
-    i = int(s)
-    if i >= n - 1:
-        return values[n - 1]
-    t = s - i
-    return values[i] * (1.0 - t) + values[i + 1] * t
-
-
-@nb.njit(cache=True)
-def _outputs_kernel(cyc, freq, amp, gait, target, consts, amps, st_tab, cp_tab, obs, reward, info):
-    rho, s_p, chord, li = consts[0], consts[1], consts[2], consts[3]
-    u_s, d_s, p_s, w_u, w_p = consts[4], consts[5], consts[6], consts[7], consts[8]
-    for i in range(cyc.shape[0]):
-        u_end, u, u_min, u_max = cyc[i, 0], cyc[i, 1], cyc[i, 2], cyc[i, 3]
-        thrust, drag, power = cyc[i, 4], cyc[i, 5], cyc[i, 6]
-        f, a, ut = freq[i], amp[i], target[i]
-        obs[i, 0] = u_end / u_s
-        obs[i, 1] = ut / u_s
-        obs[i, 2] = power / p_s
-        obs[i, 3] = thrust / d_s
-        obs[i, 4] = gait[i, 0]
-        obs[i, 5] = gait[i, 1]
-        useful = 0.5 * rho * li * s_p * ut**3
-        reward[i] = -w_u * abs(u / ut - 1.0) - w_p * power / useful
-        added_mass = rho * s_p * (f * a * chord) ** 2
-        k = f * chord / u if u > 0.0 else np.inf
-        k_c = _table(a, amps, st_tab) / a
-        u_c = f * chord / k_c
-        p_c = added_mass * u_c * _table(a, amps, cp_tab)
-        row = info[i]
-        row[0] = u
-        row[1] = u_end
-        row[2] = u_min
-        row[3] = u_max
-        row[4] = ut
-        row[5] = power
-        row[6] = thrust
-        row[7] = drag
-        row[8] = thrust * u / power
-        row[9] = f
-        row[10] = a
-        row[11] = k
-        row[12] = k * a
-        row[13] = thrust / added_mass
-        row[14] = power / (added_mass * u) if u > 0.0 else np.inf
-        row[15] = u_c
-        row[16] = p_c
-        row[17] = 0.5 * rho * li * s_p * u_c**3 / p_c
+info_dict = _compile_info_dict()
+info_dict.__doc__ = """The info dict of one env step from its :data:`INFO_KEYS` values (a
+list; trailing extras, such as the info buffer's reward, are ignored) and the failure."""

@@ -6,6 +6,9 @@ there is no Python loop over envs. Autoreset follows Gymnasium's modes: NEXT_STE
 0) or SAME_STEP (the sub-env is reset
 inside the step that ends it; the last observation and info go to ``info["final_obs"]`` and
 ``info["final_info"]``), which is what Stable-Baselines3 expects.
+
+Each step is one compiled kernel call for the whole batch (action -> gait -> cycle ->
+observation, reward, info; multi-threaded from ``PARALLEL_MIN_BATCH`` sub-envs on).
 """
 
 from __future__ import annotations
@@ -16,8 +19,9 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from swimenv.envs import kernels
 from swimenv.envs.pitching_swimmer import action_space, make_backend, observation_space
-from swimenv.envs.task import INFO_KEYS, SwimmerConfig, SwimmerTask
+from swimenv.envs.task import FAILURE_KEY, INFO_KEYS, N_OBS, SwimmerConfig, SwimmerTask
 
 __all__ = ["PitchingSwimmerVectorEnv"]
 
@@ -28,7 +32,9 @@ class PitchingSwimmerVectorEnv(VectorEnv):
     Accepts every keyword of :class:`PitchingSwimmerEnv` (surrogate backend only) plus
     ``num_envs``, ``max_episode_steps`` (truncation, 200 when made by ``gym.make_vec``) and
     ``autoreset_mode`` (``AutoresetMode`` or its string value, default NEXT_STEP).
-    ``info`` holds one array per quantity, with Gymnasium's ``_name`` masks.
+    ``info`` holds one array per quantity, with Gymnasium's ``_name`` masks: the single
+    env's keys on every step and at reset, ``info["failure"]`` an object array (None for
+    the sub-envs that did not fail, else the reason).
     """
 
     metadata = {
@@ -77,7 +83,7 @@ class PitchingSwimmerVectorEnv(VectorEnv):
         self.task = SwimmerTask(self.config)
         self.backend = make_backend(self.config, self.num_envs)
         self.single_action_space = action_space()
-        self.single_observation_space = observation_space()
+        self.single_observation_space = observation_space(self.task)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.render_mode = None
@@ -85,8 +91,20 @@ class PitchingSwimmerVectorEnv(VectorEnv):
         self._steps = np.zeros(self.num_envs, dtype=np.int64)
         self._switches = np.zeros((self.num_envs, self.config.target_changes), dtype=np.int64)
         self._needs_reset = np.zeros(self.num_envs, dtype=bool)
-        self._obs = np.zeros((self.num_envs, 6), dtype=np.float32)
+        self._obs = np.zeros((self.num_envs, N_OBS), dtype=np.float32)
         self._all = np.ones(self.num_envs, dtype=bool)
+        self._no_failure = np.full(self.num_envs, None, dtype=object)
+        compiled = self.backend.compiled_cycle()
+        self._kernel = kernels.fused_kernel(self.num_envs)
+        self._kernel_model = (
+            compiled.speed,
+            self._target,
+            np.concatenate([self.task.params, compiled.model]),
+            self.task.tables,
+            compiled.tabs,
+            compiled.batch.values,
+            compiled.batch.speed_trace,
+        )
 
     def _start(self, mask: np.ndarray) -> None:
         n = int(mask.sum())
@@ -107,32 +125,36 @@ class PitchingSwimmerVectorEnv(VectorEnv):
         super().reset(seed=seed)
         self._start(self._all)
         self._needs_reset[:] = False
-        return self._obs.copy(), {"target_speed": self._target.copy(), "_target_speed": self._all}
+        values = self.task.reset_info(self.backend.speed, self._target)
+        info: dict[str, np.ndarray] = {key: values[:, j] for j, key in enumerate(INFO_KEYS)}
+        info[FAILURE_KEY] = self._no_failure.copy()
+        for key in (*INFO_KEYS, FAILURE_KEY):
+            info["_" + key] = self._all
+        return self._obs.copy(), info
 
     def step(self, actions: np.ndarray):
         """Advance every sub-env by one pitching cycle (NEXT_STEP autoreset)."""
-        actions = np.asarray(actions, dtype=np.float64)
+        actions = np.ascontiguousarray(actions, dtype=np.float64)
         n = self.num_envs
         if actions.shape != (n, 2):
             raise ValueError(f"actions must have shape ({n}, 2), got {actions.shape}")
-        frequency, amplitude, gait = np.empty(n), np.empty(n), np.empty((n, 2))
-        self.task.gait_into(actions, frequency, amplitude, gait)
-        outcome = self.backend.run_cycle(frequency, amplitude)
-        obs = np.empty((n, 6), dtype=np.float32)
-        reward = np.empty(n)
-        values = np.empty((n, len(INFO_KEYS)))
-        self.task.outputs_into(
-            outcome.cycle, frequency, amplitude, gait, self._target, obs, reward, values
-        )
+        obs = np.empty((n, N_OBS), dtype=np.float32)
+        values = self.task.info_buffer(n)
+        bad = self._kernel(actions.reshape(-1), *self._kernel_model, obs, values)
+        if bad < 0:
+            raise ValueError(f"action must be finite, got {actions!r}")
+        reward = values[:, -1].copy()
         info: dict[str, np.ndarray] = {key: values[:, j] for j, key in enumerate(INFO_KEYS)}
         terminated = np.zeros(n, dtype=bool)
-        if outcome.failure is not self.backend._no_failure:
+        if bad:
+            outcome = self.backend.outcome()
             failed = np.array([f is not None for f in outcome.failure])
             terminated |= failed
             reward[failed] = -self.config.speed_weight
             obs[failed] = np.nan_to_num(obs[failed], nan=0.0, posinf=0.0, neginf=0.0)
-            info["failure"] = np.array([f or "" for f in outcome.failure], dtype=object)
-            info["_failure"] = failed
+            info[FAILURE_KEY] = np.array(outcome.failure, dtype=object)
+        else:
+            info[FAILURE_KEY] = self._no_failure.copy()
         self._steps += 1
         self.task.switch_targets(self.np_random, self._steps, self._switches, self._target, obs)
         if self.max_episode_steps is not None:
@@ -141,7 +163,7 @@ class PitchingSwimmerVectorEnv(VectorEnv):
             truncated = np.zeros(n, dtype=bool)
         valid = self._all
         if self.metadata["autoreset_mode"] is AutoresetMode.SAME_STEP:
-            for key in INFO_KEYS:
+            for key in (*INFO_KEYS, FAILURE_KEY):
                 info["_" + key] = valid
             done = terminated | truncated
             if done.any():
@@ -164,7 +186,7 @@ class PitchingSwimmerVectorEnv(VectorEnv):
             valid = ~mask
         self._needs_reset = terminated | truncated
         self._obs = obs
-        for key in INFO_KEYS:
+        for key in (*INFO_KEYS, FAILURE_KEY):
             info["_" + key] = valid
         return obs.copy(), reward, terminated, truncated, info
 

@@ -1,0 +1,163 @@
+"""Keywords of ``swimenv/PitchingSwimmer-v0``: :class:`SwimmerConfig` validates them once.
+
+The limits below bound what the constructor accepts (a clear ValueError naming the keyword
+otherwise); the env class docstring tables them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from solver import validate
+from solver.scaling import ScalingCoefficients, get_coefficients
+
+__all__ = ["BACKENDS", "SwimmerConfig"]
+
+#: Physics backends, by the name ``gym.make(..., backend=name)`` takes.
+BACKENDS = ("surrogate", "bem")
+# validated ranges of the keywords: (low, high] unless noted; the largest values are far
+# beyond the scaling laws' data (AR 1-8, Li 0.05-0.15 in Ayancik et al.) but finite
+AR_RANGE = (1.0, 1000.0)  # closed: AR = 1 is a square wing
+LIGHTHILL_MAX = 2.0
+MASS_RATIO_MAX = 1e4
+CHORD_MAX = 100.0  # m
+DENSITY_MAX = 1e5  # kg/m^3
+FREQUENCY_MAX = 1e3  # Hz
+AMPLITUDE_MAX = 2.0  # A* <= 2: theta0 = asin(A*/2)
+SPEED_MAX = 1e3  # m/s, for targets and initial speeds
+INITIAL_RATIO_MAX = 10.0
+WEIGHT_MAX = 1e6
+N_SUBSTEPS_RANGE = (2, 1024)
+MIN_BEM_STEPS = 8
+
+
+@dataclass(frozen=True)
+class SwimmerConfig:
+    """Validated keywords of ``swimenv/PitchingSwimmer-v0`` (see the env docstring)."""
+
+    backend: str = "surrogate"
+    aspect_ratio: float = 2.0
+    lighthill: float = 0.1
+    mass_ratio: float = 1.0
+    chord: float = 0.1
+    density: float = 1000.0
+    coefficients: str | ScalingCoefficients = "numerical"
+    frequency_range: tuple[float, float] = (0.5, 2.5)
+    amplitude_range: tuple[float, float] = (0.2, 0.6)
+    target_speed: float | None = None
+    target_speed_range: tuple[float, float] | None = None
+    initial_speed: float | None = None
+    initial_speed_ratio: tuple[float, float] = (0.5, 1.5)
+    speed_weight: float = 10.0
+    power_weight: float = 0.1
+    n_substeps: int = 4
+    target_changes: int = 0
+    target_horizon: int = 200
+    resolution: Any = "coarse"
+    steps_per_cycle: int = 30
+    bem_threads: int = 1
+    coeffs: ScalingCoefficients = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        validate.one_of("backend", self.backend, BACKENDS)
+        fix = object.__setattr__
+        fix(
+            self,
+            "aspect_ratio",
+            validate.in_range("aspect_ratio", self.aspect_ratio, *AR_RANGE, lo_closed=True),
+        )
+        fix(self, "lighthill", validate.in_range("lighthill", self.lighthill, 0.0, LIGHTHILL_MAX))
+        fix(
+            self,
+            "mass_ratio",
+            validate.in_range("mass_ratio", self.mass_ratio, 0.0, MASS_RATIO_MAX),
+        )
+        fix(self, "chord", validate.in_range("chord", self.chord, 0.0, CHORD_MAX))
+        fix(self, "density", validate.in_range("density", self.density, 0.0, DENSITY_MAX))
+        try:
+            coeffs = get_coefficients(self.coefficients)
+        except ValueError as exc:
+            raise ValueError(f"coefficients: {exc}") from None
+        fix(self, "coeffs", coeffs)
+        fix(
+            self,
+            "frequency_range",
+            validate.interval("frequency_range", self.frequency_range, 0.0, FREQUENCY_MAX),
+        )
+        fix(
+            self,
+            "amplitude_range",
+            validate.interval("amplitude_range", self.amplitude_range, 0.0, AMPLITUDE_MAX),
+        )
+        if self.target_speed is not None and self.target_speed_range is not None:
+            raise ValueError("give target_speed or target_speed_range, not both")
+        fix(
+            self,
+            "target_speed",
+            validate.optional(validate.in_range, "target_speed", self.target_speed, 0.0, SPEED_MAX),
+        )
+        fix(
+            self,
+            "target_speed_range",
+            validate.optional(
+                validate.interval, "target_speed_range", self.target_speed_range, 0.0, SPEED_MAX
+            ),
+        )
+        fix(
+            self,
+            "initial_speed",
+            validate.optional(
+                validate.in_range,
+                "initial_speed",
+                self.initial_speed,
+                0.0,
+                SPEED_MAX,
+                lo_closed=True,
+            ),
+        )
+        ratio = validate.interval(
+            "initial_speed_ratio", self.initial_speed_ratio, -math.inf, INITIAL_RATIO_MAX
+        )
+        validate.non_negative("initial_speed_ratio low", ratio[0])
+        fix(self, "initial_speed_ratio", ratio)
+        fix(
+            self,
+            "speed_weight",
+            validate.in_range("speed_weight", self.speed_weight, 0.0, WEIGHT_MAX, lo_closed=True),
+        )
+        fix(
+            self,
+            "power_weight",
+            validate.in_range("power_weight", self.power_weight, 0.0, WEIGHT_MAX, lo_closed=True),
+        )
+        n_sub = validate.integer("n_substeps (an even integer)", self.n_substeps, *N_SUBSTEPS_RANGE)
+        if n_sub % 2:
+            raise ValueError(f"n_substeps must be even (Simpson means), got {self.n_substeps!r}")
+        fix(self, "n_substeps", n_sub)
+        horizon = validate.integer("target_horizon (cycles)", self.target_horizon, lo=2)
+        fix(self, "target_horizon", horizon)
+        fix(
+            self,
+            "target_changes",
+            validate.integer(
+                "target_changes (< target_horizon)", self.target_changes, 0, horizon - 1
+            ),
+        )
+        if self.backend == "bem":
+            self._validate_bem()
+
+    def _validate_bem(self) -> None:
+        from solver.panel.geometry import resolve_resolution
+
+        try:
+            resolve_resolution(self.resolution)
+        except ValueError as exc:
+            raise ValueError(f"resolution: {exc}") from None
+        validate.integer("steps_per_cycle (for the BEM)", self.steps_per_cycle, lo=MIN_BEM_STEPS)
+        validate.integer("bem_threads", self.bem_threads, lo=1)
+        if self.initial_speed is not None and self.initial_speed <= 0:
+            raise ValueError("initial_speed must be > 0 with backend='bem' (no start from rest)")
+        if self.initial_speed is None and self.initial_speed_ratio[0] <= 0:
+            raise ValueError("initial_speed_ratio must be > 0 with backend='bem'")

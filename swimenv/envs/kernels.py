@@ -1,0 +1,232 @@
+"""Compiled per-step maths of the swimming task (numba), shared by the single and vector env.
+
+Two ways through a step:
+
+* the generic path (any backend): :func:`gait_kernel` maps actions to gaits, the backend
+  runs the cycle, :func:`outputs_kernel` turns its :class:`~solver.cycle_result.CycleBatch`
+  values into observation, reward and info;
+* the fused path (a backend with a compiled cycle, i.e. the surrogate):
+  :func:`fused_step` does action -> gait -> cycle -> observation, reward and info in one
+  call, which is what makes a single env step cheaper than CartPole's.
+
+Both paths evaluate the same inlined row functions, so they give the same numbers.
+
+The task's constants travel in one float64 vector (:func:`task_params` builds it, the
+``P_*`` indices name its slots); the fused path appends the surrogate's packed model after
+it (``SurrogateModel.packed``). The cruise tables travel as one (3, n) array: A*, St, C_P at cruise.
+The info array has one column per ``INFO_KEYS`` entry plus a last column holding the reward.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from solver.nondim import body_drag_nb, thrust_scale_nb
+from solver.surrogate import PARALLEL_MIN_BATCH, one_cycle_packed
+
+__all__ = [
+    "N_TASK_PARAMS",
+    "fused_kernel",
+    "gait_kernel",
+    "outputs_kernel",
+    "task_params",
+]
+
+#: Width of the observation vector (the env's OBS_NAMES, in order).
+N_OBS = 6
+# slots of the task parameter vector
+P_F_LO, P_F_HI, P_A_LO, P_A_HI = 0, 1, 2, 3
+P_RHO, P_SP, P_CHORD, P_LI = 4, 5, 6, 7
+P_US, P_DS, P_PS, P_WU, P_WP = 8, 9, 10, 11, 12
+P_OBS_LO = 13
+P_OBS_HI = P_OBS_LO + N_OBS
+N_TASK_PARAMS = P_OBS_HI + N_OBS
+
+
+def task_params(
+    frequency_range: tuple[float, float],
+    amplitude_range: tuple[float, float],
+    physics: tuple[float, float, float, float],
+    scales: tuple[float, float, float],
+    weights: tuple[float, float],
+    obs_low: np.ndarray,
+    obs_high: np.ndarray,
+) -> np.ndarray:
+    """The task's constants as the kernels take them (slots ``P_*``).
+
+    ``physics`` is (rho, S_p, c, Li), ``scales`` the observation scales (U_s, D_s, P_s),
+    ``weights`` (speed_weight, power_weight); ``obs_low``/``obs_high`` are the observation
+    space's bounds, which the kernels clip to.
+    """
+    out = np.empty(N_TASK_PARAMS)
+    out[P_F_LO], out[P_F_HI] = frequency_range
+    out[P_A_LO], out[P_A_HI] = amplitude_range
+    out[P_RHO], out[P_SP], out[P_CHORD], out[P_LI] = physics
+    out[P_US], out[P_DS], out[P_PS] = scales
+    out[P_WU], out[P_WP] = weights
+    out[P_OBS_LO:P_OBS_HI] = np.asarray(obs_low, dtype=np.float32)
+    out[P_OBS_HI:N_TASK_PARAMS] = np.asarray(obs_high, dtype=np.float32)
+    return out
+
+
+@nb.njit(cache=True, inline="always")
+def _finite_actions(actions):
+    for j in range(actions.size):
+        if not np.isfinite(actions[j]):
+            return False
+    return True
+
+
+@nb.njit(cache=True, inline="always")
+def _gait(kp, v0, v1):
+    """Clipped action (g0, g1) and the gait (f [Hz], A*) it selects."""
+    g0 = min(max(v0, -1.0), 1.0)
+    g1 = min(max(v1, -1.0), 1.0)
+    f = kp[P_F_LO] + 0.5 * (g0 + 1.0) * (kp[P_F_HI] - kp[P_F_LO])
+    a = kp[P_A_LO] + 0.5 * (g1 + 1.0) * (kp[P_A_HI] - kp[P_A_LO])
+    return g0, g1, f, a
+
+
+@nb.njit(cache=True)
+def gait_kernel(actions, kp, frequency, amplitude, gait):
+    """Actions (n, 2) -> gaits; ``gait`` gets the clipped actions. False on NaN/inf."""
+    ok = True
+    for i in range(actions.shape[0]):
+        v0, v1 = actions[i, 0], actions[i, 1]
+        if not (np.isfinite(v0) and np.isfinite(v1)):
+            ok = False
+            v0 = v0 if np.isfinite(v0) else 0.0
+            v1 = v1 if np.isfinite(v1) else 0.0
+        g0, g1, f, a = _gait(kp, v0, v1)
+        gait[i, 0], gait[i, 1] = g0, g1
+        frequency[i], amplitude[i] = f, a
+    return ok
+
+
+@nb.njit(cache=True, inline="always")
+def _table(x, grid, values):
+    """Linear interpolation on the uniform grid of the cruise tables."""
+    n = grid.size
+    width = grid[n - 1] - grid[0]
+    if width <= 0.0:
+        return values[0]
+    s = (x - grid[0]) / width * (n - 1)
+    if s <= 0.0:
+        return values[0]
+    i = int(s)
+    if i >= n - 1:
+        return values[n - 1]
+    t = s - i
+    return values[i] * (1.0 - t) + values[i + 1] * t
+
+
+@nb.njit(cache=True, inline="always")
+def _clip(v, lo, hi):
+    # NaN passes through (a failed cycle is reported, not hidden)
+    if v < lo:
+        return lo
+    if v > hi:
+        return hi
+    return v
+
+
+@nb.njit(cache=True, inline="always")
+def _outputs_row(i, cyc, f, a, g0, g1, ut, kp, ttab, obs, info):
+    """Observation, info and reward (info's last column) of row ``i`` of cycle values."""
+    rho, s_p, chord, li = kp[P_RHO], kp[P_SP], kp[P_CHORD], kp[P_LI]
+    u_s, d_s, p_s = kp[P_US], kp[P_DS], kp[P_PS]
+    u_end, u, u_min, u_max = cyc[i, 0], cyc[i, 1], cyc[i, 2], cyc[i, 3]
+    thrust, drag, power = cyc[i, 4], cyc[i, 5], cyc[i, 6]
+    lo, hi = P_OBS_LO, P_OBS_HI
+    obs[i, 0] = _clip(u_end / u_s, kp[lo], kp[hi])
+    obs[i, 1] = _clip(ut / u_s, kp[lo + 1], kp[hi + 1])
+    obs[i, 2] = _clip(power / p_s, kp[lo + 2], kp[hi + 2])
+    obs[i, 3] = _clip(thrust / d_s, kp[lo + 3], kp[hi + 3])
+    obs[i, 4] = g0
+    obs[i, 5] = g1
+    useful = body_drag_nb(rho, li, s_p, ut) * ut
+    added_mass = thrust_scale_nb(rho, s_p, f, a * chord)
+    k = f * chord / u if u > 0.0 else np.inf
+    k_c = _table(a, ttab[0], ttab[1]) / a
+    u_c = f * chord / k_c
+    p_c = added_mass * u_c * _table(a, ttab[0], ttab[2])
+    row = info[i]
+    row[0] = u
+    row[1] = u_end
+    row[2] = u_min
+    row[3] = u_max
+    row[4] = ut
+    row[5] = power
+    row[6] = thrust
+    row[7] = drag
+    row[8] = thrust * u / power
+    row[9] = f
+    row[10] = a
+    row[11] = k
+    row[12] = k * a
+    row[13] = thrust / added_mass
+    row[14] = power / (added_mass * u) if u > 0.0 else np.inf
+    row[15] = u_c
+    row[16] = p_c
+    row[17] = body_drag_nb(rho, li, s_p, u_c) * u_c / p_c
+    row[18] = -kp[P_WU] * abs(u / ut - 1.0) - kp[P_WP] * power / useful
+
+
+@nb.njit(cache=True)
+def outputs_kernel(cyc, freq, amp, gait, target, kp, ttab, obs, info):
+    """Observation, info and reward rows of a cycle batch's values (generic path)."""
+    for i in range(cyc.shape[0]):
+        _outputs_row(
+            i, cyc, freq[i], amp[i], gait[i, 0], gait[i, 1], target[i], kp, ttab, obs, info
+        )
+
+
+@nb.njit(cache=True, inline="always")
+def _fused_row(i, actions, speed, target, kp, ttab, tabs, values, trace, obs, info):
+    """One swimmer's whole step; 1 if its cycle is not finite (speed then kept), else 0."""
+    g0, g1, f, a = _gait(kp, actions[2 * i], actions[2 * i + 1])
+    one_cycle_packed(i, speed[i], f, a, kp[N_TASK_PARAMS:], tabs, values, trace)
+    _outputs_row(i, values, f, a, g0, g1, target[i], kp, ttab, obs, info)
+    finite = True
+    for j in range(values.shape[1]):
+        finite = finite and np.isfinite(values[i, j])
+    if finite:
+        speed[i] = values[i, 0]
+    return 0 if finite else 1
+
+
+@nb.njit(cache=True)
+def _fused_serial(actions, speed, target, kp, ttab, tabs, values, trace, obs, info):
+    if not _finite_actions(actions):
+        return -1
+    bad = 0
+    for i in range(speed.size):
+        bad += _fused_row(i, actions, speed, target, kp, ttab, tabs, values, trace, obs, info)
+    return bad
+
+
+@nb.njit(cache=True, parallel=True)
+def _fused_parallel(actions, speed, target, kp, ttab, tabs, values, trace, obs, info):
+    if not _finite_actions(actions):
+        return -1
+    bad = 0
+    for i in nb.prange(speed.size):
+        bad += _fused_row(i, actions, speed, target, kp, ttab, tabs, values, trace, obs, info)
+    return bad
+
+
+def fused_kernel(n_envs: int):
+    """The compiled whole-step kernel for a batch of ``n_envs`` (threaded from
+    ``PARALLEL_MIN_BATCH`` swimmers on, like the surrogate's own batch kernel).
+
+    Call it as ``kernel(actions, speed, target, kp, ttab, tabs, values, trace, obs, info)``:
+    ``actions`` is the flat (2 n,) action vector (any float dtype, unclipped), ``speed`` the
+    backend's speeds (updated in place where the cycle is finite), ``target`` the targets,
+    ``kp`` the task parameters followed by the surrogate's packed model, ``ttab``
+    the cruise tables, ``tabs`` the surrogate's (2, n) phi2 and gamma tables; ``values`` and
+    ``trace`` receive the cycle (CycleBatch buffers), ``obs`` and ``info`` the outputs. It
+    returns -1 (nothing done) if an action is NaN/inf, else the number of swimmers whose
+    cycle is not finite.
+    """
+    return _fused_parallel if n_envs >= PARALLEL_MIN_BATCH else _fused_serial
