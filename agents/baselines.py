@@ -41,7 +41,7 @@ class _Agent:
     def __init__(self, env_or_config: Any) -> None:
         self.config = _config_of(env_or_config)
 
-    def _act(self, obs: np.ndarray) -> np.ndarray:  # (6,) -> (2,)
+    def _act(self, obs: np.ndarray) -> np.ndarray:  # (N_OBS,) -> (2,)
         raise NotImplementedError
 
     def predict(
@@ -51,7 +51,7 @@ class _Agent:
         episode_start: np.ndarray | None = None,
         deterministic: bool = True,
     ) -> tuple[np.ndarray, None]:
-        """Action(s) for one observation (6,) or a batch (n, 6); state is unused."""
+        """Action(s) for one observation (N_OBS,) or a batch (n, N_OBS); state is unused."""
         obs = np.asarray(observation, dtype=np.float64)
         if obs.ndim == 1:
             return self._act(obs), None
@@ -61,7 +61,8 @@ class _Agent:
 class ScalingOptimalAgent(_Agent):
     """Physics baseline: the least-power cruise gait of the scaling laws for the target.
 
-    Reads the target speed from the observation and plays
+    Reads the target speed from the observation (decoded by the env task's
+    :meth:`~swimenv.envs.task.SwimmerTask.decode_observation`) and plays
     :func:`solver.cruise.optimal_gait` for it (same aspect ratio, Lighthill number,
     coefficient set and action bounds as the env); gaits are cached per target.
     """
@@ -84,7 +85,7 @@ class ScalingOptimalAgent(_Agent):
         )
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
-        target = float(obs[1]) * self.task.speed_scale
+        target = float(self.task.decode_observation(obs)["target_speed"])
         g = self.gait(target)
         return gait_to_action(self.config, g.frequency, g.amplitude)
 

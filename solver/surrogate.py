@@ -122,6 +122,8 @@ def _power(u, f, a, p, c, gtab):
 STIFFNESS_LIMIT = 0.5
 #: Cap on the RK4 sub-steps between two output nodes (a guard, never reached in range).
 MAX_SPLIT = 4096
+#: Finite-difference step of dF/dU for the stiffness estimate, in chords per cycle.
+FD_STEP_CHORDS = 1e-4
 
 
 @nb.njit(cache=True, fastmath=True, inline="always")
@@ -149,7 +151,7 @@ def one_cycle(i, u0, f, a, n_sub, p, c, psi, gtab, w_max, out, trace):
     """
     h = 1.0 / (f * n_sub)
     inv_m = 1.0 / p[_M]
-    du = 1e-4 * f * p[_C]  # finite-difference step: 1e-4 chord per cycle
+    du = FD_STEP_CHORDS * f * p[_C]
     u = u0
     s_u = s_t = s_d = s_p = 0.0
     u_min = u_max = u0

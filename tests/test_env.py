@@ -37,14 +37,14 @@ def test_registered_with_time_limit():
 
 def test_gymnasium_check_env():
     with warnings.catch_warnings():
-        # physical observations (speed, power, thrust) are unbounded by design
-        warnings.filterwarnings("ignore", message=".*infinity.*")
+        warnings.simplefilter("error")  # any checker warning fails the test
         gym_check_env(make().unwrapped)
+        gym_check_env(make(target_changes=3, mass_ratio=0.05).unwrapped)
 
 
 def test_sb3_check_env():
     with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message=".*infinity.*")
+        warnings.simplefilter("error")
         sb3_check_env(make().unwrapped, warn=True)
 
 

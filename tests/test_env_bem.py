@@ -78,3 +78,42 @@ def test_bem_threads_do_not_change_the_physics():
         out.append((info["speed"], info["power"]))
         env.close()
     np.testing.assert_allclose(out[0], out[1], rtol=1e-5)
+
+
+def test_bem_backend_always_passes_the_start_speed(monkeypatch):
+    """No path leaves the panel method to pick a start speed: reset passes U_0 explicitly,
+    and a cycle before any reset is a reported failure, not a default start."""
+    import solver.bem
+    from swimenv.backends.bem import BEMBackend
+
+    made = []
+
+    class Recorder:
+        def __init__(self, **kwargs):
+            made.append(kwargs)
+            self.U = kwargs["initial_speed"]
+
+    backend = BEMBackend(aspect_ratio=2.0, lighthill=0.1, steps_per_cycle=12)
+    out = backend.run_cycle(np.array([1.0]), np.array([0.4]))  # never reset
+    assert not out.ok and "not reset" in out.failure[0] and backend.swimmer is None
+    monkeypatch.setattr(solver.bem, "Swimmer", Recorder)
+    backend.reset(np.array([0.17]))
+    assert made == [
+        dict(
+            mode="self_propelled",
+            initial_speed=0.17,
+            aspect_ratio=2.0,
+            lighthill=0.1,
+            steps_per_cycle=12,
+        )
+    ]
+    with pytest.raises(ValueError, match="initial_speed"):
+        BEMBackend(aspect_ratio=2.0, lighthill=0.1, initial_speed=0.2)
+    with pytest.raises(ValueError, match="bem_threads"):
+        BEMBackend(aspect_ratio=2.0, lighthill=0.1, bem_threads=0)
+    # the env's start speed is the swimmer's
+    env = gym.make(swimenv.ENV_ID, **FAST)
+    _, info = env.reset(seed=4)
+    assert made[-1]["initial_speed"] == info["speed"] > 0
+    assert env.unwrapped.backend.bem_threads == 1
+    assert env.unwrapped.backend.compiled_cycle() is None

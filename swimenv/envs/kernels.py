@@ -26,15 +26,43 @@ from solver.nondim import body_drag_nb, thrust_scale_nb
 from solver.surrogate import PARALLEL_MIN_BATCH, one_cycle_packed
 
 __all__ = [
+    "INFO_COLUMNS",
+    "N_OBS",
     "N_TASK_PARAMS",
+    "OBS_NAMES",
+    "REWARD_COLUMN",
     "fused_kernel",
     "gait_kernel",
     "outputs_kernel",
     "task_params",
 ]
 
-#: Width of the observation vector (the env's OBS_NAMES, in order).
-N_OBS = 6
+#: Observation components, in the column order :func:`_outputs_row` writes them.
+OBS_NAMES = ("speed", "target_speed", "power", "thrust", "frequency", "amplitude")
+N_OBS = len(OBS_NAMES)
+#: Info quantities, in the column order :func:`_outputs_row` writes them (``row[j]`` is
+#: ``INFO_COLUMNS[j]``); the info buffer has one more column, the reward.
+INFO_COLUMNS = (
+    "speed",
+    "speed_end",
+    "speed_min",
+    "speed_max",
+    "target_speed",
+    "power",
+    "thrust",
+    "drag",
+    "efficiency",
+    "frequency",
+    "amplitude",
+    "k",
+    "St",
+    "C_T",
+    "C_P",
+    "predicted_speed",
+    "predicted_power",
+    "predicted_efficiency",
+)
+REWARD_COLUMN = len(INFO_COLUMNS)
 # slots of the task parameter vector
 P_F_LO, P_F_HI, P_A_LO, P_A_HI = 0, 1, 2, 3
 P_RHO, P_SP, P_CHORD, P_LI = 4, 5, 6, 7
@@ -170,7 +198,7 @@ def _outputs_row(i, cyc, f, a, g0, g1, ut, kp, ttab, obs, info):
     row[15] = u_c
     row[16] = p_c
     row[17] = body_drag_nb(rho, li, s_p, u_c) * u_c / p_c
-    row[18] = -kp[P_WU] * abs(u / ut - 1.0) - kp[P_WP] * power / useful
+    row[REWARD_COLUMN] = -kp[P_WU] * abs(u / ut - 1.0) - kp[P_WP] * power / useful
 
 
 @nb.njit(cache=True)

@@ -34,34 +34,14 @@ __all__ = [
     "info_dict",
 ]
 
-#: Names of the observation components, in order.
-OBS_NAMES = ("speed", "target_speed", "power", "thrust", "frequency", "amplitude")
+#: Names of the observation components, in order (the columns the kernels write).
+OBS_NAMES = kernels.OBS_NAMES
 #: Width of the observation vector.
 N_OBS = len(OBS_NAMES)
 #: Column of each observation component.
 OBS_INDEX = {name: j for j, name in enumerate(OBS_NAMES)}
-assert N_OBS == kernels.N_OBS, "swimenv/envs/kernels.py writes the observation by column"
 #: Keys of the per-step ``info`` (SI units), in the column order of the info array.
-INFO_KEYS = (
-    "speed",
-    "speed_end",
-    "speed_min",
-    "speed_max",
-    "target_speed",
-    "power",
-    "thrust",
-    "drag",
-    "efficiency",
-    "frequency",
-    "amplitude",
-    "k",
-    "St",
-    "C_T",
-    "C_P",
-    "predicted_speed",
-    "predicted_power",
-    "predicted_efficiency",
-)
+INFO_KEYS = kernels.INFO_COLUMNS
 #: The info key that is not a number: None on every step that did not fail (and at
 #: reset), else the reason the episode terminated (str).
 FAILURE_KEY = "failure"
