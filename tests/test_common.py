@@ -60,6 +60,8 @@ def test_atomic_writes_replace_whole_files_and_leave_no_temporaries(tmp_path):
     with pytest.raises(RuntimeError):
         with atomic_path(path) as tmp:
             tmp.write_text("{half")
+            # a reader globbing the folder (sweep: cases/*.json) never sees the temporary
+            assert list(path.parent.glob("*.json")) == [path] and tmp.suffix == ".tmp"
             raise RuntimeError("crash mid-write")
     assert read_json(path) == {"x": 1.5, "y": [1, 2]}  # the old file, whole
     atomic_write_text(tmp_path / "t.txt", "hello")

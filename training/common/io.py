@@ -30,19 +30,18 @@ __all__ = [
 
 
 @contextlib.contextmanager
-def atomic_path(path: str | Path, suffix: str | None = None) -> Iterator[Path]:
+def atomic_path(path: str | Path) -> Iterator[Path]:
     """Context manager yielding a temporary path next to ``path``; on a clean exit the
     temporary file replaces ``path`` atomically, on an exception it is removed.
 
-    ``suffix`` (default: the suffix of ``path``) keeps writers that pick the format from
-    the file name (matplotlib, numpy, SB3's ``save``) writing the right format. The
-    parent folder is created if missing.
+    The temporary file is hidden and ends in ``.tmp`` (``.<name>.<random>.tmp``), so a
+    reader that globs the folder (``cases/*.json``) never sees a half-written or orphaned
+    file. Writers that pick the format from the name need it given explicitly (see
+    :func:`atomic_savefig`). The parent folder is created if missing.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(
-        dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix if suffix is None else suffix
-    )
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
     try:
         yield Path(tmp)
@@ -82,7 +81,9 @@ def atomic_write_json(
 
 
 def atomic_savefig(fig: Any, path: str | Path, **kwargs: Any) -> Path:
-    """``fig.savefig`` (a matplotlib Figure) to ``path`` atomically; returns the path."""
+    """``fig.savefig`` (a matplotlib Figure) to ``path`` atomically, in the format its
+    suffix names (``.png`` unless ``format=`` says otherwise); returns the path."""
+    kwargs.setdefault("format", Path(path).suffix.lstrip(".") or "png")
     with atomic_path(path) as tmp:
         fig.savefig(tmp, **kwargs)
     return Path(path)
@@ -90,8 +91,8 @@ def atomic_savefig(fig: Any, path: str | Path, **kwargs: Any) -> Path:
 
 def atomic_savez(path: str | Path, **arrays: Any) -> Path:
     """``numpy.savez_compressed`` of ``arrays`` to ``path`` atomically; returns the path."""
-    with atomic_path(path, suffix=".npz") as tmp:
-        np.savez_compressed(tmp, **arrays)
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        np.savez_compressed(fh, **arrays)
     return Path(path)
 
 
