@@ -64,10 +64,8 @@ def power_gap(power: Any, reference_power: Any) -> Any:
 def power_gap_equal_speed(
     power: float, reference_power: float, speed: float, reference_speed: float
 ) -> float:
-    """Power gap at equal speed: ``P (U_ref/U)^3 / P_ref - 1`` (``P ~ U^3`` at fixed eta)."""
-    return (
-        float(power) * (float(reference_speed) / float(speed)) ** 3 / float(reference_power) - 1.0
-    )
+    """Power gap at equal speed: ``P / P_ref (U_ref/U)^3 - 1`` (``P ~ U^3`` at fixed eta)."""
+    return power / reference_power * (reference_speed / speed) ** 3 - 1.0
 
 
 def settled_means(
