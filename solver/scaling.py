@@ -335,8 +335,8 @@ def power_law_x(x, amplitude, g, am, circ, c4, c5, c6):
 
 
 #: numba twins of the laws above for compiled kernels (same source, tested equal)
-thrust_law_nb = njit(cache=True, inline="always", fastmath=True)(thrust_law)
-power_law_x_nb = njit(cache=True, inline="always", fastmath=True)(power_law_x)
+thrust_law_nb = njit(cache=True, inline="always")(thrust_law)
+power_law_x_nb = njit(cache=True, inline="always")(power_law_x)
 
 
 def power_coefficient(

@@ -20,9 +20,12 @@ from functools import lru_cache
 import numba as nb
 import numpy as np
 
+import solver.nondim
+import solver.scaling
 from solver import validate
 from solver.cycle_result import CYCLE_FIELDS, CycleBatch
 from solver.nondim import body_drag, body_drag_nb, mass_from_ratio, planform_area, thrust_scale_nb
+from solver.numba_cache import depend_on
 from solver.scaling import (
     NUMERICAL,
     ScalingCoefficients,
@@ -52,6 +55,12 @@ X_MAX = 1000.0
 #: precision (gamma - 1 ~ ln(q)/q^2), and q/(1+q) would round to 1.
 Q_GAMMA_ONE = 1e12
 
+#: Fast-math for the kernels: off. Plain IEEE arithmetic was measured as fast as
+#: fastmath=True here (0.84 vs 1.07 us per swimmer-cycle), and without reassociation a
+#: cycle gives the same bits whichever kernel inlines it (serial, threaded, the env's
+#: fused step; tests/test_env_api.py checks that).
+FASTMATH = False
+
 # indices into the packed parameter vector handed to the kernels
 _RHO, _SP, _C, _LI, _M, _AM, _CIRC, _INVAM, _AR = range(9)
 
@@ -73,7 +82,7 @@ def _tables() -> tuple[np.ndarray, np.ndarray, float]:
     return psi, gt, w_max
 
 
-@nb.njit(cache=True, fastmath=True, inline="always")
+@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
 def _interp(table, w, w_max):
     s = w / w_max * (table.size - 1)
     i = int(s)
@@ -83,7 +92,7 @@ def _interp(table, w, w_max):
     return table[i] * (1.0 - t) + table[i + 1] * t
 
 
-@nb.njit(cache=True, fastmath=True, inline="always")
+@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
 def _x_of(u, f, chord):
     x = u / (f * chord)
     if x < 0.0:
@@ -93,7 +102,7 @@ def _x_of(u, f, chord):
     return x
 
 
-@nb.njit(cache=True, fastmath=True, inline="always")
+@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
 def _net_force(u, f, a, p, c, psi, w_max):
     """Thrust and drag [N] at speed u for gait (f, A*)."""
     x = _x_of(u, f, p[_C])
@@ -104,7 +113,7 @@ def _net_force(u, f, a, p, c, psi, w_max):
     return thrust, drag
 
 
-@nb.njit(cache=True, fastmath=True, inline="always")
+@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
 def _power(u, f, a, p, c, gtab):
     """Cycle-mean power [W] at speed u for gait (f, A*) (finite at u = 0)."""
     x = _x_of(u, f, p[_C])
@@ -126,7 +135,7 @@ MAX_SPLIT = 4096
 FD_STEP_CHORDS = 1e-4
 
 
-@nb.njit(cache=True, fastmath=True, inline="always")
+@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
 def _rk4(u, h, f, a, p, c, psi, w_max):
     inv_m = 1.0 / p[_M]
     t1, d1 = _net_force(u, f, a, p, c, psi, w_max)
@@ -140,7 +149,7 @@ def _rk4(u, h, f, a, p, c, psi, w_max):
     return u + h * inv_m * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True, fastmath=FASTMATH)
 def one_cycle(i, u0, f, a, n_sub, p, c, psi, gtab, w_max, out, trace):
     """Row ``i`` of ``out`` (CYCLE_FIELDS) and ``trace``: one period at gait (f, A*) from u0.
 
@@ -328,3 +337,7 @@ class SurrogateModel:
             batch.values,
             batch.speed_trace,
         )
+
+
+# the kernels above inline the law twins: recompile them when those files change
+depend_on(globals(), solver.scaling, solver.nondim)

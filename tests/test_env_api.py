@@ -209,3 +209,37 @@ def test_backend_interface_reports_ok_publicly():
     out = backend.run_cycle(np.array([1.0, 1.0]), np.array([0.4, 0.4]))
     assert not out.ok and out.failure == [NON_FINITE, None]
     assert not hasattr(backend, "name") and not hasattr(backend, "_no_failure")
+
+
+def test_serial_and_threaded_kernels_agree_bitwise():
+    """The vector env may switch kernels with the load: they must give the same numbers."""
+    from solver.surrogate import PARALLEL_MIN_BATCH
+    from swimenv.envs import kernels
+
+    n = PARALLEL_MIN_BATCH + 8
+    actions = np.random.default_rng(2).uniform(-1.1, 1.1, (6, n, 2))
+    outs = []
+    for which in (0, 1):
+        venv = PitchingSwimmerVectorEnv(num_envs=n, target_changes=2)
+        venv._kernel = kernels.KernelChooser(n).kernels[which]
+        venv.reset(seed=1)
+        outs.append([venv.step(a)[:2] for a in actions])
+    for (obs_s, rew_s), (obs_p, rew_p) in zip(*outs, strict=True):
+        np.testing.assert_array_equal(obs_s, obs_p)
+        np.testing.assert_array_equal(rew_s, rew_p)
+    chooser = kernels.KernelChooser(n)
+    venv = PitchingSwimmerVectorEnv(num_envs=n)
+    venv._kernel = chooser
+    venv.reset(seed=0)
+    for a in actions[:3]:
+        venv.step(a)
+    assert chooser.calls == 3 and min(chooser.mean) > 0.0
+
+
+def test_kernel_caches_depend_on_the_files_they_inline():
+    """Editing solver/surrogate.py (or the laws) must recompile the env's fused kernels."""
+    from swimenv.envs import kernels
+
+    stamp = kernels._fused_serial._cache._cache_file._source_stamp
+    files = {name for name, _, _ in stamp[1]}
+    assert {"surrogate.py", "scaling.py", "nondim.py"} <= files

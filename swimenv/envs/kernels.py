@@ -19,14 +19,21 @@ The info array has one column per ``INFO_KEYS`` entry plus a last column holding
 
 from __future__ import annotations
 
+import time
+
 import numba as nb
 import numpy as np
 
+import solver.nondim
+import solver.scaling
+import solver.surrogate
 from solver.nondim import body_drag_nb, thrust_scale_nb
+from solver.numba_cache import depend_on
 from solver.surrogate import PARALLEL_MIN_BATCH, one_cycle_packed
 
 __all__ = [
     "INFO_COLUMNS",
+    "KernelChooser",
     "N_OBS",
     "N_TASK_PARAMS",
     "OBS_NAMES",
@@ -211,11 +218,11 @@ def outputs_kernel(cyc, freq, amp, gait, target, kp, ttab, obs, info):
 
 
 @nb.njit(cache=True, inline="always")
-def _fused_row(i, actions, speed, target, kp, ttab, tabs, values, trace, obs, info):
-    """One swimmer's whole step; 1 if its cycle is not finite (speed then kept), else 0."""
-    g0, g1, f, a = _gait(kp, actions[2 * i], actions[2 * i + 1])
-    one_cycle_packed(i, speed[i], f, a, kp[N_TASK_PARAMS:], tabs, values, trace)
-    _outputs_row(i, values, f, a, g0, g1, target[i], kp, ttab, obs, info)
+def _finish_row(i, speed, target, kp, ttab, gaits, values, obs, info):
+    """Outputs of row ``i`` after its cycle; 1 if the cycle is not finite (speed then
+    kept), else 0 (speed advanced)."""
+    g = gaits[i]
+    _outputs_row(i, values, g[2], g[3], g[0], g[1], target[i], kp, ttab, obs, info)
     finite = True
     for j in range(values.shape[1]):
         finite = finite and np.isfinite(values[i, j])
@@ -224,23 +231,44 @@ def _fused_row(i, actions, speed, target, kp, ttab, tabs, values, trace, obs, in
     return 0 if finite else 1
 
 
+@nb.njit(cache=True, inline="always")
+def _gaits(actions, kp, n):
+    """(n, 4): clipped actions g0, g1 and the gait f, A* of every row."""
+    gaits = np.empty((n, 4))
+    for i in range(n):
+        g0, g1, f, a = _gait(kp, actions[2 * i], actions[2 * i + 1])
+        gaits[i, 0], gaits[i, 1], gaits[i, 2], gaits[i, 3] = g0, g1, f, a
+    return gaits
+
+
 @nb.njit(cache=True)
 def _fused_serial(actions, speed, target, kp, ttab, tabs, values, trace, obs, info):
     if not _finite_actions(actions):
         return -1
+    n = speed.size
+    gaits = _gaits(actions, kp, n)
+    model = kp[N_TASK_PARAMS:]
     bad = 0
-    for i in range(speed.size):
-        bad += _fused_row(i, actions, speed, target, kp, ttab, tabs, values, trace, obs, info)
+    for i in range(n):
+        one_cycle_packed(i, speed[i], gaits[i, 2], gaits[i, 3], model, tabs, values, trace)
+        bad += _finish_row(i, speed, target, kp, ttab, gaits, values, obs, info)
     return bad
 
 
 @nb.njit(cache=True, parallel=True)
 def _fused_parallel(actions, speed, target, kp, ttab, tabs, values, trace, obs, info):
+    # only the cycles run threaded: gaits and outputs are the serial kernel's code, so the
+    # two kernels agree bit for bit (the vector env switches between them with the load)
     if not _finite_actions(actions):
         return -1
+    n = speed.size
+    gaits = _gaits(actions, kp, n)
+    model = kp[N_TASK_PARAMS:]
+    for i in nb.prange(n):
+        one_cycle_packed(i, speed[i], gaits[i, 2], gaits[i, 3], model, tabs, values, trace)
     bad = 0
-    for i in nb.prange(speed.size):
-        bad += _fused_row(i, actions, speed, target, kp, ttab, tabs, values, trace, obs, info)
+    for i in range(n):
+        bad += _finish_row(i, speed, target, kp, ttab, gaits, values, obs, info)
     return bad
 
 
@@ -258,3 +286,50 @@ def fused_kernel(n_envs: int):
     cycle is not finite.
     """
     return _fused_parallel if n_envs >= PARALLEL_MIN_BATCH else _fused_serial
+
+
+#: Every this many steps the kernel not in use is timed once, to follow load changes.
+PROBE_EVERY = 32
+#: Weight of the newest timing in a kernel's running mean step time.
+TIMING_WEIGHT = 0.25
+
+
+class KernelChooser:
+    """Runs the serial or the threaded fused kernel, whichever steps the batch faster.
+
+    On idle cores the threaded kernel is ~2x faster from ``PARALLEL_MIN_BATCH`` swimmers
+    on; on a shared machine a parallel region waits for a descheduled worker and was
+    measured 4x *slower* than the serial loop (1024 swimmers, 2 busy cores: 0.16 vs
+    0.7 M env-steps/s). Both give the same numbers (rows are independent), so the chooser
+    times them: a running mean per kernel, the other one re-timed every ``PROBE_EVERY``
+    calls. Below ``PARALLEL_MIN_BATCH`` it always runs the serial kernel, untimed.
+    """
+
+    def __init__(self, n_envs: int) -> None:
+        self.kernels = (_fused_serial, _fused_parallel)
+        self.timed = n_envs >= PARALLEL_MIN_BATCH
+        self.mean = [0.0, 0.0]
+        self.best = 0
+        self.calls = 0
+
+    def __call__(self, *args) -> int:
+        """Run one kernel on ``args`` (see :func:`fused_kernel`) and return its result."""
+        if not self.timed:
+            return _fused_serial(*args)
+        self.calls += 1
+        # first calls time both kernels; later the other one every PROBE_EVERY calls
+        which = self.calls % 2 if self.calls <= 2 else self.best
+        if self.calls > 2 and self.calls % PROBE_EVERY == 0:
+            which = 1 - self.best
+        start = time.perf_counter()
+        bad = self.kernels[which](*args)
+        elapsed = time.perf_counter() - start
+        old = self.mean[which]
+        self.mean[which] = elapsed if old == 0.0 else old + TIMING_WEIGHT * (elapsed - old)
+        if self.calls >= 2:
+            self.best = 0 if self.mean[0] <= self.mean[1] else 1
+        return bad
+
+
+# the fused kernels inline the surrogate (and through it the laws): recompile on their change
+depend_on(globals(), solver.surrogate, solver.scaling, solver.nondim)

@@ -8,7 +8,8 @@ inside the step that ends it; the last observation and info go to ``info["final_
 ``info["final_info"]``), which is what Stable-Baselines3 expects.
 
 Each step is one compiled kernel call for the whole batch (action -> gait -> cycle ->
-observation, reward, info; multi-threaded from ``PARALLEL_MIN_BATCH`` sub-envs on).
+observation, reward, info); from ``PARALLEL_MIN_BATCH`` sub-envs on, the serial or the
+multi-threaded kernel, whichever is measured faster (``kernels.KernelChooser``).
 """
 
 from __future__ import annotations
@@ -95,7 +96,7 @@ class PitchingSwimmerVectorEnv(VectorEnv):
         self._all = np.ones(self.num_envs, dtype=bool)
         self._no_failure = np.full(self.num_envs, None, dtype=object)
         compiled = self.backend.compiled_cycle()
-        self._kernel = kernels.fused_kernel(self.num_envs)
+        self._kernel = kernels.KernelChooser(self.num_envs)
         self._kernel_model = (
             compiled.speed,
             self._target,
