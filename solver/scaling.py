@@ -16,8 +16,9 @@ k* = k / (1 + 4 St^2) and the aspect ratio AR = s / c:
 The factor AR/(AR+1) is the added mass of a finite rectangular plate (Brennen 1982),
 (AR+1)/(AR+2) is the lifting-line circulatory correction divided by it, and gamma is the
 velocity induced at the mid-span trailing edge by a half-elliptic vortex ring relative to a
-2D line vortex (paper, Appendix B). Sign convention: DESIGN.md section 3 (the paper prints
-``c1 - c2 phi2* - c3 phi3*`` in one equation; with phi3* = -A* (AR+1)/AR that is a slip).
+2D line vortex (paper, Appendix B). Sign convention: C_T* = c1 + c2 phi2* + c3 phi3* as
+above (the paper prints ``c1 - c2 phi2* - c3 phi3*`` in one equation; with
+phi3* = -A* (AR+1)/AR that is a sign slip).
 
 Everything broadcasts over numpy arrays and accepts ``aspect_ratio=np.inf`` (2D limit).
 """

@@ -119,7 +119,8 @@ def paper_ellipse_integral(k, St, AR):
 
 
 def law_ref(k, St, AR, c):
-    """C_T and C_P from the paper's table 2 with the consistent signs (DESIGN.md 3)."""
+    """C_T and C_P from the paper's table 2 with the consistent signs (C_T* = c1 + c2 phi2*
+    + c3 phi3*, phi3* = -A* (AR+1)/AR)."""
     A = St / k
     k_star = k / (1 + 4 * St**2)
     if np.isinf(AR):

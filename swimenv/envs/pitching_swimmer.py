@@ -127,14 +127,14 @@ class PitchingSwimmerEnv(gym.Env):
     a BEM outlier could reach. ``env.unwrapped.task.decode_observation(obs)`` turns an
     observation back into SI values by name.
 
-    | Num | Observation   | Meaning                                            | Bounds        |
-    |-----|---------------|----------------------------------------------------|---------------|
-    | 0   | speed         | U / U_s at the end of the last cycle               | [0, 2 U_max/U_s] |
-    | 1   | target_speed  | U_target / U_s                                     | [0, 1]        |
-    | 2   | power         | last cycle's mean power / P_s                      | from the laws |
-    | 3   | thrust        | last cycle's mean thrust / D_s                     | from the laws |
-    | 4   | frequency     | last gait's frequency, normalised like the action  | [-1, 1]       |
-    | 5   | amplitude     | last gait's A*, normalised like the action         | [-1, 1]       |
+    | Num | Observation  | Meaning                                     | Bounds (defaults)      |
+    |-----|--------------|---------------------------------------------|------------------------|
+    | 0   | speed        | U / U_s at the end of the last cycle        | [0, 2 U_max/U_s] (2.31)|
+    | 1   | target_speed | U_target / U_s                              | [0, 1]                 |
+    | 2   | power        | last cycle's mean power / P_s               | laws ([0, 8.86])       |
+    | 3   | thrust       | last cycle's mean thrust / D_s              | laws ([-0.43, 2.55])   |
+    | 4   | frequency    | last gait's frequency, normalised as action | [-1, 1]                |
+    | 5   | amplitude    | last gait's A*, normalised as action        | [-1, 1]                |
 
     ## Rewards
 
@@ -347,7 +347,9 @@ class PitchingSwimmerEnv(gym.Env):
         from swimenv.render import SwimmerRenderer
 
         if self._renderer is None:
-            self._renderer = SwimmerRenderer(self.config, human=self.render_mode == "human")
+            self._renderer = SwimmerRenderer(
+                self.config, human=self.render_mode == "human", backend=self.backend
+            )
         return self._renderer.draw(self._history, float(self._target[0]))
 
     def close(self) -> None:
