@@ -20,6 +20,7 @@ The info array has one column per ``INFO_KEYS`` entry plus a last column holding
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -32,12 +33,14 @@ from solver.numba_cache import depend_on
 from solver.surrogate import PARALLEL_MIN_BATCH, one_cycle_packed
 
 __all__ = [
+    "ACTION_DTYPES",
     "INFO_COLUMNS",
     "KernelChooser",
     "N_OBS",
     "N_TASK_PARAMS",
     "OBS_NAMES",
     "REWARD_COLUMN",
+    "entry_points",
     "fused_kernel",
     "gait_kernel",
     "outputs_kernel",
@@ -286,6 +289,22 @@ def fused_kernel(n_envs: int):
     cycle is not finite.
     """
     return _fused_parallel if n_envs >= PARALLEL_MIN_BATCH else _fused_serial
+
+
+#: Action dtypes with a precompiled entry point (:func:`entry_points`).
+ACTION_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
+
+
+def entry_points(kernel, args: tuple) -> dict[np.dtype, Any]:
+    """``kernel``'s compiled functions for a C-contiguous (2 n,) action of each dtype in
+    ``ACTION_DTYPES`` followed by the fixed ``args``, keyed by dtype.
+
+    Calling one skips numba's per-call type dispatch (~0.45 us of a ~2 us single-env
+    kernel call): the caller must pass exactly those types (an aligned, C-contiguous 1-D
+    action of that dtype and the same kinds of arrays as ``args``).
+    """
+    fixed = tuple(nb.typeof(a) for a in args)
+    return {dt: kernel.compile((nb.typeof(np.zeros(2, dtype=dt)), *fixed)) for dt in ACTION_DTYPES}
 
 
 #: Every this many steps the kernel not in use is timed once, to follow load changes.

@@ -24,7 +24,7 @@ from swimenv.envs.task import (
 __all__ = ["ActionBox", "PitchingSwimmerEnv", "action_space", "make_backend", "observation_space"]
 
 #: Action dtypes the compiled step takes as they are (others are copied to float64 first).
-_FLOATS = (np.dtype(np.float32), np.dtype(np.float64))
+_F32, _F64 = kernels.ACTION_DTYPES
 
 
 class ActionBox(spaces.Box):
@@ -257,7 +257,7 @@ class PitchingSwimmerEnv(gym.Env):
             self._kernel = None
         else:  # one compiled call per step: action -> gait -> cycle -> outputs
             self._kernel = kernels.fused_kernel(1)
-            self._kernel_args = (
+            self._kernel_args = args = (
                 compiled.speed,
                 self._target,
                 np.concatenate([self.task.params, compiled.model]),
@@ -268,6 +268,8 @@ class PitchingSwimmerEnv(gym.Env):
                 self._obs,
                 self._info,
             )
+            entry = kernels.entry_points(self._kernel, args)
+            self._entry32, self._entry64 = entry[_F32], entry[_F64]
         self._renderer = None
         self._history: list[dict[str, Any]] = []
 
@@ -290,10 +292,21 @@ class PitchingSwimmerEnv(gym.Env):
         """Run one pitching cycle at the gait ``action`` selects."""
         if self._kernel is None:
             return self._step_generic(action)
-        if type(action) is not np.ndarray or action.shape != (2,) or action.dtype not in _FLOATS:
+        # the compiled entry points take exactly an aligned contiguous (2,) float32/64 array
+        if type(action) is np.ndarray and action.shape == (2,) and action.flags.aligned:
+            dt = action.dtype
+            if dt is _F32 and action.strides == (4,):
+                kernel = self._entry32
+            elif dt is _F64 and action.strides == (8,):
+                kernel = self._entry64
+            else:
+                kernel = None
+        else:
+            kernel = None
+        if kernel is None:
             self._action[0] = action  # any array-like that broadcasts to (2,)
-            action = self._action[0]
-        bad = self._kernel(action, *self._kernel_args)
+            action, kernel = self._action[0], self._entry64
+        bad = kernel(action, *self._kernel_args)
         if bad < 0:
             raise ValueError(f"action must be finite, got {action!r}")
         if self._tracking:
