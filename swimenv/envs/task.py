@@ -61,6 +61,9 @@ N_CRUISE_TABLE = 257
 OBS_MARGIN = 2.0
 #: Nodes per axis (f, A*, U) of the grid on which the observation bounds are evaluated.
 N_BOUNDS_GRID = (9, 9, 33)
+#: Lowest speed of that grid, as a fraction of its highest (the laws' U -> 0 limit is
+#: finite, but k = f c / U is not defined at U = 0).
+BOUNDS_U_MIN_FRACTION = 1e-6
 
 
 @lru_cache(maxsize=64)
@@ -93,7 +96,7 @@ def _law_extremes(
     n_f, n_a, n_u = N_BOUNDS_GRID
     f = np.linspace(*f_range, n_f)[:, None, None]
     a = np.linspace(*a_range, n_a)[None, :, None]
-    u = np.linspace(u_max * 1e-6, u_max, n_u)[None, None, :]
+    u = np.linspace(u_max * BOUNDS_U_MIN_FRACTION, u_max, n_u)[None, None, :]
     s_p = planform_area(aspect_ratio, chord)
     k = f * chord / u
     power = power_scale(density, s_p, f, a * chord, u) * power_coefficient(
