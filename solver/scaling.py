@@ -309,7 +309,16 @@ def thrust_coefficient(
     return thrust_law(phi2(k), amplitude, _ratio(ar, 0.0, 1.0), circ, inv_am, c.c1, c.c2, c.c3)
 
 
-def thrust_law(phi2_value, amplitude, am, circ, inv_am, c1, c2, c3):
+def thrust_law(
+    phi2_value: ArrayLike,
+    amplitude: ArrayLike,
+    am: ArrayLike,
+    circ: ArrayLike,
+    inv_am: ArrayLike,
+    c1: float,
+    c2: float,
+    c3: float,
+) -> np.ndarray | float:
     """The thrust law C_T = [c1 + c2 phi2* + c3 phi3*] AR/(AR+1) from its pieces.
 
     ``phi2_value`` is phi2(k), ``amplitude`` A*, ``am`` = AR/(AR+1), ``circ`` =
@@ -321,7 +330,16 @@ def thrust_law(phi2_value, amplitude, am, circ, inv_am, c1, c2, c3):
     return (c1 + c2 * phi2_value * circ - c3 * amplitude * inv_am) * am
 
 
-def power_law_x(x, amplitude, g, am, circ, c4, c5, c6):
+def power_law_x(
+    x: ArrayLike,
+    amplitude: ArrayLike,
+    g: ArrayLike,
+    am: ArrayLike,
+    circ: ArrayLike,
+    c4: float,
+    c5: float,
+    c6: float,
+) -> np.ndarray | float:
     """x C_P = P / (rho S_p (f c)^3 A*^2), the power law in x = 1/k = U/(f c) (finite at U = 0).
 
     With St = A*/x and k* = x/r2, r2 = x^2 + 4 A*^2, the law C_P = [c4 + c5 phi5* +

@@ -150,7 +150,20 @@ def _rk4(u, h, f, a, p, c, psi, w_max):
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
-def one_cycle(i, u0, f, a, n_sub, p, c, psi, gtab, w_max, out, trace):
+def one_cycle(
+    i: int,
+    u0: float,
+    f: float,
+    a: float,
+    n_sub: int,
+    p: np.ndarray,
+    c: np.ndarray,
+    psi: np.ndarray,
+    gtab: np.ndarray,
+    w_max: float,
+    out: np.ndarray,
+    trace: np.ndarray,
+) -> None:
     """Row ``i`` of ``out`` (CYCLE_FIELDS) and ``trace``: one period at gait (f, A*) from u0.
 
     RK4 over one period; Simpson means of U, T, D, P over the n_sub + 1 nodes. ``p``,
@@ -200,7 +213,16 @@ PACKED_SIZE = _PK_C + 6
 
 
 @nb.njit(cache=True, inline="always")
-def one_cycle_packed(i, u0, f, a, model, tabs, out, trace):
+def one_cycle_packed(
+    i: int,
+    u0: float,
+    f: float,
+    a: float,
+    model: np.ndarray,
+    tabs: np.ndarray,
+    out: np.ndarray,
+    trace: np.ndarray,
+) -> None:
     """:func:`one_cycle` with the model as :meth:`SurrogateModel.packed` gives it."""
     n_sub = int(model[_PK_N])
     p = model[_PK_P:_PK_C]

@@ -127,7 +127,13 @@ def _gait(kp, v0, v1):
 
 
 @nb.njit(cache=True)
-def gait_kernel(actions, kp, frequency, amplitude, gait):
+def gait_kernel(
+    actions: np.ndarray,
+    kp: np.ndarray,
+    frequency: np.ndarray,
+    amplitude: np.ndarray,
+    gait: np.ndarray,
+) -> bool:
     """Actions (n, 2) -> gaits; ``gait`` gets the clipped actions. False on NaN/inf."""
     ok = True
     for i in range(actions.shape[0]):
@@ -212,7 +218,17 @@ def _outputs_row(i, cyc, f, a, g0, g1, ut, kp, ttab, obs, info):
 
 
 @nb.njit(cache=True)
-def outputs_kernel(cyc, freq, amp, gait, target, kp, ttab, obs, info):
+def outputs_kernel(
+    cyc: np.ndarray,
+    freq: np.ndarray,
+    amp: np.ndarray,
+    gait: np.ndarray,
+    target: np.ndarray,
+    kp: np.ndarray,
+    ttab: np.ndarray,
+    obs: np.ndarray,
+    info: np.ndarray,
+) -> None:
     """Observation, info and reward rows of a cycle batch's values (generic path)."""
     for i in range(cyc.shape[0]):
         _outputs_row(
@@ -275,7 +291,7 @@ def _fused_parallel(actions, speed, target, kp, ttab, tabs, values, trace, obs, 
     return bad
 
 
-def fused_kernel(n_envs: int):
+def fused_kernel(n_envs: int) -> Any:
     """The compiled whole-step kernel for a batch of ``n_envs`` (threaded from
     ``PARALLEL_MIN_BATCH`` swimmers on, like the surrogate's own batch kernel).
 

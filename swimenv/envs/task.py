@@ -327,12 +327,13 @@ class SwimmerTask:
         )
 
 
-def _compile_info_dict():
+def _compile_info_dict() -> Any:
     # a dict display with the keys written out builds ~30 % faster than dict(zip(...)),
     # and the info dict is a fifth of a single env step: generate it from INFO_KEYS once
     items = ", ".join(f"{key!r}: values[{j}]" for j, key in enumerate(INFO_KEYS))
     source = (
-        f"def info_dict(values, failure=None):\n    return {{{items}, {FAILURE_KEY!r}: failure}}\n"
+        "def info_dict(values: list, failure: str | None = None) -> dict:\n"
+        f"    return {{{items}, {FAILURE_KEY!r}: failure}}\n"
     )
     namespace: dict[str, Any] = {}
     exec(source, namespace)  # noqa: S102 - the source is built from the constant key names
