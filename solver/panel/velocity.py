@@ -14,7 +14,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+import solver.panel.kernels
 from solver import validate
+from solver.numba_cache import depend_on
 from solver.panel.kernels import (
     _A,
     _C,
@@ -289,3 +291,7 @@ def ring_velocity(
         raise ValueError("quads must be (n, 4, 3) and mu (n,)")
     validate.non_negative("core", core)
     return _rings_at(p, q, g, float(core) ** 2)
+
+
+# kernels here call numba functions of other files: recompile when those change
+depend_on(globals(), solver.panel.kernels)

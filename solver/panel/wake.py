@@ -37,7 +37,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+import solver.panel.kernels
 from solver import validate
+from solver.numba_cache import depend_on
 from solver.panel.kernels import FAR_FACTOR, _tri_solid_angle
 from solver.panel.quads import quad_area, quad_cross
 
@@ -369,3 +371,7 @@ class Wake:
         """
         _, _, _, span_g = self.segments()
         return -span_g[1:].sum(axis=0)
+
+
+# kernels here call numba functions of other files: recompile when those change
+depend_on(globals(), solver.panel.kernels)
