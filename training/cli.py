@@ -10,7 +10,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import json
 import sys
+
+import yaml
 
 #: Modules that provide subcommands, in the order ``--help`` lists them.
 SUBCOMMANDS = [
@@ -36,14 +39,47 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``swimenv`` console script."""
-    args = build_parser().parse_args(argv)
+#: The failures a user can cause with a bad argument or a bad file: reported in one line.
+EXPECTED_ERRORS: tuple[type[BaseException], ...] = (
+    ValueError,  # also json.JSONDecodeError and UnicodeDecodeError
+    FileNotFoundError,
+    NotADirectoryError,
+    IsADirectoryError,
+    PermissionError,
+    KeyError,
+    yaml.YAMLError,
+    json.JSONDecodeError,
+)
+
+
+def error_line(exc: BaseException) -> str:
+    """The one-line message of an expected failure: ``str(exc)`` (a KeyError's key named as
+    a missing entry), its newlines folded, its type added where the text alone is empty."""
+    if isinstance(exc, KeyError):
+        text = f"missing entry {exc.args[0]!r}" if exc.args else "missing entry"
+    elif isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
+        text = f"{exc.strerror}: {exc.filename}"
+    else:
+        text = str(exc) or type(exc).__name__
+    return " ".join(text.split())
+
+
+def run_command(prog: str, func, args: argparse.Namespace) -> int:
+    """``func(args)`` as an exit code; an expected failure (:data:`EXPECTED_ERRORS`: bad
+    arguments, missing files, bad config/JSON/YAML) becomes one line ``<prog>: error: ...``
+    on stderr and exit status 2. Anything else is a bug and keeps its traceback."""
     try:
-        return int(args.func(args) or 0)
-    except ValueError as exc:
-        print(f"swimenv {args.command}: error: {exc}", file=sys.stderr)
+        return int(func(args) or 0)
+    except EXPECTED_ERRORS as exc:
+        print(f"{prog}: error: {error_line(exc)}", file=sys.stderr)
         return 2
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``swimenv`` console script; expected failures of a subcommand
+    are one line ``swimenv <cmd>: error: ...`` and exit status 2 (:func:`run_command`)."""
+    args = build_parser().parse_args(argv)
+    return run_command(f"swimenv {args.command}", args.func, args)
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ the C_T*(phi2*, phi3*) and C_P*(phi5*, phi6*) planes (Appendix C).
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -28,10 +29,10 @@ from solver.scaling import (
     fit_coefficients,
     scaling_terms,
 )
+from training.common.cases import scan_cases
 from training.common.cli import add_subcommand
 from training.common.io import atomic_savefig, atomic_write_json
 from training.common.tables import add_row, new_table, print_tables
-from training.sweep import load_records
 
 __all__ = ["fit_sweep", "register"]
 
@@ -50,12 +51,21 @@ def fit_sweep(
 ) -> dict[str, Any]:
     """Fit c1..c6 to the sweep's cruise records, write ``study.json`` and the figures.
 
-    Returns the study summary: fitted set vs NUMERICAL, collapse per correction level (max
+    Case files are read with :func:`training.common.cases.read_case`: a file that is not a
+    valid record is skipped, named on stderr, and counted (``skipped_files``). Returns the
+    study summary: fitted set vs NUMERICAL, collapse per correction level (max
     and RMS deviation in the dynamic-pressure form, as fractions of full scale), the share
     of the added-mass-only deviation each further correction removes, cruise k and St
     ranges, and the sweep's total wall time.
     """
-    records = load_records(sweep_dir)
+    valid, bad = scan_cases(sweep_dir)
+    for _, why in bad:
+        print(f"fit: skipped {why}", file=sys.stderr)
+    if bad:
+        n_files = len(valid) + len(bad)
+        print(f"fit: skipped {len(bad)} of {n_files} case files (not valid records)",
+              file=sys.stderr)  # fmt: skip
+    records = [r for r in valid if r["status"] == "ok"]
     if len(records) < 6:
         raise ValueError(f"{sweep_dir}: only {len(records)} finished cases; need at least 6")
     data = _arrays(records)
@@ -82,6 +92,8 @@ def fit_sweep(
         "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
         "sweep": str(sweep_dir),
         "n_cases": len(records),
+        "n_failed": len(valid) - len(records),
+        "skipped_files": [str(path) for path, _ in bad],
         "solver": solver,
         "resolution": resolution,
         "coefficients": fitted.to_dict(),

@@ -5,7 +5,11 @@ record (k, St, C_T, C_P, the dynamic-pressure forms, efficiency, cycles, wall ti
 written atomically to ``<out>/cases/<key>.json`` by the worker that ran it. A rerun skips
 the cases already on disk, so a killed sweep loses at most the cases in flight; results of a
 resumed sweep are identical to those of an uninterrupted one (the solvers are
-deterministic). ``<out>/results.csv`` is the table of all finished cases.
+deterministic). A case on disk counts as done only when its solver, resolution, steps per
+cycle and tolerance are those asked: other settings are an error (use a new ``--out``, or
+``--overwrite`` to rerun them); a case file that is not a valid record
+(:mod:`training.common.cases`) is rerun with a warning naming it. ``<out>/results.csv`` is
+the table of all finished cases.
 
     swimenv sweep --out runs/study --backend bem --resolution coarse
     swimenv sweep --out runs/quick --backend surrogate --aspect-ratio 1 2 --lighthill 0.1
@@ -19,8 +23,8 @@ from __future__ import annotations
 import argparse
 import csv
 import itertools
-import json
 import os
+import sys
 import time
 import warnings
 from collections.abc import Iterable, Sequence
@@ -30,11 +34,13 @@ from typing import Any
 
 import numpy as np
 
+from training.common.cases import FIELDS, case_key, scan_cases
 from training.common.cli import add_subcommand
-from training.common.io import atomic_path, atomic_write_json
+from training.common.io import atomic_path, atomic_write_json, read_json
 
 __all__ = [
     "BACKENDS",
+    "FIELDS",
     "PAPER_GRID",
     "Case",
     "grid",
@@ -57,13 +63,6 @@ BACKENDS = ("bem", "surrogate")
 SOLVERS = BACKENDS
 #: Density [kg/m^3] and chord [m] of the paper's simulations.
 DENSITY, CHORD = 1000.0, 0.1
-#: Fields of a record, in the column order of results.csv.
-FIELDS = (
-    "key", "status", "solver", "resolution", "steps_per_cycle",
-    "aspect_ratio", "amplitude", "frequency", "lighthill", "mass_ratio",
-    "speed", "k", "St", "C_T", "C_P", "C_T_dyn", "C_P_dyn", "efficiency", "C_T_net",
-    "thrust", "drag", "power", "cycles", "wall_time", "error",
-)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -79,9 +78,8 @@ class Case:
     @property
     def key(self) -> str:
         """File-name-safe identifier, e.g. ``AR2_A0.4_f1_Li0.1_m1``."""
-        return (
-            f"AR{self.aspect_ratio:g}_A{self.amplitude:g}_f{self.frequency:g}"
-            f"_Li{self.lighthill:g}_m{self.mass_ratio:g}"
+        return case_key(
+            self.aspect_ratio, self.amplitude, self.frequency, self.lighthill, self.mass_ratio
         )
 
 
@@ -243,9 +241,13 @@ def run_case(
     except Exception as exc:  # a failed case is data, not a crash of the sweep
         values = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
     values["wall_time"] = time.perf_counter() - start
-    res = resolution if backend == "bem" else "-"
-    steps = steps_per_cycle if backend == "bem" else 0
-    return _record(case, backend, res, steps, **values)
+    res, steps = _numerics(backend, resolution, steps_per_cycle)
+    return _record(case, backend, res, steps, tol=float(tol), **values)
+
+
+def _numerics(backend: str, resolution: str, steps_per_cycle: int) -> tuple[str, int]:
+    """(resolution, steps per cycle) as a record of ``backend`` names them."""
+    return (resolution, int(steps_per_cycle)) if backend == "bem" else ("-", 0)
 
 
 def _run_and_write(case: Case, out_dir: str, options: dict[str, Any]) -> dict[str, Any]:
@@ -257,27 +259,80 @@ def _run_and_write(case: Case, out_dir: str, options: dict[str, Any]) -> dict[st
 
 # ------------------------------------------------------------------------------ the sweep
 def load_records(out_dir: str | Path, status: str | None = "ok") -> list[dict[str, Any]]:
-    """Records under ``<out_dir>/cases`` (only ``status`` ones unless None), sorted by key."""
-    records = []
-    for path in sorted((Path(out_dir) / "cases").glob("*.json")):
-        try:
-            rec = json.loads(path.read_text())
-        except (json.JSONDecodeError, OSError):
-            continue  # never happens with atomic writes; a foreign file is ignored
-        if status is None or rec.get("status") == status:
-            records.append(rec)
-    return records
+    """Valid records under ``<out_dir>/cases`` (only ``status`` ones unless None), sorted by
+    key. Every file is checked by :func:`training.common.cases.read_case`; a bad one is
+    left out with a warning naming it (``scan_cases`` gives the list)."""
+    records, bad = scan_cases(out_dir)
+    for _, why in bad:
+        warnings.warn(f"skipped {why}", UserWarning, stacklevel=2)
+    return [r for r in records if status is None or r.get("status") == status]
 
 
 def write_table(out_dir: str | Path) -> Path:
     """Write ``results.csv`` (all finished cases) atomically and return its path."""
     out = Path(out_dir)
-    rows = load_records(out, status=None)
+    rows, _ = scan_cases(out)
     with atomic_path(out / "results.csv") as tmp, open(tmp, "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=FIELDS, extrasaction="ignore")
         writer.writeheader()
         writer.writerows(rows)
     return out / "results.csv"
+
+
+def _settings(solver: str, resolution: Any, steps: Any, tol: Any) -> str:
+    return f"solver {solver}, resolution {resolution}, {steps} steps per cycle, tol {tol:g}"
+
+
+def _finished_cases(
+    out: Path,
+    cases: list[Case],
+    backend: str,
+    resolution: str,
+    steps_per_cycle: int,
+    tol: float,
+    overwrite: bool,
+) -> dict[str, dict[str, Any]]:
+    """The valid records on disk made with the asked settings, by key (see run_sweep).
+
+    A record's tolerance is its ``tol`` field, or for records written before it had one,
+    the ``tol`` of the folder's ``sweep.json``."""
+    records, bad = scan_cases(out)
+    previous = read_json(out / "sweep.json")
+    options = previous.get("options") if isinstance(previous, dict) else None
+    folder_tol = options.get("tol") if isinstance(options, dict) else None
+    res, steps = _numerics(backend, resolution, steps_per_cycle)
+    asked = (backend, res, steps)
+    mismatched = []
+    for rec in records:
+        rec_tol = rec.get("tol", folder_tol)
+        same_tol = isinstance(rec_tol, int | float) and np.isclose(rec_tol, tol, rtol=1e-9, atol=0)
+        if (rec["solver"], rec["resolution"], rec["steps_per_cycle"]) != asked or not same_tol:
+            mismatched.append((rec, rec_tol))
+    if mismatched and not overwrite:
+        rec, rec_tol = mismatched[0]
+        theirs = _settings(
+            rec["solver"],
+            rec["resolution"],
+            rec["steps_per_cycle"],
+            rec_tol if isinstance(rec_tol, int | float) else float("nan"),
+        )
+        raise ValueError(
+            f"{out}: {len(mismatched)} of {len(records)} case files were run with other "
+            f"settings than asked ({_settings(*asked, tol)}), e.g. "
+            f"cases/{rec['key']}.json ({theirs}); sweep into a new --out folder to keep "
+            "them, or pass --overwrite to delete and rerun them"
+        )  # fmt: skip
+    for rec, _ in mismatched:
+        (out / "cases" / f"{rec['key']}.json").unlink(missing_ok=True)
+    if mismatched:
+        print(f"sweep: --overwrite: deleted {len(mismatched)} case files run with other "
+              "settings; rerunning those of this grid", file=sys.stderr)  # fmt: skip
+    keys = {c.key for c in cases}
+    for path, why in bad:
+        what = "rerunning it" if path.stem in keys else "ignored (not a case of this grid)"
+        print(f"sweep: warning: {why}: {what}", file=sys.stderr)
+    dropped = {id(rec) for rec, _ in mismatched}
+    return {r["key"]: r for r in records if id(r) not in dropped}
 
 
 def run_sweep(
@@ -294,6 +349,7 @@ def run_sweep(
     retry_failed: bool = True,
     *,
     solver: str | None = None,
+    overwrite: bool = False,
 ) -> list[dict[str, Any]]:
     """Run the cases not yet on disk on dask and return all records of ``cases``.
 
@@ -302,7 +358,10 @@ def run_sweep(
     ``scheduler`` is the address of a running dask scheduler; by default a LocalCluster
     with ``n_workers`` single-threaded worker processes (one per core) is started. Cases
     already finished under ``out_dir`` are skipped (failed ones are retried when
-    ``retry_failed``).
+    ``retry_failed``), but only when they were run with the same solver, resolution,
+    steps per cycle and tolerance: case files made with other settings raise ValueError
+    (sweep into a new folder), unless ``overwrite`` says to delete and rerun them. A case
+    file that is not a valid record is rerun, with a warning naming it.
     """
     from dask.distributed import Client, LocalCluster, as_completed
     from tqdm.auto import tqdm
@@ -311,7 +370,7 @@ def run_sweep(
     out = Path(out_dir)
     (out / "cases").mkdir(parents=True, exist_ok=True)
     cases = list(dict.fromkeys(cases))
-    done = {r["key"]: r for r in load_records(out, status=None)}
+    done = _finished_cases(out, cases, backend, resolution, steps_per_cycle, tol, overwrite)
     pending = [
         c
         for c in cases
@@ -380,6 +439,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scheduler", default=None, help="dask scheduler ADDRESS (default: local)")
     p.add_argument("--workers", type=int, default=None, help="local workers (default: cores)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--overwrite", action="store_true",
+        help="delete and rerun case files of --out made with other settings (solver, "
+        "resolution, steps per cycle, tol); without it such files are an error",
+    )  # fmt: skip
 
 
 def _main(args: argparse.Namespace) -> int:
@@ -396,6 +460,7 @@ def _main(args: argparse.Namespace) -> int:
         scheduler=args.scheduler,
         n_workers=args.workers,
         progress=not args.no_progress,
+        overwrite=args.overwrite,
     )
     ok = sum(r["status"] == "ok" for r in records)
     print(
@@ -406,12 +471,11 @@ def _main(args: argparse.Namespace) -> int:
 
 
 if __name__ == "__main__":
-    import sys
-
+    from training.cli import run_command
     from training.common.cli import HelpFormatter, plain
 
     parser = argparse.ArgumentParser(
         prog="python -m training.sweep", description=plain(__doc__), formatter_class=HelpFormatter
     )
     add_arguments(parser)
-    sys.exit(_main(parser.parse_args()))
+    sys.exit(run_command(parser.prog, _main, parser.parse_args()))

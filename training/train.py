@@ -387,12 +387,10 @@ def build_train_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``swimenv-train`` console script."""
+    from training.cli import run_command
+
     args = build_train_parser().parse_args(argv)
-    try:
-        return _run(args)
-    except ValueError as exc:
-        print(f"swimenv-train: error: {exc}", file=sys.stderr)
-        return 2
+    return run_command("swimenv-train", _run, args)
 
 
 if __name__ == "__main__":

@@ -2,7 +2,9 @@
 
 A write goes to a temporary file in the destination folder, which then replaces the
 destination with :func:`os.replace` (atomic on POSIX), so a reader, or a rerun after a
-crash, sees either the old file or the whole new one, never a part.
+crash, sees either the old file or the whole new one, never a part. The file gets the mode
+an ordinary ``open(path, "w")`` would give it (``0o666`` less the umask), not the ``0o600``
+of :func:`tempfile.mkstemp`.
 """
 
 from __future__ import annotations
@@ -24,9 +26,23 @@ __all__ = [
     "atomic_write_bytes",
     "atomic_write_json",
     "atomic_write_text",
+    "file_mode",
     "jsonable",
     "read_json",
 ]
+
+
+def file_mode() -> int:
+    """The permission bits a new file gets from ``open(path, "w")``: ``0o666`` less the
+    process umask (read from ``/proc/self/status`` where there is one, else set and
+    restored at once)."""
+    try:
+        with open("/proc/self/status") as fh:
+            umask = next(int(line.split()[1], 8) for line in fh if line.startswith("Umask:"))
+    except (OSError, StopIteration, ValueError, IndexError):
+        umask = os.umask(0o022)
+        os.umask(umask)
+    return 0o666 & ~umask
 
 
 @contextlib.contextmanager
@@ -37,12 +53,17 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     The temporary file is hidden and ends in ``.tmp`` (``.<name>.<random>.tmp``), so a
     reader that globs the folder (``cases/*.json``) never sees a half-written or orphaned
     file. Writers that pick the format from the name need it given explicitly (see
-    :func:`atomic_savefig`). The parent folder is created if missing.
+    :func:`atomic_savefig`). The parent folder is created if missing. The file has the
+    umask-respecting mode of :func:`file_mode` (a writer that recreates the temporary
+    path gets that from the umask itself).
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
+    try:
+        os.fchmod(fd, file_mode())
+    finally:
+        os.close(fd)
     try:
         yield Path(tmp)
         os.replace(tmp, path)
