@@ -25,12 +25,8 @@ Everything broadcasts over numpy arrays and accepts ``aspect_ratio=np.inf`` (2D 
 
 from __future__ import annotations
 
-import json
-import os
-import tempfile
 from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -38,8 +34,19 @@ from numba import njit
 from numpy.typing import ArrayLike
 from scipy.special import ellipe, hankel2
 
+from solver.coefficients import (
+    COEFF_MAX,
+    DATA_DIR,
+    EXPERIMENTAL,
+    NUMERICAL,
+    ScalingCoefficients,
+    get_coefficients,
+)
+
 __all__ = [
+    "COEFF_MAX",
     "CORRECTION_LEVELS",
+    "DATA_DIR",
     "EXPERIMENTAL",
     "NUMERICAL",
     "CollapseReport",
@@ -59,118 +66,10 @@ __all__ = [
     "thrust_law_nb",
 ]
 
-DATA_DIR = Path(__file__).parent / "data"
-
 #: Which 3D corrections the scaling terms include, in the order the paper adds them
 #: (its section 4.2.3): the finite-span added mass only, plus the lifting-line circulatory
 #: correction, plus the elliptic vortex-ring factor gamma ("full", the published laws).
 CORRECTION_LEVELS = ("added_mass", "circulatory", "full")
-
-
-# --------------------------------------------------------------------------- coefficients
-@dataclass(frozen=True)
-class ScalingCoefficients:
-    """The six constants c1..c6 of the thrust and power laws, with provenance.
-
-    ``name`` is the key under which :func:`get_coefficients` finds the set; ``source``
-    says where the numbers come from (publication, or the sweep that fitted them).
-    """
-
-    c1: float
-    c2: float
-    c3: float
-    c4: float
-    c5: float
-    c6: float
-    name: str = "custom"
-    source: str = ""
-
-    def __post_init__(self) -> None:
-        for key in ("c1", "c2", "c3", "c4", "c5", "c6"):
-            value = getattr(self, key)
-            if not np.isfinite(value):
-                raise ValueError(f"ScalingCoefficients.{key} must be finite, got {value!r}")
-
-    @property
-    def thrust(self) -> tuple[float, float, float]:
-        """(c1, c2, c3): thrust-law constants."""
-        return (self.c1, self.c2, self.c3)
-
-    @property
-    def power(self) -> tuple[float, float, float]:
-        """(c4, c5, c6): power-law constants."""
-        return (self.c4, self.c5, self.c6)
-
-    def as_array(self) -> np.ndarray:
-        """c1..c6 as a float64 array (for compiled kernels)."""
-        return np.array([self.c1, self.c2, self.c3, self.c4, self.c5, self.c6], dtype=float)
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain-dict form (JSON-serialisable)."""
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> ScalingCoefficients:
-        """Build from a mapping with keys c1..c6 (and optionally name, source)."""
-        missing = [k for k in ("c1", "c2", "c3", "c4", "c5", "c6") if k not in data]
-        if missing:
-            raise ValueError(f"coefficient set is missing {missing}")
-        return cls(
-            *(float(data[k]) for k in ("c1", "c2", "c3", "c4", "c5", "c6")),
-            name=str(data.get("name", "custom")),
-            source=str(data.get("source", "")),
-        )
-
-    def save(self, path: str | os.PathLike) -> Path:
-        """Write the set as JSON, atomically (temp file + rename)."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        with os.fdopen(fd, "w") as fh:
-            json.dump(self.to_dict(), fh, indent=2)
-            fh.write("\n")
-        os.replace(tmp, path)
-        return path
-
-    @classmethod
-    def load(cls, path: str | os.PathLike) -> ScalingCoefficients:
-        """Read a set written by :meth:`save`."""
-        with open(path) as fh:
-            return cls.from_dict(json.load(fh))
-
-
-_PAPER = "Ayancik et al. (2019), J. Fluid Mech."
-#: Fitted to the paper's self-propelled BEM simulations (its Fig. 9a,b caption).
-NUMERICAL = ScalingCoefficients(
-    2.83, 3.214, 0.5904, 5.033, 17.34, 6.645, name="numerical", source=_PAPER + ", BEM fit"
-)
-#: Fitted to the paper's fixed-velocity water-channel experiments (its Fig. 9c,d caption).
-EXPERIMENTAL = ScalingCoefficients(
-    3.908, 10.9, 0.9746, 7.024, -64.31, 75.97, name="experimental", source=_PAPER + ", experiments"
-)
-_BUILTIN = {"numerical": NUMERICAL, "experimental": EXPERIMENTAL}
-
-
-def get_coefficients(coeffs: str | os.PathLike | ScalingCoefficients) -> ScalingCoefficients:
-    """Resolve a coefficient set from an object, a built-in name, a shipped name or a path.
-
-    Names: ``"numerical"``, ``"experimental"``, or any ``<name>.json`` shipped in
-    ``solver/data`` (e.g. ``"bem"``, the refit to this project's own BEM once it exists).
-    Anything else is tried as a path to a JSON file written by
-    :meth:`ScalingCoefficients.save`.
-    """
-    if isinstance(coeffs, ScalingCoefficients):
-        return coeffs
-    key = str(coeffs)
-    if key.lower() in _BUILTIN:
-        return _BUILTIN[key.lower()]
-    shipped = DATA_DIR / f"{key.lower()}.json"
-    if shipped.is_file():
-        return ScalingCoefficients.load(shipped)
-    if Path(key).is_file():
-        return ScalingCoefficients.load(key)
-    known = sorted(set(_BUILTIN) | {p.stem for p in DATA_DIR.glob("*.json")})
-    raise ValueError(f"unknown coefficient set {coeffs!r}: use one of {known} or a JSON path")
 
 
 # ------------------------------------------------------------------------------ functions

@@ -8,6 +8,7 @@ allowed set and shows the value given. None of them accepts NaN or infinity.
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any
 
 import numpy as np
@@ -15,6 +16,7 @@ import numpy as np
 __all__ = [
     "finite",
     "integer",
+    "is_real",
     "interval",
     "non_negative",
     "one_of",
@@ -24,14 +26,27 @@ __all__ = [
 ]
 
 
+def is_real(value: Any) -> bool:
+    """True for a real number: int, float, a numpy integer/floating scalar or 0-d array.
+
+    Strings (``"1.5"``), bools (``True`` is not a number of cycles), complex numbers and
+    containers are not real numbers, even where ``float()`` would convert them.
+    """
+    if isinstance(value, np.ndarray):
+        return value.ndim == 0 and (
+            np.issubdtype(value.dtype, np.integer) or np.issubdtype(value.dtype, np.floating)
+        )
+    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+
+
 def finite(name: str, value: Any) -> float:
-    """``value`` as a float; ValueError naming ``name`` unless it is a finite real number."""
-    if isinstance(value, bool):
-        raise ValueError(f"{name} must be a number, got {value!r}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    """``value`` as a float; ValueError naming ``name`` unless it is a finite real number.
+
+    Only real numbers count (:func:`is_real`): ``"1.5"``, ``True`` and ``1 + 0j`` are refused.
+    """
+    if not is_real(value):
+        raise ValueError(f"{name} must be a real number, got {value!r}")
+    v = float(value)
     if not math.isfinite(v):
         raise ValueError(f"{name} must be finite, got {value!r}")
     return v
@@ -81,9 +96,12 @@ def in_range(
 def interval(name: str, value: Any, lo: float, hi: float) -> tuple[float, float]:
     """``value`` as a pair ``(low, high)`` with ``lo < low <= high <= hi``, else ValueError."""
     try:
-        a, b = (float(v) for v in value)
+        a, b = value
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a pair (low, high), got {value!r}") from None
+    if isinstance(value, str | bytes) or not (is_real(a) and is_real(b)):
+        raise ValueError(f"{name} must be a pair (low, high) of real numbers, got {value!r}")
+    a, b = float(a), float(b)
     if not (math.isfinite(a) and math.isfinite(b) and lo < a <= b <= hi):
         raise ValueError(f"{name} must satisfy {lo:g} < low <= high <= {hi:g}, got {value!r}")
     return a, b

@@ -20,7 +20,7 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from swimenv import MAX_EPISODE_STEPS
-from swimenv.envs.task import FAILURE_KEY, INFO_KEYS
+from swimenv.envs.task import FAILURE_KEY, INFO_KEYS, as_actions
 from swimenv.envs.vector import PitchingSwimmerVectorEnv
 
 __all__ = ["SwimmerVecEnv"]
@@ -57,8 +57,12 @@ class SwimmerVecEnv(VecEnv):
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
-        """Store the batch of actions for :meth:`step_wait`."""
-        self._actions = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 2)
+        """Store the batch of actions (real numbers, shape (num_envs, 2)) for :meth:`step_wait`.
+
+        ValueError for another shape or non-real values; the step raises
+        :class:`gymnasium.error.ResetNeeded` before the first :meth:`reset`.
+        """
+        self._actions = as_actions(actions, (self.num_envs, 2))
 
     def step_wait(self):
         """One cycle for every sub-env; finished ones are reset in the same step."""

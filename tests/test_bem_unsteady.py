@@ -9,7 +9,7 @@ import pytest
 from solver.bem import Numerics, SimulationError, Swimmer, steady_wing
 from solver.cruise import start_speed
 from solver.panel.geometry import Resolution
-from solver.panel.kinematics import CallablePitch
+from solver.panel.kinematics import CallablePitch, SinusoidalPitch
 from solver.theory import garrick_leading_edge
 
 C = 0.1  # chord [m]
@@ -88,11 +88,17 @@ def test_failures_raise_simulation_error():
         for _ in range(20):
             s.step()
     assert e.value.step == 6
-    # a nearly massless swimmer started far below cruise is flung away
+    # a nearly massless swimmer started far below cruise is pushed backwards: a reversed
+    # speed is named as such, not as a runaway
     s = Swimmer(2.0, 0.1, mass_ratio=1e-4, resolution="coarse", steps_per_cycle=16,
                 initial_speed=1e-3)  # fmt: skip
-    with pytest.raises(SimulationError, match="runaway"):
+    with pytest.raises(SimulationError, match=r"swimming speed reversed \(U = -.* m/s <= 0\)"):
         s.run_cycle(1.0, 0.4)
+    # a speed far above the cycle's reference speed is a runaway
+    s = Swimmer(2.0, 0.1, resolution="coarse", steps_per_cycle=16, initial_speed=0.1)
+    s.start_cycle(SinusoidalPitch.from_amplitude(0.4, 1.0), 1 / 16, reference_speed=1e-3)
+    with pytest.raises(SimulationError, match="runaway swimming speed U = 0.1"):
+        s.step()
 
 
 def test_bad_arguments():

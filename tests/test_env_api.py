@@ -148,13 +148,16 @@ def test_fused_step_equals_generic_backend_path(kwargs):
 
 
 def test_action_forms_all_accepted_alike():
-    """Lists, tuples, (1, 2) arrays, float32 or float64: the step sees the same numbers."""
+    """Lists, tuples, float32 or float64, any layout: the step sees the same numbers.
+
+    Only the action space's shape (2,) is accepted: (1, 2), (1,), (3,) and scalars are a
+    ValueError naming the shape (tests/test_robustness.py), not broadcast."""
     env = make(target_speed=0.2)
     forms = (
         [0.3, -0.5],
         (0.3, -0.5),
         np.array([0.3, -0.5]),
-        np.array([[0.3, -0.5]]),
+        np.array([3, -5], dtype=np.int64),
         np.array([0.3, -0.5], dtype=np.float32),
         np.array([0.3, 9.0, -0.5])[::2],  # not contiguous
     )

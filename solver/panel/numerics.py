@@ -9,13 +9,24 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from solver import validate
 from solver.panel.body import KUTTA_CONDITIONS
 from solver.panel.geometry import Resolution, resolve_resolution
 from solver.panel.kernels import FAR_FACTOR
 from solver.panel.wake import WakeParams
 
-__all__ = ["CORE_CHORDS", "MIN_STEPS_PER_CYCLE", "TE_PANEL_FACTOR", "WAKE_FAR_FACTOR", "Numerics"]
+__all__ = [
+    "CORE_CHORDS",
+    "FAR_FACTOR_MIN",
+    "MIN_STEPS_PER_CYCLE",
+    "TE_PANEL_FACTOR",
+    "WAKE_CYCLES_MAX",
+    "WAKE_FAR_FACTOR",
+    "WAKE_FAR_FACTOR_MIN",
+    "Numerics",
+]
 
 #: Attached (Kutta) panel length in units of U dt (Katz & Plotkin sec. 13.8 use 0.2-0.3,
 #: the Moored-group BEM 0.4): long enough to keep the first shed row off the trailing edge.
@@ -29,6 +40,18 @@ CORE_CHORDS = 0.05
 WAKE_FAR_FACTOR = 3.0
 #: Smallest number of steps per pitching period (BDF2 and the wake lumping need a few).
 MIN_STEPS_PER_CYCLE = 4
+#: Smallest multipole switches (panel diameters) :class:`Numerics` accepts. Measured (AR 2,
+#: coarse, 20 steps per cycle, fixed U = 0.25 m/s, f = 1 Hz, A* = 0.4, second cycle) against
+#: the defaults (thrust 0.04809 N, power 0.03123 W): far_factor 3 / 2 / 1.5 / 1 / 0.5 moved
+#: the thrust by 0.1 / 0.8 / 1.7 / 10 / 3 % (power 0.1 / 0.7 / 1.7 / 14 / 20 %), and
+#: wake_far_factor 2 / 1.5 / 1 / 0.5 by 0.2 / 0.6 / 3.2 / 5.3 %: below these minima the
+#: point-multipole far field is used where it is off by more than 1 % (far_factor = 0:
+#: everything far field, thrust -0.0156 N instead of 0.0533 N in the issue's case).
+FAR_FACTOR_MIN = 2.0
+WAKE_FAR_FACTOR_MIN = 1.5
+#: Largest free_wake_cycles / wake_cycles [periods]: a wake this long already holds
+#: steps_per_cycle x 1000 rows, far past where the far-wake lumping stops mattering.
+WAKE_CYCLES_MAX = 1000.0
 
 
 @dataclass(frozen=True)
@@ -43,9 +66,10 @@ class Numerics:
     ``wake_cycles`` periods dropped (``free_wake_cycles=None`` keeps the whole wake free,
     ``wake_cycles=None`` never drops). ``single_precision``: float32 roll-up Biot-Savart
     with float64 sums. ``te_factor``: attached Kutta panel length in U dt. ``far_factor``:
-    multipole switch of the body matrix, ``wake_far_factor`` of the wake couplings (panel
-    diameters). ``kutta``: the Kutta condition of :func:`solver.panel.body.kutta_operator`
-    (None: ``"extrapolated"`` for half-cosine chordwise spacing, else ``"panel"``).
+    multipole switch of the body matrix (>= 2), ``wake_far_factor`` of the wake couplings
+    (>= 1.5; panel diameters, see ``FAR_FACTOR_MIN``). ``kutta``: the Kutta condition of
+    :func:`solver.panel.body.kutta_operator` (None: ``"extrapolated"`` for half-cosine
+    chordwise spacing, else ``"panel"``).
     """
 
     resolution: str | Resolution = "coarse"
@@ -64,12 +88,19 @@ class Numerics:
         object.__setattr__(self, "resolution", resolve_resolution(self.resolution))
         validate.integer("steps_per_cycle", self.steps_per_cycle, lo=MIN_STEPS_PER_CYCLE)
         validate.optional(validate.non_negative, "core", self.core)
-        validate.optional(validate.positive, "free_wake_cycles", self.free_wake_cycles)
-        validate.optional(validate.positive, "wake_cycles", self.wake_cycles)
+        for name in ("free_wake_cycles", "wake_cycles"):
+            validate.optional(validate.in_range, name, getattr(self, name), 0.0, WAKE_CYCLES_MAX)
         validate.optional(validate.integer, "merge_rows", self.merge_rows, lo=1)
-        for name in ("te_factor", "far_factor", "wake_far_factor"):
-            validate.positive(name, getattr(self, name))
+        validate.positive("te_factor", self.te_factor)
+        validate.in_range("far_factor", self.far_factor, FAR_FACTOR_MIN, lo_closed=True)
+        validate.in_range(
+            "wake_far_factor", self.wake_far_factor, WAKE_FAR_FACTOR_MIN, lo_closed=True
+        )
         validate.optional(validate.one_of, "kutta", self.kutta, KUTTA_CONDITIONS)
+        if not isinstance(self.single_precision, bool | np.bool_):
+            raise ValueError(
+                f"single_precision must be True or False, got {self.single_precision!r}"
+            )
         object.__setattr__(self, "single_precision", bool(self.single_precision))
 
     def wake_params(self, chord: float) -> WakeParams:

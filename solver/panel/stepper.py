@@ -57,7 +57,8 @@ StepCallback = Callable[["Swimmer", dict], None]
 
 
 class SimulationError(RuntimeError):
-    """The unsteady BEM hit a failure (non-finite values, wake through the body, runaway).
+    """The unsteady BEM hit a failure (non-finite values, wake through the body, reversed
+    or runaway speed).
 
     ``cause`` names the failure and ``step`` the time-step index where it was detected.
     """
@@ -136,7 +137,7 @@ class Swimmer:
         base = Numerics() if numerics is None else numerics
         self.numerics = dataclasses.replace(base, **numerics_kwargs) if numerics_kwargs else base
         self.wake_params = self.numerics.wake_params(self.chord)
-        self._build_body(float(thickness))
+        self._build_body(validate.in_range("thickness", thickness, 0.0, 1.0, hi_closed=False))
         self._reset_motion(speed if mode == "fixed_velocity" else initial_speed)
         self._step_callbacks: list[StepCallback] = []
         self._vtk_callback: StepCallback | None = None
@@ -375,12 +376,20 @@ class Swimmer:
                 raise SimulationError("wake panels crossed the body", n)
 
     def _check_speed(self, n: int) -> None:
-        """SimulationError on a non-finite, non-positive or runaway swimming speed."""
+        """SimulationError on a non-finite, reversed (U <= 0) or runaway swimming speed.
+
+        The three are told apart: a speed that reaches zero or turns negative (the swimmer
+        stalls or is pushed backwards; the panel method's wake model assumes forward
+        motion) is "swimming speed reversed", one above ``RUNAWAY_FACTOR`` times the
+        cycle's reference speed is "runaway".
+        """
         u = self.U
         if not np.isfinite(u):
             raise SimulationError("non-finite swimming speed", n)
+        if u <= 0:
+            raise SimulationError(f"swimming speed reversed (U = {u:.6g} m/s <= 0)", n)
         ref = max(self._cycle_ref_speed, 1e-300)  # guard against a zero reference
-        if u <= 0 or u > RUNAWAY_FACTOR * ref:
+        if u > RUNAWAY_FACTOR * ref:
             raise SimulationError(f"runaway swimming speed U = {u:.6g} m/s", n)
 
     def shift_speed(self, du: float) -> None:

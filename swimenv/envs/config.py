@@ -6,14 +6,15 @@ otherwise); the env class docstring tables them.
 
 from __future__ import annotations
 
+import difflib
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 from solver import validate
 from solver.scaling import ScalingCoefficients, get_coefficients
 
-__all__ = ["BACKENDS", "SwimmerConfig"]
+__all__ = ["BACKENDS", "BEM_DEFAULTS", "BEM_MASS_RATIO_MIN", "SwimmerConfig", "make_config"]
 
 #: Physics backends, by the name ``gym.make(..., backend=name)`` takes.
 BACKENDS = ("surrogate", "bem")
@@ -31,6 +32,25 @@ INITIAL_RATIO_MAX = 10.0
 WEIGHT_MAX = 1e6
 N_SUBSTEPS_RANGE = (2, 1024)
 MIN_BEM_STEPS = 8
+#: Largest ``target_horizon`` [cycles]: 50 times the registered 200-cycle episode. The
+#: switch cycles are drawn at every reset from num_envs x target_horizon random keys (8 B
+#: each, plus their argsort), so 10^4 costs 160 kB per sub-env; 10^9 asked for 7.45 GiB.
+TARGET_HORIZON_MAX = 10_000
+#: Keywords that only the BEM backend uses, with their defaults there (None in the config
+#: of a surrogate env: passing one with backend="surrogate" is a ValueError).
+BEM_DEFAULTS = {"resolution": "coarse", "steps_per_cycle": 30, "bem_threads": 1}
+#: The BEM integrates the swimming speed explicitly (U^{n+1} = U^n + F_x dt / M), and the
+#: fluid's added mass acts on a light body like a negative mass: below this m* the speed
+#: oscillation grows within the first cycle and reverses the swimmer (measured: m* = 0.01
+#: and 0.03 fail in the first cycles at the corners of the default action box, m* = 0.1 and
+#: 0.3 ran 6 cycles there; coarse mesh, 20 steps per cycle).
+BEM_MASS_RATIO_MIN = 0.1
+#: Largest A* the BEM accepts: the kinematics need A* = 2 sin(theta0) < 2 strictly (A* = 2
+#: is a 90 deg pitch, refused by the stepper in the middle of an episode), and at large
+#: theta0 the trailing edge sweeps back toward its own wake. Measured (coarse mesh, 20
+#: steps per cycle, m* = 1, 6 cycles alternating the corners of the action box): every
+#: A* up to 1.95 ran without the wake crossing the body; 1.9 (theta0 = 72 deg) keeps a margin.
+BEM_AMPLITUDE_MAX = 1.9
 
 
 @dataclass(frozen=True)
@@ -55,9 +75,9 @@ class SwimmerConfig:
     n_substeps: int = 4
     target_changes: int = 0
     target_horizon: int = 200
-    resolution: Any = "coarse"
-    steps_per_cycle: int = 30
-    bem_threads: int = 1
+    resolution: Any = None
+    steps_per_cycle: int | None = None
+    bem_threads: int | None = None
     coeffs: ScalingCoefficients = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -136,7 +156,9 @@ class SwimmerConfig:
         if n_sub % 2:
             raise ValueError(f"n_substeps must be even (Simpson means), got {self.n_substeps!r}")
         fix(self, "n_substeps", n_sub)
-        horizon = validate.integer("target_horizon (cycles)", self.target_horizon, lo=2)
+        horizon = validate.integer(
+            "target_horizon (cycles)", self.target_horizon, lo=2, hi=TARGET_HORIZON_MAX
+        )
         fix(self, "target_horizon", horizon)
         fix(
             self,
@@ -147,9 +169,32 @@ class SwimmerConfig:
         )
         if self.backend == "bem":
             self._validate_bem()
+        else:
+            given = [key for key in BEM_DEFAULTS if getattr(self, key) is not None]
+            if given:
+                raise ValueError(
+                    f"{', '.join(given)} apply to backend='bem' only, got "
+                    + ", ".join(f"{key}={getattr(self, key)!r}" for key in given)
+                    + f" with backend={self.backend!r}"
+                )
 
     def _validate_bem(self) -> None:
         from solver.panel.geometry import resolve_resolution
+
+        for key, default in BEM_DEFAULTS.items():
+            if getattr(self, key) is None:
+                object.__setattr__(self, key, default)
+        if self.mass_ratio < BEM_MASS_RATIO_MIN:
+            raise ValueError(
+                f"mass_ratio must be >= {BEM_MASS_RATIO_MIN:g} with backend='bem' (the explicit "
+                f"speed update is unstable for lighter swimmers), got {self.mass_ratio!r}"
+            )
+        if self.amplitude_range[1] > BEM_AMPLITUDE_MAX:
+            raise ValueError(
+                f"amplitude_range must satisfy 0 < low <= high <= {BEM_AMPLITUDE_MAX:g} with "
+                "backend='bem' (larger A* sweeps the trailing edge through its own wake), "
+                f"got {self.amplitude_range!r}"
+            )
 
         try:
             resolve_resolution(self.resolution)
@@ -161,3 +206,22 @@ class SwimmerConfig:
             raise ValueError("initial_speed must be > 0 with backend='bem' (no start from rest)")
         if self.initial_speed is None and self.initial_speed_ratio[0] <= 0:
             raise ValueError("initial_speed_ratio must be > 0 with backend='bem'")
+
+
+def make_config(kwargs: dict[str, Any]) -> SwimmerConfig:
+    """:class:`SwimmerConfig` of the env keywords ``kwargs``; ValueError on an unknown one.
+
+    The error names the unknown keyword, suggests the closest valid one (difflib) and lists
+    them all, instead of Python's TypeError about the internal dataclass.
+    """
+    valid = [f.name for f in fields(SwimmerConfig) if f.init]
+    unknown = [key for key in kwargs if key not in valid]
+    if unknown:
+        key = unknown[0]
+        close = difflib.get_close_matches(str(key), valid, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ValueError(
+            f"PitchingSwimmer got an unknown keyword {key!r}{hint}; valid keywords: "
+            + ", ".join([*valid, "render_mode"])
+        )
+    return SwimmerConfig(**kwargs)

@@ -7,17 +7,20 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 
 from solver.surrogate import SurrogateModel
 from swimenv.backends.base import Backend
 from swimenv.backends.bem import BEMBackend
 from swimenv.backends.surrogate import SurrogateBackend
 from swimenv.envs import kernels
+from swimenv.envs.config import make_config
 from swimenv.envs.task import (
     N_OBS,
     OBS_NAMES,
     SwimmerConfig,
     SwimmerTask,
+    as_actions,
     info_dict,
 )
 
@@ -232,12 +235,10 @@ class PitchingSwimmerEnv(gym.Env):
                 f"render_mode must be one of {self.metadata['render_modes']} or None, "
                 f"got {render_mode!r}"
             )
-        try:
-            self.config = SwimmerConfig(**kwargs)
-        except TypeError as exc:
-            raise ValueError(f"PitchingSwimmer: {exc}") from None
+        self.config = make_config(kwargs)
         self.task = SwimmerTask(self.config)
         self.backend = make_backend(self.config, 1)
+        self._ready = False  # set by reset: step before reset is a ResetNeeded
         self.render_mode = render_mode
         self.action_space = action_space()
         self.observation_space = observation_space(self.task)
@@ -280,6 +281,7 @@ class PitchingSwimmerEnv(gym.Env):
         self._switches = self.task.sample_switches(self.np_random, 1)
         self._steps[:] = 0
         self.backend.reset(speed)
+        self._ready = True
         zero = np.zeros(1)
         obs = self.task.observation(speed, self._target, zero, zero, np.zeros((1, 2)))
         self._history = []
@@ -289,7 +291,13 @@ class PitchingSwimmerEnv(gym.Env):
         return obs[0], info
 
     def step(self, action):
-        """Run one pitching cycle at the gait ``action`` selects."""
+        """Run one pitching cycle at the gait ``action`` selects.
+
+        ``action``: real numbers of the action space's shape (2,) (ValueError otherwise,
+        and for NaN/inf); :class:`gymnasium.error.ResetNeeded` before the first reset.
+        """
+        if not self._ready:
+            raise ResetNeeded("call reset() before step()")
         if self._kernel is None:
             return self._step_generic(action)
         # the compiled entry points take exactly an aligned contiguous (2,) float32/64 array
@@ -304,7 +312,7 @@ class PitchingSwimmerEnv(gym.Env):
         else:
             kernel = None
         if kernel is None:
-            self._action[0] = action  # any array-like that broadcasts to (2,)
+            self._action[0] = as_actions(action, (2,))  # real numbers of shape (2,) only
             action, kernel = self._action[0], self._entry64
         bad = kernel(action, *self._kernel_args)
         if bad < 0:
@@ -324,7 +332,9 @@ class PitchingSwimmerEnv(gym.Env):
 
     def _step_generic(self, action):
         """A step through the backend's ``run_cycle`` (backends without a compiled cycle)."""
-        self._action[0] = action
+        self._action[0] = as_actions(action, (2,))
+        if not np.all(np.isfinite(self._action)):
+            raise ValueError(f"action must be finite, got {action!r}")
         self.task.gait_into(self._action, self._freq, self._amp, self._gait)
         outcome = self.backend.run_cycle(self._freq, self._amp)
         self.task.outputs_into(

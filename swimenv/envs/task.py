@@ -31,8 +31,41 @@ __all__ = [
     "OBS_NAMES",
     "SwimmerConfig",
     "SwimmerTask",
+    "as_actions",
     "info_dict",
 ]
+
+#: numpy dtype kinds of real numbers (signed, unsigned, floating): what an action may hold.
+_REAL_KINDS = frozenset("iuf")
+
+
+def as_actions(action: Any, shape: tuple[int, ...]) -> np.ndarray:
+    """``action`` as a contiguous float64 array of exactly ``shape``, else a ValueError.
+
+    Accepts any array-like of real numbers (list, tuple, numpy array of any real dtype and
+    layout) whose shape is ``shape``; refuses scalars and other shapes (no broadcasting),
+    complex numbers (the imaginary part would be dropped), bools, strings, dicts and other
+    objects, with a message naming the expected shape and the value given. Finiteness is
+    checked by the step kernels (NaN/inf: ValueError there).
+    """
+    if isinstance(action, dict | str | bytes):
+        raise ValueError(
+            f"action must be an array of shape {shape} of real numbers, got {action!r}"
+        )
+    try:
+        arr = np.asarray(action)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"action must be an array of shape {shape} of real numbers, got {action!r}"
+        ) from None
+    if arr.dtype.kind not in _REAL_KINDS:
+        raise ValueError(
+            f"action must hold real numbers (shape {shape}), got dtype {arr.dtype}: {action!r}"
+        )
+    if arr.shape != shape:
+        raise ValueError(f"action must have shape {shape}, got shape {arr.shape}: {action!r}")
+    return np.ascontiguousarray(arr, dtype=np.float64)
+
 
 #: Names of the observation components, in order (the columns the kernels write).
 OBS_NAMES = kernels.OBS_NAMES

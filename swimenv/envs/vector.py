@@ -17,12 +17,14 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from gymnasium.error import ResetNeeded
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from swimenv.envs import kernels
+from swimenv.envs.config import make_config
 from swimenv.envs.pitching_swimmer import action_space, make_backend, observation_space
-from swimenv.envs.task import FAILURE_KEY, INFO_KEYS, N_OBS, SwimmerConfig, SwimmerTask
+from swimenv.envs.task import FAILURE_KEY, INFO_KEYS, N_OBS, SwimmerTask, as_actions
 
 __all__ = ["PitchingSwimmerVectorEnv"]
 
@@ -70,10 +72,7 @@ class PitchingSwimmerVectorEnv(VectorEnv):
         if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
             raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode}")
         self.metadata = {**self.metadata, "autoreset_mode": mode}
-        try:
-            self.config = SwimmerConfig(**kwargs)
-        except TypeError as exc:
-            raise ValueError(f"PitchingSwimmer: {exc}") from None
+        self.config = make_config(kwargs)
         if self.config.backend != "surrogate":
             raise ValueError(
                 f"the native vector env batches the surrogate only (backend={self.config.backend!r}"
@@ -92,6 +91,7 @@ class PitchingSwimmerVectorEnv(VectorEnv):
         self._steps = np.zeros(self.num_envs, dtype=np.int64)
         self._switches = np.zeros((self.num_envs, self.config.target_changes), dtype=np.int64)
         self._needs_reset = np.zeros(self.num_envs, dtype=bool)
+        self._ready = False  # set by reset: step before reset is a ResetNeeded
         self._obs = np.zeros((self.num_envs, N_OBS), dtype=np.float32)
         self._all = np.ones(self.num_envs, dtype=bool)
         self._no_failure = np.full(self.num_envs, None, dtype=object)
@@ -125,6 +125,7 @@ class PitchingSwimmerVectorEnv(VectorEnv):
             seed = seed[0] if seed else None  # one generator drives the whole batch
         super().reset(seed=seed)
         self._start(self._all)
+        self._ready = True
         self._needs_reset[:] = False
         values = self.task.reset_info(self.backend.speed, self._target)
         info: dict[str, np.ndarray] = {key: values[:, j] for j, key in enumerate(INFO_KEYS)}
@@ -134,11 +135,15 @@ class PitchingSwimmerVectorEnv(VectorEnv):
         return self._obs.copy(), info
 
     def step(self, actions: np.ndarray):
-        """Advance every sub-env by one pitching cycle (NEXT_STEP autoreset)."""
-        actions = np.ascontiguousarray(actions, dtype=np.float64)
+        """Advance every sub-env by one pitching cycle (NEXT_STEP autoreset).
+
+        ``actions``: real numbers of shape (num_envs, 2) (ValueError otherwise, and for
+        NaN/inf); :class:`gymnasium.error.ResetNeeded` before the first reset.
+        """
+        if not self._ready:
+            raise ResetNeeded("call reset() before step()")
         n = self.num_envs
-        if actions.shape != (n, 2):
-            raise ValueError(f"actions must have shape ({n}, 2), got {actions.shape}")
+        actions = as_actions(actions, (n, 2))
         obs = np.empty((n, N_OBS), dtype=np.float32)
         values = self.task.info_buffer(n)
         bad = self._kernel(actions.reshape(-1), *self._kernel_model, obs, values)
