@@ -38,7 +38,8 @@ def test_compare_tiny(tmp_path):
     # U ~ f at fixed A*: doubling f speeds both backends up
     assert seq["bem_speed"][1] > seq["bem_speed"][0]
     assert seq["surrogate_speed"][1] > seq["surrogate_speed"][0]
-    assert np.isfinite(result["bem_over_surrogate_time"]) and result["bem_over_surrogate_time"] > 1
+    # a timing is reported, never asserted (tests do not depend on the machine's load)
+    assert np.isfinite(result["bem_over_surrogate_time"]) and result["bem_over_surrogate_time"] > 0
     saved = json.loads((tmp_path / "compare.json").read_text())
     assert saved["grid"][0]["bem_speed"] == row["bem_speed"]
     assert (tmp_path / "compare.png").stat().st_size > 10_000

@@ -95,6 +95,14 @@ def _sequence(
     u0 = float(cruise(ar, a0, li).speed(f0, CHORD))
     bem = BEMBackend(aspect_ratio=ar, lighthill=li, chord=CHORD, density=DENSITY, **bem_kwargs)
     sur = SurrogateBackend(SurrogateModel(ar, li, chord=CHORD, density=DENSITY))
+    # one throwaway cycle of each so the timings below exclude numba's compilation (on a
+    # fresh cache it costs ~0.2 s, more than a whole coarse BEM cycle)
+    for warm in (
+        BEMBackend(aspect_ratio=ar, lighthill=li, chord=CHORD, density=DENSITY, **bem_kwargs),
+        SurrogateBackend(SurrogateModel(ar, li, chord=CHORD, density=DENSITY)),
+    ):
+        warm.reset(np.array([u0]))
+        warm.run_cycle(np.array([f0]), np.array([a0]))
     bem.reset(np.array([u0]))
     sur.reset(np.array([u0]))
     rows = {"bem_speed": [], "bem_power": [], "surrogate_speed": [], "surrogate_power": []}
