@@ -26,8 +26,10 @@ def garrick_leading_edge(k: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
 
     With kappa = pi k the Theodorsen reduced frequency (based on the half chord),
     C_T = 3 pi^3/32 + (pi^3/8) phi2(k) and C_P = (3 pi^3/32)(1 + F) + (pi^3/16) G/kappa
-    (DESIGN.md section 3). The limits k -> infinity are C_T -> 9 pi^3/128 and
-    C_P -> 9 pi^3/64. Broadcasts over ``k``; ``k`` must be positive (inf gives the limit).
+    (Garrick 1936, NACA Report 567, with the paper's normalisation C_T = T/(rho S_p f^2 A^2),
+    A = 2 c theta0; F, G the real and imaginary parts of Theodorsen's C(kappa)).
+    The limits k -> infinity are C_T -> 9 pi^3/128 and C_P -> 9 pi^3/64.
+    Broadcasts over ``k``; ``k`` must be positive (inf gives the limit).
     """
     k = np.asarray(k, dtype=float)
     if np.any(~(k > 0)):
