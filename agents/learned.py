@@ -7,18 +7,35 @@ env observation itself before asking the policy.
 
 .. warning::
    SB3 model zips and VecNormalize ``.pkl`` files are Python pickles: loading one can run
-   arbitrary code. Load only files you made or otherwise trust.
+   arbitrary code. Load only files you made or otherwise trust. VecNormalize statistics
+   are read by :func:`load_vec_normalize`, which refuses any pickle that names a class
+   outside :data:`VECNORMALIZE_CLASSES` (so a crafted ``vecnormalize.pkl`` is an error,
+   not code run); the model zip has no such guard, hence the warning of
+   :func:`warn_untrusted`, given once per load.
 """
 
 from __future__ import annotations
 
+import io
+import pickle
 import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["ALGOS", "LearnedAgent", "algo_class", "find_model", "load_agent"]
+__all__ = [
+    "ALGOS",
+    "PICKLE_WARNING",
+    "VECNORMALIZE_CLASSES",
+    "LearnedAgent",
+    "UnsafePickleError",
+    "algo_class",
+    "find_model",
+    "load_agent",
+    "load_vec_normalize",
+    "warn_untrusted",
+]
 
 #: The algorithm registry: the SB3 algorithms a run can be made with (name -> class name
 #: in ``stable_baselines3``). ``training.train`` trains with these and this module loads
@@ -29,6 +46,75 @@ PICKLE_WARNING = (
     "SB3 model zips and VecNormalize statistics are pickles that can execute code when "
     "loaded: load only files you trust"
 )
+
+
+_NP_RANDOM = ("numpy.random._pickle", "numpy.random.bit_generator", "numpy.random._pcg64",
+              "numpy.random._mt19937", "numpy.random._philox", "numpy.random._sfc64")  # fmt: skip
+#: The (module, name) pairs a VecNormalize pickle may name: SB3's VecNormalize and
+#: RunningMeanStd, Gymnasium spaces, NumPy arrays, dtypes and random generators. A pickle
+#: asking for anything else (``os.system``, ``builtins.eval``, ...) is refused.
+VECNORMALIZE_CLASSES = frozenset(
+    {
+        ("stable_baselines3.common.vec_env.vec_normalize", "VecNormalize"),
+        ("stable_baselines3.common.running_mean_std", "RunningMeanStd"),
+        ("swimenv.envs.pitching_swimmer", "ActionBox"),
+        ("collections", "OrderedDict"),
+        ("numpy", "dtype"),
+        ("numpy", "ndarray"),
+        *((m, n) for m in ("numpy.core.multiarray", "numpy._core.multiarray")
+          for n in ("_reconstruct", "scalar")),
+        *((f"gymnasium.spaces.{m}", c) for m, c in (
+            ("box", "Box"), ("discrete", "Discrete"), ("multi_discrete", "MultiDiscrete"),
+            ("multi_binary", "MultiBinary"), ("dict", "Dict"), ("tuple", "Tuple"))),
+        *((m, n) for m in _NP_RANDOM
+          for n in ("__generator_ctor", "__bit_generator_ctor", "__randomstate_ctor",
+                    "__pyx_unpickle_SeedSequence", "SeedSequence", "PCG64", "PCG64DXSM",
+                    "MT19937", "Philox", "SFC64", "Generator")),
+    }
+)  # fmt: skip
+
+
+class UnsafePickleError(ValueError):
+    """A pickle that names a class or function it has no business naming."""
+
+
+class _StatisticsUnpickler(pickle.Unpickler):
+    def find_class(self, module: str, name: str) -> Any:
+        if (module, name) in VECNORMALIZE_CLASSES or (
+            module == "numpy.dtypes" and name.endswith("DType")
+        ):
+            return super().find_class(module, name)
+        raise UnsafePickleError(f"it names {module}.{name}, not a VecNormalize statistics class")
+
+
+def load_vec_normalize(path: str | Path, venv: Any = None) -> Any:
+    """The ``VecNormalize`` pickled at ``path`` (SB3's ``VecNormalize.save``), read by a
+    restricted unpickler that refuses anything outside :data:`VECNORMALIZE_CLASSES`;
+    with ``venv`` it is attached to that VecEnv (as ``VecNormalize.load`` does).
+
+    Raises ValueError naming the file when it is refused, truncated or not such a pickle,
+    FileNotFoundError when it is missing.
+    """
+    path = Path(path)
+    data = path.read_bytes()
+    try:
+        obj = _StatisticsUnpickler(io.BytesIO(data)).load()
+    except UnsafePickleError as exc:
+        raise UnsafePickleError(f"{path}: refused to load: {exc}") from None
+    except Exception as exc:  # truncated or foreign bytes: any unpickling error
+        raise ValueError(f"{path}: not a VecNormalize pickle ({type(exc).__name__})") from None
+    if not hasattr(obj, "obs_rms") or not hasattr(obj, "set_venv"):
+        raise ValueError(f"{path}: not a VecNormalize pickle ({type(obj).__name__})")
+    if venv is not None:
+        obj.set_venv(venv)
+    return obj
+
+
+def warn_untrusted(path: str | Path, stacklevel: int = 2) -> None:
+    """Warn that the SB3 model pickles of ``path`` (a run folder or model file) can run code
+    when loaded: :data:`PICKLE_WARNING` naming the file. Every loader of a run folder's
+    pickles calls this once per load (``load_agent``, ``swimenv train --resume``)."""
+    warnings.warn(f"{PICKLE_WARNING} ({path})", UserWarning, stacklevel=stacklevel + 1)
 
 
 def algo_class(algo: str) -> type:
@@ -157,21 +243,20 @@ def load_agent(
     """Load a learned policy (SB3 zip + VecNormalize statistics) as a :class:`LearnedAgent`.
 
     ``path`` is a run folder or a model zip (see :func:`find_model`); ``algo`` is read from
-    the run's ``config.yml`` when omitted (default ppo). Model files are pickles that can
-    run code: a warning is issued unless ``trusted=True`` says you made them yourself.
+    the run's ``config.yml`` when omitted (default ppo). The files are found first (a
+    missing model is FileNotFoundError, no warning); the model zip holds pickles that can
+    run code, so a warning is issued (once per call) unless ``trusted=True`` says you made
+    it yourself. The VecNormalize statistics are read by :func:`load_vec_normalize`, which
+    refuses a pickle naming anything but statistics classes, trusted or not.
     """
-    if not trusted:
-        warnings.warn(PICKLE_WARNING, UserWarning, stacklevel=2)
     zip_path, norm_path = find_model(path)
     if algo is None:
         algo = _algo_from_config(zip_path.parent) or "ppo"
-    model = algo_class(algo).load(zip_path, device="cpu")
-    vec_normalize = None
-    if norm_path is not None:
-        import pickle
-
-        with open(norm_path, "rb") as fh:
-            vec_normalize = pickle.load(fh)  # noqa: S301 - documented: trusted files only
+    cls = algo_class(algo)
+    vec_normalize = None if norm_path is None else load_vec_normalize(norm_path)
+    if not trusted:
+        warn_untrusted(zip_path, stacklevel=2)
+    model = cls.load(zip_path, device="cpu")
     return LearnedAgent.from_vec_normalize(model, vec_normalize, name=name or algo)
 
 
@@ -180,6 +265,10 @@ def _algo_from_config(folder: Path) -> str | None:
 
     for cand in (folder / "config.yml", folder.parent / "config.yml"):
         if cand.is_file():
-            cfg = yaml.safe_load(cand.read_text()) or {}
-            return cfg.get("algo")
+            try:
+                cfg = yaml.safe_load(cand.read_text())
+            except yaml.YAMLError as exc:
+                raise ValueError(f"{cand}: not valid YAML ({exc})") from None
+            algo = cfg.get("algo") if isinstance(cfg, dict) else None
+            return algo if isinstance(algo, str) else None
     return None

@@ -26,7 +26,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import yaml
 from rich.markup import escape
 
 import swimenv
@@ -380,7 +379,16 @@ def register(subparsers) -> None:
         subparsers, "evaluate",
         "run learned/baseline agents on target speeds vs the scaling-law optimum", __doc__,
     )  # fmt: skip
-    p.add_argument("runs", nargs="*", help="run folders or model zips (trusted files only)")
+    p.add_argument(
+        "runs",
+        nargs="*",
+        help="run folders or model zips (pickles: loaded with a warning, see --trust)",
+    )
+    p.add_argument(
+        "--trust",
+        action="store_true",
+        help="the runs' pickles are yours: load them without the warning",
+    )
     p.add_argument("--env-kwargs", nargs="+", metavar="KEY:VALUE",
                    help="env keywords (default: the first run's; e.g. backend:bem)")  # fmt: skip
     p.add_argument("--targets", nargs="+", type=float, default=None, help="target speeds [m/s]")
@@ -399,6 +407,7 @@ def register(subparsers) -> None:
 
 def _main(args) -> int:
     from agents import FixedGaitAgent, RandomAgent, load_agent
+    from training.run_folder import read_config
     from training.train import parse_key_values
 
     env_kwargs: dict[str, Any] = {}
@@ -406,11 +415,9 @@ def _main(args) -> int:
     runs: dict[str, str] = {}
     for i, run in enumerate(args.runs):
         folder = Path(run) if Path(run).is_dir() else Path(run).parent
-        cfg_file = folder / "config.yml"
-        if i == 0 and cfg_file.is_file():
-            cfg = yaml.safe_load(cfg_file.read_text())
-            env_kwargs = dict(cfg["hyperparams"].get("env_kwargs") or {})
-        agent = load_agent(run)
+        if i == 0 and (folder / "config.yml").is_file():
+            env_kwargs = dict(read_config(folder)["hyperparams"].get("env_kwargs") or {})
+        agent = load_agent(run, trusted=args.trust)
         name = _unique(agent.name, agents)  # the algorithm: ppo, ppo-2, ...
         agents[name], runs[name] = agent, str(run)
     env_kwargs.update(parse_key_values(args.env_kwargs))

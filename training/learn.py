@@ -81,16 +81,15 @@ def run_learn(
         )
         if show:
             print(f"{coefficients}: run folder {tr.run_dir}")
-        # the run was made by this process: its pickles are trusted
-        import pickle
-
+        # the run was made by this process: its model pickles are trusted
         from stable_baselines3 import PPO
+
+        from agents.learned import load_vec_normalize
 
         model = PPO.load(tr.model_path, device="cpu")
         norm = None
         if tr.vecnormalize_path is not None:
-            with open(tr.vecnormalize_path, "rb") as fh:
-                norm = pickle.load(fh)  # noqa: S301 - written by this run
+            norm = load_vec_normalize(tr.vecnormalize_path)
         agent = LearnedAgent.from_vec_normalize(model, norm, name="ppo")
         ev = run_evaluation(
             {"ppo": agent},

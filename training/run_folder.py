@@ -25,9 +25,12 @@ __all__ = [
     "RunFolder",
     "latest_checkpoint",
     "new_run",
+    "checkpoints",
     "next_run_dir",
+    "read_config",
     "resume_run",
     "save_model_files",
+    "update_settings",
     "write_summary",
 ]
 
@@ -44,6 +47,12 @@ class RunFolder:
     entry: dict[str, Any]
     config: dict[str, Any]
     resumed: bool = False
+
+    @property
+    def settings(self) -> dict[str, Any]:
+        """The CLI settings stored in ``config.yml`` (``eval_freq``, ``save_freq``, ...;
+        empty for a run folder written before they were stored)."""
+        return dict(self.config.get("settings") or {})
 
 
 def next_run_dir(root: Path, algo: str, env_id: str) -> Path:
@@ -69,9 +78,12 @@ def new_run(
     runs_root: str | Path = "runs",
     seed: int = 0,
     conf_file: str | Path | None = None,
+    settings: dict[str, Any] | None = None,
 ) -> RunFolder:
     """A new run folder with its ``config.yml``: the YAML entry of ``algo`` for ``env_id``
-    updated by ``hyperparams``, ``env_kwargs`` (key by key) and ``n_timesteps``."""
+    updated by ``hyperparams``, ``env_kwargs`` (key by key) and ``n_timesteps``, and the
+    run's other settings (``settings``: evaluation and checkpoint frequencies, threads,
+    ...), which ``--resume`` reuses."""
     algo = algo.lower()
     entry = load_hyperparams(algo, env_id, conf_file)
     entry.update(hyperparams or {})
@@ -80,33 +92,78 @@ def new_run(
         entry["n_timesteps"] = int(n_timesteps)
     run_dir = next_run_dir(Path(runs_root), algo, env_id)
     config = {"algo": algo, "env_id": env_id, "seed": int(seed), "hyperparams": entry}
+    if settings:
+        config["settings"] = dict(settings)
     atomic_write_text(run_dir / "config.yml", yaml.safe_dump(config, sort_keys=False))
     return RunFolder(run_dir, algo, env_id, int(seed), entry, config)
+
+
+def read_config(run_dir: str | Path) -> dict[str, Any]:
+    """The ``config.yml`` of ``run_dir``, checked: a YAML mapping with ``algo`` and
+    ``env_id`` (names), ``seed`` (an integer), ``hyperparams`` (a mapping) and optional
+    ``settings`` (a mapping). A missing file is FileNotFoundError, anything else wrong a
+    ValueError naming the file and the entry."""
+    path = Path(run_dir) / "config.yml"
+    if not path.is_file():
+        raise FileNotFoundError(f"no config.yml in {Path(run_dir)} (not a run folder)")
+    try:
+        config = yaml.safe_load(path.read_text())
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not valid YAML ({' '.join(str(exc).split())})") from None
+    if not isinstance(config, dict):
+        raise ValueError(f"{path}: not a mapping of run settings")
+    for key, kind, what in (
+        ("algo", str, "a name"),
+        ("env_id", str, "a name"),
+        ("seed", int, "an integer"),
+        ("hyperparams", dict, "a mapping"),
+    ):
+        if key not in config:
+            raise ValueError(f"{path}: no {key!r} entry")
+        if not isinstance(config[key], kind) or isinstance(config[key], bool):
+            raise ValueError(f"{path}: {key!r} must be {what}, got {config[key]!r}")
+    if not isinstance(config.get("settings") or {}, dict):
+        raise ValueError(f"{path}: 'settings' must be a mapping")
+    return config
 
 
 def resume_run(run_dir: str | Path, n_timesteps: int | None = None) -> RunFolder:
     """The run folder ``run_dir`` as its ``config.yml`` describes it (``n_timesteps``, if
     given, replaces the budget in memory; the file keeps the original)."""
     run_dir = Path(run_dir)
-    config = yaml.safe_load((run_dir / "config.yml").read_text())
+    config = read_config(run_dir)
     entry = config["hyperparams"]
     if n_timesteps is not None:
         entry["n_timesteps"] = int(n_timesteps)
     return RunFolder(run_dir, config["algo"], config["env_id"], config["seed"], entry, config, True)
 
 
-def latest_checkpoint(run_dir: str | Path) -> tuple[Path, Path | None, int] | None:
-    """(model zip, VecNormalize pickle or None, timesteps) of a run's newest checkpoint."""
+def update_settings(run: RunFolder, settings: dict[str, Any]) -> None:
+    """Store ``settings`` in the run's ``config.yml`` (atomically), so that a later
+    ``--resume`` reuses them; the rest of the file is kept."""
+    run.config["settings"] = {**run.settings, **settings}
+    text = yaml.safe_dump(run.config, sort_keys=False)
+    atomic_write_text(run.run_dir / "config.yml", text)
+
+
+def checkpoints(run_dir: str | Path) -> list[tuple[Path, Path | None, int]]:
+    """(model zip, VecNormalize pickle or None, timesteps) of every checkpoint of a run,
+    newest first (whether its files are whole is for the loader to find out)."""
     folder = Path(run_dir) / "checkpoints"
-    best = None
+    found = []
     for p in folder.glob("rl_model_*_steps.zip"):
         m = re.fullmatch(r"rl_model_(\d+)_steps\.zip", p.name)
-        if m and (best is None or int(m.group(1)) > best[2]):
-            best = (p, None, int(m.group(1)))
-    if best is None:
-        return None
-    norm = folder / f"rl_model_vecnormalize_{best[2]}_steps.pkl"
-    return best[0], norm if norm.is_file() else None, best[2]
+        if m:
+            steps = int(m.group(1))
+            norm = folder / f"rl_model_vecnormalize_{steps}_steps.pkl"
+            found.append((p, norm if norm.is_file() else None, steps))
+    return sorted(found, key=lambda c: -c[2])
+
+
+def latest_checkpoint(run_dir: str | Path) -> tuple[Path, Path | None, int] | None:
+    """(model zip, VecNormalize pickle or None, timesteps) of a run's newest checkpoint."""
+    found = checkpoints(run_dir)
+    return found[0] if found else None
 
 
 def save_model_files(model: Any, run_dir: Path, normalized: bool) -> tuple[Path, Path | None]:

@@ -12,8 +12,14 @@ loop over envs) under ``VecNormalize`` and ``VecMonitor``, with an ``EvalCallbac
 bar. Each run writes ``runs/<algo>/<env>_<n>/`` (:mod:`training.run_folder`):
 ``config.yml`` (the resolved configuration), ``model.zip`` + ``vecnormalize.pkl`` (final),
 ``best_model.zip`` + ``best_vecnormalize.pkl``, ``evaluations.npz``, ``monitor.csv``,
-``checkpoints/``, ``tb/`` and ``train.json`` (timesteps, wall time). ``--resume RUN_DIR``
-continues from the run's last checkpoint up to its ``n_timesteps``.
+``checkpoints/``, ``tb/`` and ``train.json`` (timesteps, wall time); ``config.yml`` also
+stores the run's settings (evaluation and checkpoint frequencies, threads, ...).
+``--resume RUN_DIR`` continues from the run's newest complete checkpoint (each checkpoint
+is a model zip + VecNormalize pickle written atomically, the zip last; a torn or
+incomplete newer one is skipped with a message) up to its ``n_timesteps``, with its stored
+settings, appending to ``evaluations.npz`` and ``monitor.csv`` (:mod:`training.callbacks`).
+Loading a run folder's pickles warns (``--trust`` to silence it); VecNormalize statistics
+go through a restricted unpickler (:func:`agents.learned.load_vec_normalize`).
 
     swimenv-train --algo ppo --env-kwargs coefficients:experimental -n 500000
 """
@@ -42,15 +48,18 @@ from training.hyperparameters import (
 )
 from training.run_folder import (
     RunFolder,
+    checkpoints,
     latest_checkpoint,
     new_run,
     resume_run,
     save_model_files,
+    update_settings,
     write_summary,
 )
 
 __all__ = [
     "ALGOS",
+    "DEFAULT_SETTINGS",
     "HYPERPARAMS_DIR",
     "RUN_KEYS",
     "TrainResult",
@@ -150,86 +159,130 @@ def _progress_callback(total: int):
 
 
 # ------------------------------------------------------------------- phases of train()
-def _prepare_run(
-    algo, env_id, env_kwargs, hyperparams, n_timesteps, runs_root, seed, resume, conf_file
-) -> RunFolder:
-    if resume is not None:
-        return resume_run(resume, n_timesteps)
-    return new_run(
-        algo, env_id, env_kwargs, hyperparams, n_timesteps, runs_root, seed, conf_file
-    )  # fmt: skip
+#: The run settings besides the hyperparameters, with their defaults: stored in
+#: ``config.yml`` (``settings``) and reused by ``--resume`` unless given again.
+DEFAULT_SETTINGS: dict[str, Any] = {
+    "eval_freq": 100_000,
+    "n_eval_episodes": 8,
+    "save_freq": 100_000,
+    "torch_threads": 1,
+    "progress_bar": True,
+    "verbose": 0,
+}
 
 
-def _build_envs(run: RunFolder, settings: dict[str, Any], n_eval_episodes: int, checkpoint):
+def _prepare_run(algo, env_id, env_kwargs, hyperparams, n_timesteps, runs_root, seed, resume,
+                 conf_file, given: dict[str, Any]) -> tuple[RunFolder, dict[str, Any]]:  # fmt: skip
+    """The run folder and its settings: the given ones over the stored ones (resume) over
+    :data:`DEFAULT_SETTINGS`; explicit changes on resume are stored for the next one."""
+    if resume is None:
+        options = {**DEFAULT_SETTINGS, **given}
+        stored = {**options, "conf_file": None if conf_file is None else str(conf_file),
+                  "runs_root": str(runs_root)}  # fmt: skip
+        run = new_run(algo, env_id, env_kwargs, hyperparams, n_timesteps, runs_root, seed,
+                      conf_file, settings=stored)  # fmt: skip
+        return run, options
+    run = resume_run(resume, n_timesteps)
+    stored = run.settings
+    if not stored:
+        print(f"swimenv-train: {run.run_dir / 'config.yml'} stores no settings (an older run): "
+              "defaults where not given", file=sys.stderr)  # fmt: skip
+    options = {**DEFAULT_SETTINGS, **{k: stored[k] for k in DEFAULT_SETTINGS if k in stored},
+               **given}  # fmt: skip
+    changed = {k: v for k, v in given.items() if stored.get(k) != v}
+    if changed:
+        update_settings(run, changed)
+    return run, options
+
+
+def _build_envs(run: RunFolder, settings: dict[str, Any], n_eval_episodes: int):
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
+    from training.callbacks import monitor
+
     env_kwargs, n_envs = settings["env_kwargs"], settings["n_envs"]
-    venv = VecMonitor(
-        make_env(run.env_id, n_envs, env_kwargs, run.seed), str(run.run_dir / "monitor.csv")
-    )
+    venv = monitor(make_env(run.env_id, n_envs, env_kwargs, run.seed),
+                   run.run_dir / "monitor.csv", run.resumed)  # fmt: skip
     eval_env = VecMonitor(make_env(run.env_id, min(n_eval_episodes, 8), env_kwargs, run.seed + 1))
     if settings["normalize"] is not None:
-        if checkpoint is not None and checkpoint[1] is not None:
-            venv = VecNormalize.load(str(checkpoint[1]), venv)
-            venv.training = True
-        else:
-            venv = VecNormalize(venv, **settings["normalize"])
         eval_env = VecNormalize(eval_env, training=False, norm_reward=False)
     return venv, eval_env
 
 
-def _build_model(run: RunFolder, venv, algo_kwargs, checkpoint, verbose: int):
-    cls = algo_class(run.algo)
-    tb = str(run.run_dir / "tb")
-    if checkpoint is not None:
-        model = cls.load(checkpoint[0], env=venv, device="cpu", tensorboard_log=tb)
-        buffer = checkpoint[0].parent / f"rl_model_replay_buffer_{checkpoint[2]}_steps.pkl"
+def _restore(run: RunFolder, venv, normalize: dict | None, trust: bool):
+    """(model, env, timesteps) of the newest complete checkpoint of a resumed run, trying
+    older ones when a file is missing or unreadable (saying so); None when there is none.
+    Raises ValueError when checkpoints exist but none can be loaded."""
+    from agents.learned import load_vec_normalize, warn_untrusted
+
+    found = checkpoints(run.run_dir)
+    if not found:
+        return None
+    if not trust:
+        warn_untrusted(run.run_dir / "checkpoints", stacklevel=4)
+    cls, problems = algo_class(run.algo), []
+    for zip_path, norm_path, steps in found:
+        try:
+            env = venv
+            if normalize is not None:
+                if norm_path is None:
+                    raise FileNotFoundError("its VecNormalize statistics are missing")
+                env = load_vec_normalize(norm_path, venv)
+                env.training = True
+            model = cls.load(
+                zip_path, env=env, device="cpu", tensorboard_log=str(run.run_dir / "tb")
+            )
+        except Exception as exc:  # a torn or missing file of a killed run: try the older pair
+            problems.append(f"{zip_path.name}: {type(exc).__name__}: {' '.join(str(exc).split())}")
+            continue
+        if problems:
+            skipped = "; ".join(problems)
+            print(f"swimenv-train: skipped incomplete checkpoints ({skipped}); resuming "
+                  f"from {zip_path.name}, the newest complete one", file=sys.stderr)  # fmt: skip
+        buffer = zip_path.parent / f"rl_model_replay_buffer_{steps}_steps.pkl"
         if buffer.is_file() and hasattr(model, "load_replay_buffer"):
             model.load_replay_buffer(buffer)
-        return model
+        return model, env, steps
+    raise ValueError(f"{run.run_dir}: no checkpoint can be loaded ({'; '.join(problems)})")
+
+
+def _build_model(run: RunFolder, venv, algo_kwargs, normalize, verbose: int, trust: bool):
+    """(model, training env, resumed-from timesteps or None)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    restored = _restore(run, venv, normalize, trust) if run.resumed else None
+    if restored is not None:
+        return restored
     if run.resumed:
         print(f"swimenv-train: no checkpoint in {run.run_dir}, starting over", file=sys.stderr)
-    return cls(
+    if normalize is not None:
+        venv = VecNormalize(venv, **normalize)
+    cls = algo_class(run.algo)
+    tb = str(run.run_dir / "tb")
+    model = cls(
         env=venv, seed=run.seed, device="cpu", tensorboard_log=tb, verbose=verbose, **algo_kwargs
     )
+    return model, venv, None
 
 
-def _callbacks(run: RunFolder, eval_env, n_envs: int, eval_freq, n_eval_episodes, save_freq):
-    from stable_baselines3.common.callbacks import (
-        BaseCallback,
-        CheckpointCallback,
-        EvalCallback,
-    )
+def _callbacks(run: RunFolder, eval_env, n_envs: int, eval_freq, n_eval_episodes, save_freq,
+               resumed_from: int | None):  # fmt: skip
+    from training.callbacks import AtomicCheckpoint, ContinuedEval
 
-    run_dir = run.run_dir
-
-    class _SaveNormOnBest(BaseCallback):
-        def _on_step(self) -> bool:
-            norm = self.model.get_vec_normalize_env()
-            if norm is not None:
-                norm.save(str(run_dir / "best_vecnormalize.pkl"))
-            return True
-
-    callbacks: list[BaseCallback] = []
+    callbacks: list = []
     if save_freq > 0:
+        period = max(save_freq // n_envs, 1) * n_envs
         callbacks.append(
-            CheckpointCallback(
-                max(save_freq // n_envs, 1),
-                str(run_dir / "checkpoints"),
-                name_prefix="rl_model",
-                save_vecnormalize=True,
-                save_replay_buffer=run.algo != "ppo",
-            )
+            AtomicCheckpoint(run.run_dir / "checkpoints", period, replay=run.algo != "ppo")
         )
     if eval_freq > 0:
         callbacks.append(
-            EvalCallback(
+            ContinuedEval(
                 eval_env,
-                callback_on_new_best=_SaveNormOnBest(),
+                run.run_dir,
+                (resumed_from or 0) if run.resumed else None,
                 n_eval_episodes=n_eval_episodes,
                 eval_freq=max(eval_freq // n_envs, 1),
-                log_path=str(run_dir),
-                best_model_save_path=str(run_dir),
                 deterministic=True,
                 verbose=0,
             )
@@ -262,44 +315,53 @@ def train(
     n_timesteps: int | None = None,
     runs_root: str | Path = "runs",
     seed: int = 0,
-    eval_freq: int = 100_000,
-    n_eval_episodes: int = 8,
-    save_freq: int = 100_000,
-    progress_bar: bool = True,
+    eval_freq: int | None = None,
+    n_eval_episodes: int | None = None,
+    save_freq: int | None = None,
+    progress_bar: bool | None = None,
     resume: str | Path | None = None,
     conf_file: str | Path | None = None,
-    torch_threads: int = 1,
-    verbose: int = 0,
+    torch_threads: int | None = None,
+    verbose: int | None = None,
+    trust: bool = False,
 ) -> TrainResult:
     """Train ``algo`` on ``env_id`` and write the run folder (see the module docstring).
 
     ``env_kwargs`` and ``hyperparams`` update the YAML entry (``env_kwargs`` key by key);
     ``n_timesteps`` overrides its budget. ``eval_freq``/``save_freq`` are in total env steps
-    (0 turns the callback off). ``resume`` names an existing run folder: its config is
-    reused and training continues from the last checkpoint up to ``n_timesteps``. The
-    phases: prepare the run folder, split the hyperparameters, build the envs and the
-    model (from the checkpoint when resuming), the callbacks, learn, save.
+    (0 turns the callback off); these and the other settings left None take the
+    :data:`DEFAULT_SETTINGS` (100000 for both frequencies) and are stored in
+    ``config.yml``. ``resume`` names an existing run folder: its config and stored
+    settings are reused (settings given here replace them, and are stored), and training
+    continues from the newest complete checkpoint (an incomplete newer one is skipped
+    with a message) up to ``n_timesteps``, continuing ``evaluations.npz`` and
+    ``monitor.csv``. Loading its pickles warns unless ``trust``. The phases: prepare the
+    run folder, split the hyperparameters, build the envs and the model (from the
+    checkpoint when resuming), the callbacks, learn, save.
     """
     import torch
 
-    torch.set_num_threads(max(1, int(torch_threads)))
-    run = _prepare_run(
-        algo, env_id, env_kwargs, hyperparams, n_timesteps, runs_root, seed, resume, conf_file
-    )
+    given = {k: v for k, v in dict(
+        eval_freq=eval_freq, n_eval_episodes=n_eval_episodes, save_freq=save_freq,
+        torch_threads=torch_threads, progress_bar=progress_bar, verbose=verbose,
+    ).items() if v is not None}  # fmt: skip
+    run, opts = _prepare_run(algo, env_id, env_kwargs, hyperparams, n_timesteps, runs_root,
+                             seed, resume, conf_file, given)  # fmt: skip
+    torch.set_num_threads(max(1, int(opts["torch_threads"])))
     algo_kwargs, settings = split_hyperparams(run.entry)
     total = settings["n_timesteps"]
     if total <= 0:
         raise ValueError("n_timesteps must be positive (YAML entry or -n)")
-    checkpoint = latest_checkpoint(run.run_dir) if run.resumed else None
-    venv, eval_env = _build_envs(run, settings, n_eval_episodes, checkpoint)
-    model = _build_model(run, venv, algo_kwargs, checkpoint, verbose)
-    done = checkpoint[2] if checkpoint is not None else 0
-    callbacks = _callbacks(run, eval_env, settings["n_envs"], eval_freq, n_eval_episodes,
-                           save_freq)  # fmt: skip
-    wall, cpu = _learn(model, max(total - done, 0), callbacks, progress_bar, checkpoint is None)
+    venv, eval_env = _build_envs(run, settings, opts["n_eval_episodes"])
+    model, venv, resumed_from = _build_model(run, venv, algo_kwargs, settings["normalize"],
+                                             opts["verbose"], trust)  # fmt: skip
+    done = resumed_from or 0
+    callbacks = _callbacks(run, eval_env, settings["n_envs"], opts["eval_freq"],
+                           opts["n_eval_episodes"], opts["save_freq"], resumed_from)  # fmt: skip
+    wall, cpu = _learn(model, max(total - done, 0), callbacks, opts["progress_bar"],
+                       resumed_from is None)  # fmt: skip
     model_path, norm_path = save_model_files(model, run.run_dir, settings["normalize"] is not None)
-    write_summary(run, model.num_timesteps, wall, cpu, done if checkpoint is not None else None,
-                  torch.get_num_threads())  # fmt: skip
+    write_summary(run, model.num_timesteps, wall, cpu, resumed_from, torch.get_num_threads())
     venv.close()
     eval_env.close()
     return TrainResult(
@@ -326,16 +388,45 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--runs", default="runs", help="root of the run folders")
     parser.add_argument("--seed", type=int, default=0, help="random seed")
-    parser.add_argument("--eval-freq", type=int, default=100_000, help="env steps; 0: off")
-    parser.add_argument("--eval-episodes", type=int, default=8, help="episodes per evaluation")
-    parser.add_argument("--save-freq", type=int, default=100_000, help="env steps; 0: off")
-    parser.add_argument("--resume", default=None, metavar="RUN_DIR", help="continue a run")
+    again = "; with --resume: the run's stored value"
     parser.add_argument(
-        "--torch-threads", "--threads", dest="torch_threads", type=int, default=1,
-        help="torch threads",
-    )  # fmt: skip
+        "--eval-freq", type=int, default=None, help=f"env steps; 0: off (default: 100000{again})"
+    )
+    parser.add_argument(
+        "--eval-episodes",
+        type=int,
+        default=None,
+        help=f"episodes per evaluation (default: 8{again})",
+    )
+    parser.add_argument(
+        "--save-freq",
+        type=int,
+        default=None,
+        help=f"checkpoint every N env steps; 0: off (default: 100000{again})",
+    )
+    parser.add_argument(
+        "--resume",
+        default=None,
+        metavar="RUN_DIR",
+        help="continue a run from its newest complete checkpoint, with the "
+        "settings stored in its config.yml",
+    )
+    parser.add_argument(
+        "--trust",
+        action="store_true",
+        help="the run folder's pickles are yours: --resume without the warning",
+    )
+    parser.add_argument(
+        "--torch-threads",
+        "--threads",
+        dest="torch_threads",
+        type=int,
+        default=None,
+        help=f"torch threads (default: 1{again})",
+    )
     parser.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
-    parser.add_argument("-v", "--verbose", type=int, default=0, help="SB3 verbosity")
+    parser.add_argument("-v", "--verbose", type=int, default=None,
+                        help=f"SB3 verbosity (default: 0{again})")  # fmt: skip
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -350,11 +441,12 @@ def _run(args: argparse.Namespace) -> int:
         eval_freq=args.eval_freq,
         n_eval_episodes=args.eval_episodes,
         save_freq=args.save_freq,
-        progress_bar=not args.no_progress_bar,
+        progress_bar=False if args.no_progress_bar else None,
         resume=args.resume,
         conf_file=args.conf_file,
         torch_threads=args.torch_threads,
         verbose=args.verbose,
+        trust=args.trust,
     )
     print(
         f"trained {result.timesteps} steps in {result.wall_time:.1f} s: {result.model_path}"

@@ -25,8 +25,13 @@ def register(subparsers) -> None:
         "run_dir",
         nargs="?",
         default=None,
-        help="trained run folder (trusted pickles); default: train PPO here",
+        help="trained run folder (its model pickles are loaded with a warning; see "
+        "--trust); default: train PPO here",
     )
+    p.add_argument(
+        "--trust", action="store_true",
+        help="RUN_DIR's pickles are yours: load them without the warning",
+    )  # fmt: skip
     who = p.add_mutually_exclusive_group()
     who.add_argument(
         "--scaling-optimal",
@@ -105,6 +110,7 @@ def _main(args: argparse.Namespace) -> int:
         train_timesteps=args.timesteps,
         seed=args.seed,
         progress=not args.no_progress_bar,
+        trust=args.trust,
     )
     run_transfer(settings, run_dir=args.run_dir, agent=agent, agent_label=label)
     return 0

@@ -1,7 +1,8 @@
 """The policy side of ``swimenv transfer``: which policy, and its episodes on BEM and surrogate.
 
-The policy is an agent given by the caller, a trained run folder (loaded as trusted, its
-files' digests naming it in the cache) or a PPO trained here on the surrogate. Each
+The policy is an agent given by the caller, a trained run folder (its model pickles loaded
+with the pickle warning unless trusted, its files' digests naming it in the cache) or a
+PPO trained here on the surrogate. Each
 episode on the BEM is cached as its own JSON file (``<out>/cache/episode_<hash>.json``).
 """
 
@@ -108,9 +109,11 @@ def _file_digest(path: Path) -> str:
     return hashlib.sha1(path.read_bytes()).hexdigest()[:16]
 
 
-def load_policy(run_dir: str | Path) -> tuple[Any, str]:
-    """(agent, cache label) of a trained run folder, loaded as trusted; the label names the
-    model zip and the digests of it and its VecNormalize statistics."""
+def load_policy(run_dir: str | Path, trusted: bool = False) -> tuple[Any, str]:
+    """(agent, cache label) of a trained run folder; the label names the model zip and the
+    digests of it and its VecNormalize statistics. The model pickles are loaded with the
+    pickle warning unless ``trusted`` (a run this process trained, or ``--trust``); the
+    statistics always through the restricted unpickler (:func:`agents.load_agent`)."""
     from agents import load_agent
     from agents.learned import find_model
 
@@ -118,7 +121,7 @@ def load_policy(run_dir: str | Path) -> tuple[Any, str]:
     label = f"{zip_path.resolve()}:{_file_digest(zip_path)}"
     if norm is not None:
         label += f":{_file_digest(norm)}"
-    return load_agent(run_dir, trusted=True), label
+    return load_agent(run_dir, trusted=trusted), label
 
 
 def train_policy(

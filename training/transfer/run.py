@@ -45,7 +45,9 @@ class TransferSettings:
     ``aspect_ratio``, ``lighthill``, ``coefficients`` (the env's names) on the BEM at
     ``resolution`` and ``steps_per_cycle`` (None: the env's). ``train_timesteps``: the PPO
     budget when training here. Output under ``out_dir``; ``plot``, ``progress`` and
-    ``show`` turn the figure, the progress bars and the printed tables on.
+    ``show`` turn the figure, the progress bars and the printed tables on. ``trust``:
+    load a given run folder's model pickles without the warning (a run trained here is
+    always trusted).
     """
 
     targets: Sequence[float] | None = None
@@ -70,6 +72,7 @@ class TransferSettings:
     plot: bool = True
     progress: bool = True
     show: bool = True
+    trust: bool = False
 
 
 @dataclass
@@ -133,7 +136,7 @@ def _choose_policy(s: TransferSettings, setup: _Setup, run_dir, agent, agent_lab
             run_dir = trained = train_policy(
                 setup.base, setup.out, s.train_timesteps, s.seed, s.progress
             )
-        agent, agent_label = load_policy(run_dir)
+        agent, agent_label = load_policy(run_dir, trusted=s.trust or trained is not None)
     label = agent_label or getattr(agent, "name", type(agent).__name__)
     return agent, label, run_dir, trained
 
@@ -331,7 +334,8 @@ def run_transfer(
     ``settings`` (a :class:`TransferSettings`; keyword ``fields`` of it override it, so
     ``run_transfer(targets=[0.3], cycles=20)`` works too) says what to run. The policy is
     ``agent`` (anything with ``predict(obs)``; ``agent_label`` names it for the episode
-    cache), else the run folder ``run_dir`` (loaded as trusted), else a PPO trained here
+    cache), else the run folder ``run_dir`` (its model pickles loaded with a warning unless
+    ``trust``), else a PPO trained here
     on the surrogate with ``training/hyperparams/ppo.yml``. Writes
     ``<out>/transfer.json`` (atomic) and ``<out>/transfer.png``; returns the summary.
     """
