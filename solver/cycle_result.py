@@ -24,7 +24,9 @@ class CycleBatch:
     ``values`` has shape (n, 7), columns :data:`CYCLE_FIELDS` (SI units: m/s, N, W; means
     are over the cycle); ``speed_trace`` has shape (n, n_trace), U at evenly spaced times
     of the cycle (its first and last nodes are the cycle's ends). The named properties are
-    column views.
+    column views. A swimmer whose cycle failed has a NaN ``values`` row; a backend may
+    then keep a failure code in its ``speed_trace[i, 0]`` (the surrogate does:
+    ``solver.surrogate.FAILURE_REASONS``).
     """
 
     values: np.ndarray

@@ -11,6 +11,11 @@ which thrust and power stay finite at U = 0. The Theodorsen term phi2 and the el
 factor gamma are tabulated once from scipy.special (``solver.scaling``) on bounded
 variables and interpolated linearly in the compiled kernels: 4097 nodes keep the
 interpolation error below 1e-6 of the exact laws (tests/test_surrogate.py).
+
+The cycle is integrated with error control (``solver.surrogate_ode``: Dormand-Prince 5(4),
+TR-BDF2 where stiff); the exact dynamics keep U >= 0 whenever thrust at rest is positive
+(phi2 is largest at k = infinity, so T(U) <= T(0)), and a cycle that would report U < 0
+fails with a reason instead of returning an impossible speed.
 """
 
 from __future__ import annotations
@@ -22,22 +27,29 @@ import numpy as np
 
 import solver.nondim
 import solver.scaling
+import solver.surrogate_ode
 from solver import validate
 from solver.cycle_result import CYCLE_FIELDS, CycleBatch
-from solver.nondim import body_drag, body_drag_nb, mass_from_ratio, planform_area, thrust_scale_nb
+from solver.nondim import body_drag, mass_from_ratio, planform_area
 from solver.numba_cache import depend_on
-from solver.scaling import (
-    NUMERICAL,
-    ScalingCoefficients,
-    _gamma_of_q,
-    get_coefficients,
-    phi2,
-    power_law_x_nb,
-    thrust_law_nb,
+from solver.scaling import NUMERICAL, ScalingCoefficients, _gamma_of_q, get_coefficients, phi2
+from solver.surrogate_ode import (
+    _C,
+    _M,
+    FASTMATH,
+    X_MAX,
+    dp5_step,
+    net_force,
+    power,
+    trbdf2_step,
 )
 
 __all__ = [
     "CYCLE_FIELDS",
+    "FAILURE_REASONS",
+    "FAIL_NONFINITE",
+    "FAIL_REVERSED",
+    "FAIL_STEPS",
     "PACKED_SIZE",
     "CycleBatch",
     "SurrogateModel",
@@ -47,22 +59,8 @@ __all__ = [
 
 #: Nodes of the interpolation tables (see module docstring for the accuracy it buys).
 TABLE_SIZE = 4097
-#: Largest x = 1/k tabulated (k >= 1e-3, three decades below the paper's cruise range);
-#: faster swimming is clamped there, where the thrust law is already strongly negative.
-#: (The kernels read it as a compile-time constant: numba freezes module globals.)
-X_MAX = 1000.0
-#: Above this q = 2 AR / sqrt(x^2 + 4 A*^2) the elliptic factor gamma is 1 to double
-#: precision (gamma - 1 ~ ln(q)/q^2), and q/(1+q) would round to 1.
-Q_GAMMA_ONE = 1e12
-
-#: Fast-math for the kernels: off. Plain IEEE arithmetic was measured as fast as
-#: fastmath=True here (0.84 vs 1.07 us per swimmer-cycle), and without reassociation a
-#: cycle gives the same bits whichever kernel inlines it (serial, threaded, the env's
-#: fused step; tests/test_env_api.py checks that).
-FASTMATH = False
-
-# indices into the packed parameter vector handed to the kernels
-_RHO, _SP, _C, _LI, _M, _AM, _CIRC, _INVAM, _AR = range(9)
+# the force and power twins under their former private names (tests use them)
+_net_force, _power = net_force, power
 
 
 @lru_cache(maxsize=1)
@@ -82,71 +80,46 @@ def _tables() -> tuple[np.ndarray, np.ndarray, float]:
     return psi, gt, w_max
 
 
-@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
-def _interp(table, w, w_max):
-    s = w / w_max * (table.size - 1)
-    i = int(s)
-    if i >= table.size - 1:
-        return table[table.size - 1]
-    t = s - i
-    return table[i] * (1.0 - t) + table[i + 1] * t
-
-
-@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
-def _x_of(u, f, chord):
-    x = u / (f * chord)
-    if x < 0.0:
-        x = 0.0
-    if x > X_MAX:
-        x = X_MAX
-    return x
-
-
-@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
-def _net_force(u, f, a, p, c, psi, w_max):
-    """Thrust and drag [N] at speed u for gait (f, A*)."""
-    x = _x_of(u, f, p[_C])
-    phi = _interp(psi, x / (1.0 + x), w_max) * (1.0 + x * x)
-    scale = thrust_scale_nb(p[_RHO], p[_SP], f, a * p[_C])
-    thrust = scale * thrust_law_nb(phi, a, p[_AM], p[_CIRC], p[_INVAM], c[0], c[1], c[2])
-    drag = body_drag_nb(p[_RHO], p[_LI], p[_SP], u)
-    return thrust, drag
-
-
-@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
-def _power(u, f, a, p, c, gtab):
-    """Cycle-mean power [W] at speed u for gait (f, A*) (finite at u = 0)."""
-    x = _x_of(u, f, p[_C])
-    q = 2.0 * p[_AR] / np.sqrt(x * x + 4.0 * a * a)
-    if q > Q_GAMMA_ONE:
-        g = 1.0
-    else:
-        g = _interp(gtab, q / (1.0 + q), 1.0) / min(q, 1.0)
-    x_cp = power_law_x_nb(x, a, g, p[_AM], p[_CIRC], c[3], c[4], c[5])
-    return p[_RHO] * p[_SP] * (f * p[_C]) ** 3 * a * a * x_cp
-
-
-#: Largest h * |dF/dU| / M per RK4 step. RK4 is stable to 2.78 on the negative real
-#: axis; 0.5 keeps the per-step relative error of a decaying mode near 3e-4.
-STIFFNESS_LIMIT = 0.5
-#: Cap on the RK4 sub-steps between two output nodes (a guard, never reached in range).
-MAX_SPLIT = 4096
-#: Finite-difference step of dF/dU for the stiffness estimate, in chords per cycle.
+#: Relative error tolerance of a step (and, times f c, the absolute one in m/s): the
+#: phi2/gamma tables already carry 1e-6 of the exact laws, so integrating tighter buys
+#: nothing; it is also ten times below the old fixed-RK4 error of the env's default
+#: (n_sub = 4: 1e-5 on cycle means). In the common case every step meets it at the node
+#: spacing, so a cycle is exactly n_sub Dormand-Prince steps.
+TOL = 1e-6
+#: Step-size controller: safety factor and the bounds of the change per step.
+SAFETY, FAC_MIN, FAC_MAX = 0.9, 0.2, 5.0
+#: Steps (accepted and rejected) allowed per cycle before it fails ("step-size underflow").
+#: The stiff starts of the fuzz box take a few hundred.
+MAX_STEPS = 20000
+#: Smallest step, as a fraction of the period, before the cycle fails.
+H_MIN = 1e-12
+#: Stiffness switch on h |dF/dU| / M: Dormand-Prince is stable to about 3.3 on the
+#: negative real axis; go implicit above STIFF_ON, back to explicit below STIFF_OFF.
+STIFF_ON, STIFF_OFF = 3.0, 1.0
+#: Finite-difference step of dF/dU (stiffness test, Newton), in chords per cycle.
 FD_STEP_CHORDS = 1e-4
+#: A step that ends within this fraction of a node interval short of the node is
+#: stretched to the node (no sliver steps).
+NODE_SLACK = 1e-3
+#: Failure codes a failed cycle leaves in ``trace[i, 0]`` (its values are NaN).
+FAIL_REVERSED, FAIL_STEPS, FAIL_NONFINITE = 1, 2, 3
+#: Why a cycle failed, by failure code.
+FAILURE_REASONS = {
+    FAIL_REVERSED: "surrogate: speed reversed (U < 0): the thrust law is negative at rest "
+    "for this gait and the scaling law is invalid at U <= 0",
+    FAIL_STEPS: "surrogate: step-size underflow: the integrator could not meet its "
+    f"tolerance ({TOL:g}) within {MAX_STEPS} steps per cycle",
+    FAIL_NONFINITE: "surrogate: non-finite speed, thrust or power in the integrator",
+}
 
 
 @nb.njit(cache=True, fastmath=FASTMATH, inline="always")
-def _rk4(u, h, f, a, p, c, psi, w_max):
-    inv_m = 1.0 / p[_M]
-    t1, d1 = _net_force(u, f, a, p, c, psi, w_max)
-    k1 = t1 - d1
-    t2, d2 = _net_force(u + 0.5 * h * inv_m * k1, f, a, p, c, psi, w_max)
-    k2 = t2 - d2
-    t3, d3 = _net_force(u + 0.5 * h * inv_m * k2, f, a, p, c, psi, w_max)
-    k3 = t3 - d3
-    t4, d4 = _net_force(u + h * inv_m * k3, f, a, p, c, psi, w_max)
-    k4 = t4 - d4
-    return u + h * inv_m * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
+def _fail(i, code, out, trace):
+    for j in range(out.shape[1]):
+        out[i, j] = np.nan
+    for j in range(trace.shape[1]):
+        trace[i, j] = np.nan
+    trace[i, 0] = code
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
@@ -166,45 +139,117 @@ def one_cycle(
 ) -> None:
     """Row ``i`` of ``out`` (CYCLE_FIELDS) and ``trace``: one period at gait (f, A*) from u0.
 
-    RK4 over one period; Simpson means of U, T, D, P over the n_sub + 1 nodes. ``p``,
-    ``c``, ``psi``, ``gtab``, ``w_max`` are :meth:`SurrogateModel.kernel_args`. Between
-    nodes the step is split so that h |dF/dU| / M <= STIFFNESS_LIMIT: a light
-    swimmer (small m*) at high speed and low frequency relaxes within a fraction of a cycle.
+    Error-controlled steps (tolerance ``TOL``) no longer than a node interval (period /
+    n_sub) and landing on every node: Dormand-Prince 5(4) while the dynamics are non-stiff,
+    TR-BDF2 where h |dF/dU| / M exceeds ``STIFF_ON`` (a light swimmer, small m*). Cycle
+    means of U, T, D and P are the steps' own quadratures (see ``solver.surrogate_ode``).
+    ``p``, ``c``, ``psi``, ``gtab``, ``w_max`` are :meth:`SurrogateModel.kernel_args`. A
+    cycle that would report U < 0, a non-finite value, or that needs more than
+    ``MAX_STEPS`` steps fails instead: its row is NaN and ``trace[i, 0]`` holds the
+    ``FAIL_*`` code (see :data:`FAILURE_REASONS`).
     """
-    h = 1.0 / (f * n_sub)
+    if not (np.isfinite(u0) and np.isfinite(f) and np.isfinite(a)):
+        _fail(i, FAIL_NONFINITE, out, trace)
+        return
+    if u0 < 0.0:
+        _fail(i, FAIL_REVERSED, out, trace)
+        return
+    period = 1.0 / f
+    h_node = period / n_sub
     inv_m = 1.0 / p[_M]
-    du = FD_STEP_CHORDS * f * p[_C]
+    u_ref = f * p[_C]  # one chord per cycle
+    tol_abs = TOL * u_ref
+    du = FD_STEP_CHORDS * u_ref
     u = u0
+    t_u, d_u = net_force(u, f, a, p, c, psi, w_max)
+    k = (t_u - d_u) * inv_m
+    p_u = power(u, f, a, p, c, gtab)
     s_u = s_t = s_d = s_p = 0.0
     u_min = u_max = u0
-    for j in range(n_sub + 1):
-        thrust, drag = _net_force(u, f, a, p, c, psi, w_max)
-        power = _power(u, f, a, p, c, gtab)
-        wgt = 1.0 if (j == 0 or j == n_sub) else (4.0 if j % 2 == 1 else 2.0)
-        s_u += wgt * u
-        s_t += wgt * thrust
-        s_d += wgt * drag
-        s_p += wgt * power
-        trace[i, j] = u
-        u_min = min(u_min, u)
-        u_max = max(u_max, u)
-        if j == n_sub:
+    trace[i, 0] = u0
+    h = h_node
+    stiff = False
+    steps = 0
+    code = 0
+    for node in range(n_sub):
+        t = 0.0
+        while code == 0:
+            rem = h_node - t
+            last = h >= rem * (1.0 - NODE_SLACK)
+            hs = rem if last else h
+            steps += 1
+            if steps > MAX_STEPS or hs < H_MIN * period:
+                code = FAIL_STEPS
+                break
+            if stiff:
+                tol_u = tol_abs + TOL * abs(u)
+                res = trbdf2_step(u, k, t_u, d_u, p_u, hs, du, tol_u, f, a, p, c, psi, w_max, gtab)
+                u1, k1, t1, d1, p1, err, jac, i_u, i_t, i_d, i_p, ok = res
+                u_mid = u1
+                ratio = abs(err) / (tol_abs + TOL * max(abs(u), abs(u1))) if ok else np.inf
+                exponent = 1.0 / 3.0
+            else:
+                res5 = dp5_step(u, k, t_u, d_u, hs, f, a, p, c, psi, w_max)
+                u1, k1, t1, d1, err, u_mid, rho, i_u, i_t, i_d = res5
+                p1 = i_p = 0.0  # power is evaluated only on an accepted step
+                ratio = abs(err) / (tol_abs + TOL * max(abs(u), abs(u1)))
+                jac = -rho
+                exponent = 0.2
+            if not np.isfinite(ratio) or not np.isfinite(u1):
+                ratio = np.inf
+            if ratio <= 1.0 and (u1 < 0.0 or u_mid < 0.0):
+                # an accurate step below zero: real only if thrust at rest is <= 0
+                t_0, _ = net_force(0.0, f, a, p, c, psi, w_max)
+                if t_0 <= 0.0:
+                    code = FAIL_REVERSED
+                    break
+                ratio = np.inf  # an undershoot of a speed that cannot reverse: shrink
+            if ratio <= 1.0:
+                if not stiff:
+                    p_mid = power(u_mid, f, a, p, c, gtab)
+                    p1 = power(u1, f, a, p, c, gtab)
+                    i_p = hs / 6.0 * (p_u + 4.0 * p_mid + p1)
+                s_u += i_u
+                s_t += i_t
+                s_d += i_d
+                s_p += i_p
+                u_min = min(u_min, u1, u_mid)
+                u_max = max(u_max, u1, u_mid)
+                u, k, t_u, d_u, p_u = u1, k1, t1, d1, p1
+                fac = FAC_MAX if ratio == 0.0 else min(FAC_MAX, SAFETY * ratio**-exponent)
+                h = min(h_node, hs * max(fac, FAC_MIN))
+                if stiff and abs(jac) * h < STIFF_OFF:
+                    stiff = False
+                elif not stiff and -jac * h > STIFF_ON:
+                    stiff = True
+                if last:
+                    break
+                t += hs
+            else:
+                fac = FAC_MIN if ratio == np.inf else SAFETY * ratio**-exponent
+                h = hs * min(max(fac, FAC_MIN), 1.0)
+                if not stiff:
+                    t_b, d_b = net_force(u + du, f, a, p, c, psi, w_max)
+                    if -((t_b - d_b) * inv_m - k) / du * hs > STIFF_ON:
+                        stiff = True  # retry the same step implicitly
+                        h = hs
+        if code != 0:
             break
-        t_b, d_b = _net_force(u + du, f, a, p, c, psi, w_max)
-        stiffness = abs((t_b - d_b) - (thrust - drag)) / du * inv_m * h
-        m = 1
-        if stiffness > STIFFNESS_LIMIT:
-            m = min(int(stiffness / STIFFNESS_LIMIT) + 1, MAX_SPLIT)
-        for _ in range(m):
-            u = _rk4(u, h / m, f, a, p, c, psi, w_max)
-    norm = 1.0 / (3.0 * n_sub)
+        trace[i, node + 1] = u
+    if code == 0:
+        for v in (s_u, s_t, s_d, s_p):
+            if not np.isfinite(v):
+                code = FAIL_NONFINITE
+    if code != 0:
+        _fail(i, code, out, trace)
+        return
     out[i, 0] = u
-    out[i, 1] = s_u * norm
+    out[i, 1] = s_u * f
     out[i, 2] = u_min
     out[i, 3] = u_max
-    out[i, 4] = s_t * norm
-    out[i, 5] = s_d * norm
-    out[i, 6] = s_p * norm
+    out[i, 4] = s_t * f
+    out[i, 5] = s_d * f
+    out[i, 6] = s_p * f
 
 
 #: Layout of the vector of :meth:`SurrogateModel.packed`: w_max, n_sub, p (9), c1..c6.
@@ -265,10 +310,12 @@ class SurrogateModel:
 
     Parameters are SI: ``chord`` c [m], ``density`` rho [kg/m^3]; ``aspect_ratio`` AR,
     ``lighthill`` Li and ``mass_ratio`` m* are the paper's groups. ``n_sub`` output nodes per
-    cycle (even, for Simpson means; RK4 steps are split further where the dynamics are
-    stiff). The inertial time scale M/(dD/dU) = k/Li cycles is several cycles at the
-    paper's parameters, so the default 8 agrees with 64 to 1e-6 and the env's 4 to 1e-5
-    (tests/test_surrogate.py). A cycle's ``speed_trace`` holds U at the n_sub + 1 nodes.
+    cycle (even): the integrator's largest step is period / n_sub, and it takes exactly
+    n_sub Dormand-Prince steps when each meets the tolerance ``TOL`` (the common case:
+    at the paper's parameters the inertial time M/(dD/dU) = m* k/Li cycles is several
+    cycles); shorter steps, TR-BDF2 where stiff, otherwise (tests/test_surrogate_stiff.py).
+    A cycle's ``speed_trace`` holds U at the n_sub + 1 nodes; a failed cycle is NaN with
+    its ``FAIL_*`` code in ``speed_trace[:, 0]`` (:data:`FAILURE_REASONS`).
     """
 
     def __init__(
@@ -362,4 +409,4 @@ class SurrogateModel:
 
 
 # the kernels above inline the law twins: recompile them when those files change
-depend_on(globals(), solver.scaling, solver.nondim)
+depend_on(globals(), solver.surrogate_ode, solver.scaling, solver.nondim)

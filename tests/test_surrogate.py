@@ -126,15 +126,18 @@ def test_one_cycle_against_dop853(f, A, u0):
     t = np.linspace(0, 1 / f, 65)
     np.testing.assert_allclose(out.speed_trace[0], sol.sol(t)[0], rtol=0, atol=1e-8 * ref_end)
     assert out.speed_end[0] == pytest.approx(ref_end, rel=1e-8)
-    # cycle means are Simpson means over the trace
-    assert out.speed_mean[0] == pytest.approx(simpson(out.speed_trace[0], x=t) * f, rel=1e-13)
+    # the cycle mean is the integrator's own quadrature: against the reference's, finely
+    t_fine = np.linspace(0, 1 / f, 4097)
+    ref_mean = simpson(sol.sol(t_fine)[0], x=t_fine) * f
+    assert out.speed_mean[0] == pytest.approx(ref_mean, rel=1e-8)
     assert out.speed_trace[0, 0] == u0 and out.speed_trace[0, -1] == out.speed_end[0]
     assert out.speed_min[0] == out.speed_trace[0].min()
     assert out.speed_max[0] == out.speed_trace[0].max()
 
 
 def test_convergence_in_n_sub():
-    """RK4: the default n_sub = 8 is within 1e-6 of n_sub = 64; 4 vs 64 close too."""
+    """The default n_sub = 8 is within 1e-6 of n_sub = 64; 4 vs 64 within 1e-5 (the old
+    fixed-RK4 scheme's figures; the error-controlled one does better, test_surrogate_stiff)."""
     f = np.array([1.0, 1.0, 2.0, 0.5])
     A = np.array([0.2, 0.6, 0.4, 0.3])
     u0 = np.array([0.0, 0.0, 0.2, 0.3])

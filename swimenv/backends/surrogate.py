@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 from solver.cycle_result import CycleBatch
-from solver.surrogate import SurrogateModel
+from solver.surrogate import FAIL_NONFINITE, FAILURE_REASONS, SurrogateModel
 from swimenv.backends.base import Backend, CompiledCycle, CycleOutcome
 
 __all__ = ["SurrogateBackend"]
 
-#: Failure reason of a swimmer whose cycle is not finite.
-NON_FINITE = "non-finite speed, thrust or power in the surrogate integrator"
+#: Failure reason of a swimmer whose cycle is not finite (also for an unknown code).
+NON_FINITE = FAILURE_REASONS[FAIL_NONFINITE]
 
 
 class SurrogateBackend(Backend):
@@ -55,9 +55,14 @@ class SurrogateBackend(Backend):
         return CompiledCycle(model, tabs, self.speed, self._batch)
 
     def outcome(self) -> CycleOutcome:
-        """Failures of the batch's last cycle: a swimmer fails when a value is not finite."""
+        """Failures of the batch's last cycle: a swimmer fails when a value is not finite;
+        the reason is the one its failure code (``speed_trace[i, 0]``) names."""
         finite = np.isfinite(self._batch.values).all(axis=1)
         if finite.all():
             return self._ok
-        failure: list[str | None] = [None if ok else NON_FINITE for ok in finite]
+        codes = self._batch.speed_trace[:, 0]
+        failure: list[str | None] = [
+            None if ok else FAILURE_REASONS.get(int(code) if code == code else 0, NON_FINITE)
+            for ok, code in zip(finite, codes, strict=True)
+        ]
         return CycleOutcome(cycle=self._batch, failure=failure)

@@ -28,6 +28,7 @@ import numpy as np
 import solver.nondim
 import solver.scaling
 import solver.surrogate
+import solver.surrogate_ode
 from solver.nondim import body_drag_nb, thrust_scale_nb
 from solver.numba_cache import depend_on
 from solver.surrogate import PARALLEL_MIN_BATCH, one_cycle_packed
@@ -367,4 +368,4 @@ class KernelChooser:
 
 
 # the fused kernels inline the surrogate (and through it the laws): recompile on their change
-depend_on(globals(), solver.surrogate, solver.scaling, solver.nondim)
+depend_on(globals(), solver.surrogate, solver.surrogate_ode, solver.scaling, solver.nondim)
