@@ -65,7 +65,7 @@ class AtomicCheckpoint(_callback_base()):
         self._last = 0
 
     def _init_callback(self) -> None:
-        self._last = self.num_timesteps // self.period
+        self._last = self.model.num_timesteps // self.period  # a resumed run: its steps
 
     def _on_step(self) -> bool:
         k = self.num_timesteps // self.period

@@ -19,7 +19,7 @@ import yaml
 
 import swimenv
 from training.common.io import atomic_path, atomic_write_json, atomic_write_text
-from training.hyperparameters import load_hyperparams
+from training.hyperparameters import load_hyperparams, split_hyperparams
 
 __all__ = [
     "RunFolder",
@@ -90,6 +90,7 @@ def new_run(
     entry["env_kwargs"] = {**(entry.get("env_kwargs") or {}), **(env_kwargs or {})}
     if n_timesteps is not None:
         entry["n_timesteps"] = int(n_timesteps)
+    split_hyperparams(entry)  # a bad entry is a ValueError before any folder is made
     run_dir = next_run_dir(Path(runs_root), algo, env_id)
     config = {"algo": algo, "env_id": env_id, "seed": int(seed), "hyperparams": entry}
     if settings:

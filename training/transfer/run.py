@@ -93,6 +93,7 @@ class _Setup:
 
 
 def _setup(s: TransferSettings) -> _Setup:
+    from swimenv.envs.config import BEM_DEFAULTS
     from swimenv.envs.task import SwimmerConfig, SwimmerTask
 
     out = Path(s.out_dir)
@@ -100,7 +101,10 @@ def _setup(s: TransferSettings) -> _Setup:
     base = {"aspect_ratio": s.aspect_ratio, "lighthill": s.lighthill,
             "coefficients": s.coefficients}  # fmt: skip
     config = SwimmerConfig(**base)
-    steps = int(config.steps_per_cycle if s.steps_per_cycle is None else s.steps_per_cycle)
+    steps = s.steps_per_cycle
+    if steps is None:  # the BEM env's default (a surrogate config leaves it None)
+        steps = config.steps_per_cycle or BEM_DEFAULTS["steps_per_cycle"]
+    steps = int(steps)
     targets = s.targets
     if targets is None:
         targets = np.linspace(*SwimmerTask(config).target_range, s.n_targets).tolist()
