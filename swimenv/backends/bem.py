@@ -5,7 +5,8 @@ over, and each step runs one whole pitching period at the new gait (theta = 0 at
 cycle boundary, so theta is continuous). ``reset`` builds a fresh swimmer at the given
 speed, passed explicitly: no path leaves the panel method to pick a start speed. A
 solver failure (``SimulationError``: non-finite values, wake through the body,
-runaway speed) is reported as the step's ``failure`` and the swimmer is discarded.
+reversed speed U <= 0, runaway speed) is reported as the step's ``failure`` and the
+swimmer is discarded.
 """
 
 from __future__ import annotations

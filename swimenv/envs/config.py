@@ -43,13 +43,18 @@ BEM_DEFAULTS = {"resolution": "coarse", "steps_per_cycle": 30, "bem_threads": 1}
 #: fluid's added mass acts on a light body like a negative mass: below this m* the speed
 #: oscillation grows within the first cycle and reverses the swimmer (measured: m* = 0.01
 #: and 0.03 fail in the first cycles at the corners of the default action box, m* = 0.1 and
-#: 0.3 ran 6 cycles there; coarse mesh, 20 steps per cycle).
+#: 0.3 ran 6 cycles there; coarse mesh, 20 and 30 steps per cycle). The margin shrinks with
+#: dt: at 10 steps per cycle m* = 0.1 reversed within 6 random corner cycles, m* = 0.3 did
+#: not (a reversed speed is a flagged failure, never a silent one).
 BEM_MASS_RATIO_MIN = 0.1
 #: Largest A* the BEM accepts: the kinematics need A* = 2 sin(theta0) < 2 strictly (A* = 2
 #: is a 90 deg pitch, refused by the stepper in the middle of an episode), and at large
 #: theta0 the trailing edge sweeps back toward its own wake. Measured (coarse mesh, 20
 #: steps per cycle, m* = 1, 6 cycles alternating the corners of the action box): every
 #: A* up to 1.95 ran without the wake crossing the body; 1.9 (theta0 = 72 deg) keeps a margin.
+#: Such pitching is violent: with random corner gaits at A* up to 1.9 and 10 steps per cycle
+#: the speed reversed (flagged failure) within 2 cycles for m* = 0.1 and 0.3 and in one of
+#: two episodes for m* = 1; with A* <= 1.2, m* = 1, 30 steps, none did.
 BEM_AMPLITUDE_MAX = 1.9
 
 

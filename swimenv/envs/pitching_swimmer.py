@@ -110,6 +110,9 @@ class PitchingSwimmerEnv(gym.Env):
     ## Action Space
 
     ``Box(-1, 1, (2,), float32)``; values outside are clipped, NaN/inf raise ValueError.
+    ``step`` takes real numbers of exactly this shape (any real dtype, list or tuple): other
+    shapes, scalars, complex, bool, str or dict actions raise ValueError (no broadcasting);
+    ``step`` before ``reset`` raises :class:`gymnasium.error.ResetNeeded`.
 
     | Num | Action    | Maps linearly to                          | Default range |
     |-----|-----------|-------------------------------------------|---------------|
@@ -167,7 +170,8 @@ class PitchingSwimmerEnv(gym.Env):
     ## Episode End
 
     * Termination: only on a solver failure (non-finite state; for the BEM also wake
-      through the body or runaway speed); ``info["failure"]`` then says why (a str).
+      through the body, a reversed speed U <= 0 or a runaway speed); ``info["failure"]``
+      then says why (a str).
     * Truncation: ``max_episode_steps`` (200 cycles when made with ``gym.make``).
 
     ## Info
@@ -199,12 +203,12 @@ class PitchingSwimmerEnv(gym.Env):
     | backend              | "surrogate"    | physics: "surrogate" or "bem"                      |
     | aspect_ratio         | 2.0            | AR = s/c, [1, 1000]                                |
     | lighthill            | 0.1            | Li = C_D S_w / S_p, (0, 2]                         |
-    | mass_ratio           | 1.0            | m* = m / (rho S_p c), (0, 1e4]                     |
+    | mass_ratio           | 1.0            | m* = m / (rho S_p c), (0, 1e4]; BEM: [0.1, 1e4]    |
     | chord                | 0.1            | c [m], (0, 100]                                    |
     | density              | 1000.0         | rho [kg/m^3], (0, 1e5]                             |
     | coefficients         | "numerical"    | scaling-law set: name, JSON path, or object        |
     | frequency_range      | (0.5, 2.5)     | f bounds [Hz], 0 < low <= high                     |
-    | amplitude_range      | (0.2, 0.6)     | A* bounds, 0 < low <= high <= 2                    |
+    | amplitude_range      | (0.2, 0.6)     | A* bounds, 0 < low <= high <= 2 (BEM: <= 1.9)      |
     | target_speed         | None           | fixed target [m/s] (reachable)                     |
     | target_speed_range   | None           | target sampled per episode [m/s] (reachable)       |
     | initial_speed        | None           | fixed U_0 [m/s], >= 0                              |
@@ -215,11 +219,18 @@ class PitchingSwimmerEnv(gym.Env):
     | target_changes       | 0              | tracking: target re-drawn this many times per      |
     |                      |                | episode, [0, target_horizon)                       |
     | target_horizon       | 200            | the switch cycles are distinct, uniform in         |
-    |                      |                | 1 .. target_horizon - 1 (integer >= 2)             |
+    |                      |                | 1 .. target_horizon - 1 (integer in [2, 10^4])     |
     | resolution           | "coarse"       | BEM mesh: "coarse", "paper" or a Resolution        |
     | steps_per_cycle      | 30             | BEM time steps per cycle, >= 8                     |
     | bem_threads          | 1              | numba threads of the BEM kernels (2 on idle cores: |
     |                      |                | 6.8 vs 4.3 cycles/s; on busy cores keep 1)         |
+
+    The last three apply to ``backend="bem"`` only (the defaults shown are the BEM's;
+    passing one with the surrogate is a ValueError). Numbers must be real numbers (not
+    ``"1.5"`` or ``True``); an unknown keyword is a ValueError that lists the valid ones.
+    The BEM limits: m* < 0.1 makes the explicit speed update unstable (the added mass
+    reverses the swimmer in its first cycle) and A* -> 2 is a 90 deg pitch
+    (``swimenv.envs.config.BEM_MASS_RATIO_MIN``, ``BEM_AMPLITUDE_MAX``).
     | render_mode          | None           | "rgb_array" or "human"                             |
 
     ## Version History
