@@ -43,8 +43,8 @@ __all__ = [
 ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3"}
 
 PICKLE_WARNING = (
-    "SB3 model zips and VecNormalize statistics are pickles that can execute code when "
-    "loaded: load only files you trust"
+    "SB3 model zips (and replay buffers) hold pickles that can execute code when loaded: "
+    "load only files you trust (VecNormalize statistics are read by a restricted unpickler)"
 )
 
 

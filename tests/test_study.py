@@ -9,12 +9,14 @@ import numpy as np
 
 import swimenv
 from solver.scaling import fit_coefficients, get_coefficients
+from training.common.cases import scan_cases
 from training.sweep import load_records
 
 STUDY = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "study"
 
 
 def test_committed_cases_are_bem_cruise_states():
+    assert scan_cases(STUDY)[1] == []  # every case file is a valid record (one schema)
     records = load_records(STUDY)
     assert len(records) >= 50
     for r in records:

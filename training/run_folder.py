@@ -8,7 +8,6 @@ wall and CPU time) are found and written here.
 
 from __future__ import annotations
 
-import json
 import os
 import re
 from dataclasses import dataclass
@@ -18,7 +17,7 @@ from typing import Any
 import yaml
 
 import swimenv
-from training.common.io import atomic_path, atomic_write_json, atomic_write_text
+from training.common.io import atomic_path, atomic_write_json, atomic_write_text, read_json
 from training.hyperparameters import load_hyperparams, split_hyperparams
 
 __all__ = [
@@ -192,10 +191,11 @@ def write_summary(
     """Write ``train.json`` (atomically) and return it: timesteps, wall time (summed over
     the sessions of a resumed run), this session's wall and CPU time, the checkpoint it
     resumed from, the torch threads and the CPU count."""
-    previous = {}
     path = run.run_dir / "train.json"
-    if path.is_file():
-        previous = json.loads(path.read_text())
+    previous = read_json(path) if path.is_file() else None  # None too when torn/foreign
+    previous = previous if isinstance(previous, dict) else {}
+    if not isinstance(previous.get("wall_time_s", 0.0), int | float):
+        previous = {}
     summary = {
         "algo": run.algo,
         "env_id": run.env_id,
