@@ -142,10 +142,23 @@ def test_fuzz_configs_build_or_refuse_with_value_error(pairs, seed):
             break
 
 
+#: Surrogate swimmers of the fuzz: light (stiff), default and heavy, from rest or not.
+SWIMMERS = [
+    {"mass_ratio": 0.05},
+    {"mass_ratio": 1e-4, "initial_speed": 0.0},
+    {"mass_ratio": 1e-3, "lighthill": 2.0, "aspect_ratio": 1000.0},
+    {"mass_ratio": 1e4, "initial_speed": 0.0},
+]
+
+
 @FUZZ
-@given(st.lists(_actions((2,)), min_size=1, max_size=12), st.integers(0, 2**31 - 1))
-def test_fuzz_single_env_actions(actions, seed):
-    env = PitchingSwimmerEnv(mass_ratio=0.05)  # light: the stiffest dynamics in range
+@given(
+    st.lists(_actions((2,)), min_size=1, max_size=12),
+    st.integers(0, 2**31 - 1),
+    st.sampled_from(SWIMMERS),
+)
+def test_fuzz_single_env_actions(actions, seed, swimmer):
+    env = PitchingSwimmerEnv(**swimmer)
     env.reset(seed=seed)
     COUNTS["examples"] += 1
     for action in actions:
