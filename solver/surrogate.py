@@ -38,6 +38,7 @@ from solver.surrogate_ode import (
     _M,
     FASTMATH,
     X_MAX,
+    dp5_power,
     dp5_step,
     net_force,
     power,
@@ -88,6 +89,12 @@ def _tables() -> tuple[np.ndarray, np.ndarray, float]:
 TOL = 1e-6
 #: Step-size controller: safety factor and the bounds of the change per step.
 SAFETY, FAC_MIN, FAC_MAX = 0.9, 0.2, 5.0
+#: An accepted full node step with an error ratio below this keeps the node step (the
+#: controller's factor SAFETY * ratio^(-1/(q+1)) is >= 1 there for both methods).
+RATIO_KEEP = 0.5
+#: A Dormand-Prince step whose speed changes by at most this fraction integrates power by
+#: Simpson with the dense midpoint; a faster one on its stages, under error control.
+P_SLOW = 0.05
 #: Steps (accepted and rejected) allowed per cycle before it fails ("step-size underflow").
 #: The stiff starts of the fuzz box take a few hundred.
 MAX_STEPS = 20000
@@ -190,10 +197,16 @@ def one_cycle(
                 exponent = 1.0 / 3.0
             else:
                 res5 = dp5_step(u, k, t_u, d_u, hs, f, a, p, c, psi, w_max)
-                u1, k1, t1, d1, err, u_mid, rho, i_u, i_t, i_d = res5
-                p1 = i_p = 0.0  # power is evaluated only on an accepted step
+                u1, k1, t1, d1, err, u_mid, s_num, s_den, y3, y4, y5, y6, i_u, i_t, i_d = res5
                 ratio = abs(err) / (tol_abs + TOL * max(abs(u), abs(u1)))
-                jac = -rho
+                if abs(u1 - u) <= P_SLOW * max(u, u1):
+                    p_mid = power(u_mid, f, a, p, c, gtab)
+                    p1 = power(u1, f, a, p, c, gtab)
+                    i_p = hs / 6.0 * (p_u + 4.0 * p_mid + p1)
+                else:  # U moves fast: power on the stages, under error control too
+                    p1, i_p, err_p = dp5_power(p_u, y3, y4, y5, y6, u1, hs, f, a, p, c, gtab)
+                    ratio = max(ratio, abs(err_p) / (TOL * hs * max(abs(p_u), abs(p1))))
+                jac = -s_num / s_den if s_num * hs > STIFF_ON * s_den else 0.0
                 exponent = 0.2
             if not np.isfinite(ratio) or not np.isfinite(u1):
                 ratio = np.inf
@@ -205,10 +218,6 @@ def one_cycle(
                     break
                 ratio = np.inf  # an undershoot of a speed that cannot reverse: shrink
             if ratio <= 1.0:
-                if not stiff:
-                    p_mid = power(u_mid, f, a, p, c, gtab)
-                    p1 = power(u1, f, a, p, c, gtab)
-                    i_p = hs / 6.0 * (p_u + 4.0 * p_mid + p1)
                 s_u += i_u
                 s_t += i_t
                 s_d += i_d
@@ -216,8 +225,11 @@ def one_cycle(
                 u_min = min(u_min, u1, u_mid)
                 u_max = max(u_max, u1, u_mid)
                 u, k, t_u, d_u, p_u = u1, k1, t1, d1, p1
-                fac = FAC_MAX if ratio == 0.0 else min(FAC_MAX, SAFETY * ratio**-exponent)
-                h = min(h_node, hs * max(fac, FAC_MIN))
+                if hs >= h_node * (1.0 - NODE_SLACK) and ratio <= RATIO_KEEP:
+                    h = h_node  # the common case: no need for the power law below
+                else:
+                    fac = FAC_MAX if ratio == 0.0 else min(FAC_MAX, SAFETY * ratio**-exponent)
+                    h = min(h_node, hs * max(fac, FAC_MIN))
                 if stiff and abs(jac) * h < STIFF_OFF:
                     stiff = False
                 elif not stiff and -jac * h > STIFF_ON:

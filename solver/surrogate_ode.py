@@ -5,8 +5,10 @@ error estimate, and picks between them by stiffness (h |dF/dU| / M, F = T - D):
 
 * Dormand-Prince 5(4) (explicit, FSAL, local extrapolation): the common, non-stiff case.
   Its stages give the cycle integrals of U, T and D at fifth order for free (the RK
-  weights applied to the augmented system dS/dt = g(U)); power, which the dynamics do not
-  need, is Simpson on each step with Shampine's fourth-order midpoint.
+  weights applied to the augmented system dS/dt = g(U)). Power, which the dynamics do
+  not need, costs evaluations of its own: on a step where U changes little it is Simpson
+  with Shampine's fourth-order midpoint (2 evaluations); where U moves fast (a start from
+  rest) it is the RK weights on the stages with its own error estimate (5 evaluations).
 * TR-BDF2 (L-stable, stiffly accurate ESDIRK, second order, Hosea-Shampine embedded third
   order estimate filtered by (1 - d h J)^-1): light swimmers (small m*), whose relaxation
   time M / |dF/dU| is a small fraction of a step. Each implicit stage is a scalar Newton
@@ -29,7 +31,7 @@ from solver.nondim import body_drag_nb, thrust_scale_nb
 from solver.numba_cache import depend_on
 from solver.scaling import power_law_x_nb, thrust_law_nb
 
-__all__ = ["dp5_step", "net_force", "power", "trbdf2_step"]
+__all__ = ["dp5_power", "dp5_step", "net_force", "power", "trbdf2_step"]
 
 #: Largest x = 1/k tabulated (k >= 1e-3, three decades below the paper's cruise range);
 #: faster swimming is clamped there, where the thrust law is already strongly negative.
@@ -50,7 +52,9 @@ _RHO, _SP, _C, _LI, _M, _AM, _CIRC, _INVAM, _AR = range(9)
 
 @nb.njit(cache=True, fastmath=FASTMATH, inline="always")
 def _interp(table, w, w_max):
-    s = w / w_max * (table.size - 1)
+    # a product by the loop-invariant (n - 1)/w_max, which the compiler hoists: a division
+    # less on the stages' critical path
+    s = w * ((table.size - 1) / w_max)
     i = int(s)
     if i >= table.size - 1:
         return table[table.size - 1]
@@ -60,7 +64,7 @@ def _interp(table, w, w_max):
 
 @nb.njit(cache=True, fastmath=FASTMATH, inline="always")
 def _x_of(u, f, chord):
-    x = u / (f * chord)
+    x = u * (1.0 / (f * chord))  # the reciprocal is loop-invariant (hoisted), see _interp
     if x < 0.0:
         x = 0.0
     if x > X_MAX:
@@ -116,17 +120,22 @@ def dp5_step(u, k1, t1, d1, h, f, a, p, c, psi, w_max):
     """One Dormand-Prince 5(4) step of dU/dt = (T - D)/M from u (k1 = dU/dt there, t1, d1
     thrust and drag there).
 
-    Returns (u1, k7, t7, d7, err, u_mid, rho, int_u, int_t, int_d): the fifth-order end
-    speed with dU/dt, thrust and drag there (the next step's first stage), the local error
-    estimate [m/s], the fourth-order midpoint speed, the stiffness estimate
-    |dk/du| ~ |k7 - k6| / |u1 - y6| [1/s], and the step's integrals of U, T and D.
+    Returns (u1, k7, t7, d7, err, u_mid, stiff_num, stiff_den, y3, y4, y5, y6, int_u,
+    int_t, int_d): the fifth-order end speed with dU/dt, thrust and drag there (the next
+    step's first stage), the local error estimate [m/s], the fourth-order midpoint speed,
+    the stiffness estimate |dk/du| ~ stiff_num / stiff_den = |k7 - k6| / |u1 - y6|
+    [1/s], the stage speeds that carry weight (for :func:`dp5_power`), and the step's
+    integrals of U, T and D (the RK weights on the augmented system dS/dt = g(U): fifth
+    order).
     """
     inv_m = 1.0 / p[_M]
     t2, d2 = net_force(u + h * _A21 * k1, f, a, p, c, psi, w_max)
     k2 = (t2 - d2) * inv_m
-    t3, d3 = net_force(u + h * (_A31 * k1 + _A32 * k2), f, a, p, c, psi, w_max)
+    y3 = u + h * (_A31 * k1 + _A32 * k2)
+    t3, d3 = net_force(y3, f, a, p, c, psi, w_max)
     k3 = (t3 - d3) * inv_m
-    t4, d4 = net_force(u + h * (_A41 * k1 + _A42 * k2 + _A43 * k3), f, a, p, c, psi, w_max)
+    y4 = u + h * (_A41 * k1 + _A42 * k2 + _A43 * k3)
+    t4, d4 = net_force(y4, f, a, p, c, psi, w_max)
     k4 = (t4 - d4) * inv_m
     y5 = u + h * (_A51 * k1 + _A52 * k2 + _A53 * k3 + _A54 * k4)
     t5, d5 = net_force(y5, f, a, p, c, psi, w_max)
@@ -139,16 +148,26 @@ def dp5_step(u, k1, t1, d1, h, f, a, p, c, psi, w_max):
     k7 = (t7 - d7) * inv_m
     err = h * (_E1 * k1 + _E3 * k3 + _E4 * k4 + _E5 * k5 + _E6 * k6 + _E7 * k7)
     u_mid = u + 0.5 * h * (_M1 * k1 + _M3 * k3 + _M4 * k4 + _M5 * k5 + _M6 * k6 + _M7 * k7)
-    dy = u1 - y6
-    rho = abs(k7 - k6) / abs(dy) if dy != 0.0 else 0.0
-    y2 = u + h * _A21 * k1
-    y3 = u + h * (_A31 * k1 + _A32 * k2)
-    y4 = u + h * (_A41 * k1 + _A42 * k2 + _A43 * k3)
     int_u = h * (_B1 * u + _B3 * y3 + _B4 * y4 + _B5 * y5 + _B6 * y6)
     int_t = h * (_B1 * t1 + _B3 * t3 + _B4 * t4 + _B5 * t5 + _B6 * t6)
     int_d = h * (_B1 * d1 + _B3 * d3 + _B4 * d4 + _B5 * d5 + _B6 * d6)
-    _ = y2  # stage 2 has weight 0 in the fifth-order solution
-    return u1, k7, t7, d7, err, u_mid, rho, int_u, int_t, int_d
+    stiff_num, stiff_den = abs(k7 - k6), abs(u1 - y6)
+    return u1, k7, t7, d7, err, u_mid, stiff_num, stiff_den, y3, y4, y5, y6, int_u, int_t, int_d
+
+
+@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
+def dp5_power(p1, y3, y4, y5, y6, u1, h, f, a, p, c, gtab):
+    """Power on a Dormand-Prince step, fifth order: (P at u1, integral of P [J], its
+    embedded error estimate [J]) from the stage speeds of :func:`dp5_step` (p1 = P at
+    the step's start)."""
+    p3 = power(y3, f, a, p, c, gtab)
+    p4 = power(y4, f, a, p, c, gtab)
+    p5 = power(y5, f, a, p, c, gtab)
+    p6 = power(y6, f, a, p, c, gtab)
+    p7 = power(u1, f, a, p, c, gtab)
+    int_p = h * (_B1 * p1 + _B3 * p3 + _B4 * p4 + _B5 * p5 + _B6 * p6)
+    err_p = h * (_E1 * p1 + _E3 * p3 + _E4 * p4 + _E5 * p5 + _E6 * p6 + _E7 * p7)
+    return p7, int_p, err_p
 
 
 # TR-BDF2 as an ESDIRK (Hosea & Shampine 1996): c = (0, 2d, 1), diagonal d = (2 - sqrt 2)/2,
