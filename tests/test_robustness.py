@@ -525,3 +525,23 @@ def test_bem_fuzz_corner_gaits(mass_ratio, aspect_ratio):
             assert all(np.isfinite(info[k]) for k in INFO_KEYS)
             assert min(info["speed_end"], info["speed_min"]) > 0.0
     print("\nBEM fuzz:", BEM_COUNTS)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "word"),
+    [
+        ({"aspect_ratio": "2"}, "aspect_ratio must be a real number"),
+        ({"lighthill": None}, "lighthill must be a real number"),
+        ({"mass_ratio": [1.0]}, "mass_ratio must be a real number"),
+        ({"chord": True}, "chord must be a real number"),
+        ({"thickness": "a"}, "thickness must be a real number"),
+        ({"thickness": 1.5}, "thickness"),
+        ({"initial_speed": "0.2"}, "initial_speed must be a real number"),
+    ],
+)
+def test_swimmer_problem_parameters_refuse_non_numbers(kwargs, word):
+    from solver.bem import Swimmer
+
+    args = {"aspect_ratio": 2.0, "lighthill": 0.1, **kwargs}
+    with pytest.raises(ValueError, match=word):
+        Swimmer(resolution="coarse", steps_per_cycle=8, **args)
