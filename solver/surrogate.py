@@ -129,7 +129,12 @@ def _fail(i, code, out, trace):
     trace[i, 0] = code
 
 
-@nb.njit(cache=True, fastmath=FASTMATH)
+#: numba's "numpy" error model: a float division by zero gives inf/NaN (which the step
+#: logic rejects) instead of a checked raise; the checks cost 20 % of a cycle.
+ERROR_MODEL = "numpy"
+
+
+@nb.njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def one_cycle(
     i: int,
     u0: float,
@@ -205,7 +210,9 @@ def one_cycle(
                     i_p = hs / 6.0 * (p_u + 4.0 * p_mid + p1)
                 else:  # U moves fast: power on the stages, under error control too
                     p1, i_p, err_p = dp5_power(p_u, y3, y4, y5, y6, u1, hs, f, a, p, c, gtab)
-                    ratio = max(ratio, abs(err_p) / (TOL * hs * max(abs(p_u), abs(p1))))
+                    p_scale = TOL * hs * max(abs(p_u), abs(p1))
+                    if p_scale > 0.0:  # (zero power: nothing to control)
+                        ratio = max(ratio, abs(err_p) / p_scale)
                 jac = -s_num / s_den if s_num * hs > STIFF_ON * s_den else 0.0
                 exponent = 0.2
             if not np.isfinite(ratio) or not np.isfinite(u1):
