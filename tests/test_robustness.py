@@ -507,10 +507,10 @@ def test_bem_fuzz_corner_gaits(mass_ratio, aspect_ratio):
         amplitude_range=(0.2, 1.9),
     )
     rng = np.random.default_rng(int(mass_ratio * 10 + aspect_ratio))
-    for episode in range(2):
+    for episode in range(3):
         env.reset(seed=episode)
         BEM_COUNTS["episodes"] += 1
-        for _ in range(6):  # abrupt jumps between corners of the action box
+        for _ in range(8):  # abrupt jumps between corners of the action box
             action = np.array(CORNERS[rng.integers(4)], dtype=np.float32)
             obs, reward, terminated, truncated, info = env.step(action)
             BEM_COUNTS["steps"] += 1
