@@ -1,5 +1,6 @@
 """Unsteady self-propelled BEM: Kelvin, steady limit, Garrick, invariance, failures, VTK."""
 
+import math
 import xml.etree.ElementTree as ET
 
 import meshio
@@ -139,6 +140,65 @@ def test_numerics_dataclass_and_keywords_agree():
             Numerics(**kwargs)
     with pytest.raises(TypeError):
         Swimmer(2.0, 0.1, no_such_numerics=1)
+
+
+# issue 13 item 8: bad numerics and problem parameters are ValueErrors naming them
+@pytest.mark.parametrize(
+    ("kwargs", "word"),
+    [
+        ({"far_factor": math.nan}, "far_factor"),
+        ({"far_factor": -1.0}, "far_factor"),
+        ({"far_factor": 0.0}, "far_factor"),
+        ({"far_factor": 1.9}, r"far_factor must lie in \[2"),
+        ({"far_factor": "3"}, "far_factor must be a real number"),
+        ({"far_factor": None}, "far_factor"),
+        ({"far_factor": [3.0]}, "far_factor"),
+        ({"wake_far_factor": math.nan}, "wake_far_factor"),
+        ({"wake_far_factor": 0.0}, "wake_far_factor"),
+        ({"wake_far_factor": 1.4}, r"wake_far_factor must lie in \[1.5"),
+        ({"free_wake_cycles": 0.0}, "free_wake_cycles"),
+        ({"free_wake_cycles": -1.0}, "free_wake_cycles"),
+        ({"free_wake_cycles": math.inf}, "free_wake_cycles"),
+        ({"free_wake_cycles": "2"}, "free_wake_cycles"),
+        ({"wake_cycles": 0.0}, "wake_cycles"),
+        ({"wake_cycles": -3.0}, "wake_cycles"),
+        ({"wake_cycles": 1e6}, "wake_cycles"),
+        ({"merge_rows": 2.5}, "merge_rows"),
+        ({"merge_rows": "2"}, "merge_rows"),
+        ({"single_precision": "no"}, "single_precision"),
+        ({"single_precision": 1}, "single_precision"),
+        ({"te_factor": None}, "te_factor"),
+        ({"core": [0.1]}, "core"),
+    ],
+)
+def test_numerics_refuse_bad_values(kwargs, word):
+    with pytest.raises(ValueError, match=word):
+        Numerics(**kwargs)
+    with pytest.raises(ValueError, match=word):  # before any mesh is built
+        Swimmer(2.0, 0.1, resolution="coarse", **kwargs)
+
+
+def test_numerics_accept_the_smallest_accurate_switches():
+    num = Numerics(far_factor=2.0, wake_far_factor=1.5, single_precision=np.bool_(False))
+    assert num.single_precision is False
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "word"),
+    [
+        ({"aspect_ratio": "2"}, "aspect_ratio must be a real number"),
+        ({"lighthill": None}, "lighthill must be a real number"),
+        ({"mass_ratio": [1.0]}, "mass_ratio must be a real number"),
+        ({"chord": True}, "chord must be a real number"),
+        ({"thickness": "a"}, "thickness must be a real number"),
+        ({"thickness": 1.5}, "thickness"),
+        ({"initial_speed": "0.2"}, "initial_speed must be a real number"),
+    ],
+)
+def test_swimmer_problem_parameters_refuse_non_numbers(kwargs, word):
+    args = {"aspect_ratio": 2.0, "lighthill": 0.1, **kwargs}
+    with pytest.raises(ValueError, match=word):
+        Swimmer(resolution="coarse", steps_per_cycle=8, **args)
 
 
 def test_state_view_and_step_callbacks():

@@ -6,7 +6,8 @@ complex, dict, scalar). Properties: a bad input is a ValueError (or ``ResetNeede
 API misuse), never another exception; every output is finite; a speed that is negative
 or non-finite is always flagged (terminated with ``info["failure"]``). Slow part: a short
 BEM fuzz at the corners of the action box, light and heavy swimmers, AR 1 and 1000, coarse
-mesh, few steps per cycle: every step is finite and physical or a named failure.
+mesh, few steps per cycle: every step is finite and physical or a named failure. The
+Numerics/Swimmer argument checks of item 8 are in tests/test_bem_unsteady.py.
 """
 
 from __future__ import annotations
@@ -23,7 +24,6 @@ from hypothesis import strategies as st
 
 import swimenv
 from solver import validate
-from solver.panel.numerics import Numerics
 from solver.scaling import COEFF_MAX, NUMERICAL, ScalingCoefficients, get_coefficients
 from swimenv.envs.config import BEM_DEFAULTS, TARGET_HORIZON_MAX
 from swimenv.envs.pitching_swimmer import PitchingSwimmerEnv
@@ -313,48 +313,6 @@ def test_coefficient_magnitude_is_bounded(tmp_path):
 
 # -------------------------------------------------------------------- item 8: validation
 @pytest.mark.parametrize(
-    ("kwargs", "word"),
-    [
-        ({"far_factor": math.nan}, "far_factor"),
-        ({"far_factor": -1.0}, "far_factor"),
-        ({"far_factor": 0.0}, "far_factor"),
-        ({"far_factor": 1.9}, r"far_factor must lie in \[2"),
-        ({"far_factor": "3"}, "far_factor must be a real number"),
-        ({"far_factor": None}, "far_factor"),
-        ({"far_factor": [3.0]}, "far_factor"),
-        ({"wake_far_factor": math.nan}, "wake_far_factor"),
-        ({"wake_far_factor": 0.0}, "wake_far_factor"),
-        ({"wake_far_factor": 1.4}, r"wake_far_factor must lie in \[1.5"),
-        ({"free_wake_cycles": 0.0}, "free_wake_cycles"),
-        ({"free_wake_cycles": -1.0}, "free_wake_cycles"),
-        ({"free_wake_cycles": math.inf}, "free_wake_cycles"),
-        ({"free_wake_cycles": "2"}, "free_wake_cycles"),
-        ({"wake_cycles": 0.0}, "wake_cycles"),
-        ({"wake_cycles": -3.0}, "wake_cycles"),
-        ({"wake_cycles": 1e6}, "wake_cycles"),
-        ({"merge_rows": 2.5}, "merge_rows"),
-        ({"merge_rows": "2"}, "merge_rows"),
-        ({"single_precision": "no"}, "single_precision"),
-        ({"single_precision": 1}, "single_precision"),
-        ({"te_factor": None}, "te_factor"),
-        ({"core": [0.1]}, "core"),
-    ],
-)
-def test_numerics_refuse_bad_values(kwargs, word):
-    from solver.bem import Swimmer
-
-    with pytest.raises(ValueError, match=word):
-        Numerics(**kwargs)
-    with pytest.raises(ValueError, match=word):  # before any mesh is built
-        Swimmer(2.0, 0.1, resolution="coarse", **kwargs)
-
-
-def test_numerics_accept_the_smallest_accurate_switches():
-    num = Numerics(far_factor=2.0, wake_far_factor=1.5, single_precision=np.bool_(False))
-    assert num.single_precision is False
-
-
-@pytest.mark.parametrize(
     "value", ["1.5", True, np.bool_(True), 1 + 0j, np.complex128(2.0), [1.0], None, b"1"]
 )
 def test_finite_refuses_what_is_not_a_real_number(value):
@@ -525,23 +483,3 @@ def test_bem_fuzz_corner_gaits(mass_ratio, aspect_ratio):
             assert all(np.isfinite(info[k]) for k in INFO_KEYS)
             assert min(info["speed_end"], info["speed_min"]) > 0.0
     print("\nBEM fuzz:", BEM_COUNTS)
-
-
-@pytest.mark.parametrize(
-    ("kwargs", "word"),
-    [
-        ({"aspect_ratio": "2"}, "aspect_ratio must be a real number"),
-        ({"lighthill": None}, "lighthill must be a real number"),
-        ({"mass_ratio": [1.0]}, "mass_ratio must be a real number"),
-        ({"chord": True}, "chord must be a real number"),
-        ({"thickness": "a"}, "thickness must be a real number"),
-        ({"thickness": 1.5}, "thickness"),
-        ({"initial_speed": "0.2"}, "initial_speed must be a real number"),
-    ],
-)
-def test_swimmer_problem_parameters_refuse_non_numbers(kwargs, word):
-    from solver.bem import Swimmer
-
-    args = {"aspect_ratio": 2.0, "lighthill": 0.1, **kwargs}
-    with pytest.raises(ValueError, match=word):
-        Swimmer(resolution="coarse", steps_per_cycle=8, **args)
