@@ -83,9 +83,11 @@ def _tables() -> tuple[np.ndarray, np.ndarray, float]:
 
 #: Relative error tolerance of a step (and, times f c, the absolute one in m/s): the
 #: phi2/gamma tables already carry 1e-6 of the exact laws, so integrating tighter buys
-#: nothing; it is also ten times below the old fixed-RK4 error of the env's default
-#: (n_sub = 4: 1e-5 on cycle means). In the common case every step meets it at the node
-#: spacing, so a cycle is exactly n_sub Dormand-Prince steps.
+#: nothing. (The old fixed RK4 at the env's n_sub = 4 was 4e-7 to 3e-5 off a fine
+#: reference on the cycle means at m* = 1; with this tolerance the scheme is 2e-9 to 5e-8
+#: off there, and within 2e-7 on stiff starts from rest, tests/test_surrogate_stiff.py.)
+#: In the common case every step meets it at the node spacing: a cycle is then exactly
+#: n_sub Dormand-Prince steps.
 TOL = 1e-6
 #: Step-size controller: safety factor and the bounds of the change per step.
 SAFETY, FAC_MIN, FAC_MAX = 0.9, 0.2, 5.0
