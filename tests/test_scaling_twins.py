@@ -11,6 +11,7 @@ import pytest
 
 import solver.cruise
 import solver.surrogate
+import solver.surrogate_ode
 from solver.scaling import (
     EXPERIMENTAL,
     NUMERICAL,
@@ -94,8 +95,9 @@ def test_no_other_copy_of_the_laws():
     """The cruise scan and the surrogate kernels call the shared laws, not their own copy."""
     cruise_src = inspect.getsource(solver.cruise)
     surrogate_src = inspect.getsource(solver.surrogate)
+    ode_src = inspect.getsource(solver.surrogate_ode)  # the surrogate's forces live here
     assert "thrust_law(" in cruise_src
-    assert "thrust_law_nb(" in surrogate_src and "power_law_x_nb(" in surrogate_src
-    for src in (cruise_src, surrogate_src):
+    assert "thrust_law_nb(" in ode_src and "power_law_x_nb(" in ode_src
+    for src in (cruise_src, surrogate_src, ode_src):
         assert "c.c2 * phi2" not in src and "c[1] * p[_CIRC]" not in src
         assert "c[4] * gks" not in src

@@ -215,7 +215,7 @@ class PitchingSwimmerEnv(gym.Env):
     | initial_speed_ratio  | (0.5, 1.5)     | U_0 / U_target range when initial_speed is None    |
     | speed_weight         | 10.0           | reward weight of the speed error, >= 0             |
     | power_weight         | 0.1            | reward weight of the power, >= 0                   |
-    | n_substeps           | 4              | RK4 steps per cycle in the surrogate (even)        |
+    | n_substeps           | 4              | surrogate steps per cycle, more where stiff (even) |
     | target_changes       | 0              | tracking: target re-drawn this many times per      |
     |                      |                | episode, [0, target_horizon)                       |
     | target_horizon       | 200            | the switch cycles are distinct, uniform in         |
