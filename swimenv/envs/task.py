@@ -360,19 +360,9 @@ class SwimmerTask:
         )
 
 
-def _compile_info_dict() -> Any:
-    # a dict display with the keys written out builds ~30 % faster than dict(zip(...)),
-    # and the info dict is a fifth of a single env step: generate it from INFO_KEYS once
-    items = ", ".join(f"{key!r}: values[{j}]" for j, key in enumerate(INFO_KEYS))
-    source = (
-        "def info_dict(values: list, failure: str | None = None) -> dict:\n"
-        f"    return {{{items}, {FAILURE_KEY!r}: failure}}\n"
-    )
-    namespace: dict[str, Any] = {}
-    exec(source, namespace)  # noqa: S102 - the source is built from the constant key names
-    return namespace["info_dict"]
-
-
-info_dict = _compile_info_dict()
-info_dict.__doc__ = """The info dict of one env step from its :data:`INFO_KEYS` values (a
-list; trailing extras, such as the info buffer's reward, are ignored) and the failure."""
+def info_dict(values: list, failure: str | None = None) -> dict:
+    """The info dict of one env step from its :data:`INFO_KEYS` values (a list; trailing
+    extras, such as the info buffer's reward, are ignored) and the failure (None if none)."""
+    info = dict(zip(INFO_KEYS, values))  # noqa: B905 - values may carry the reward last
+    info[FAILURE_KEY] = failure
+    return info
