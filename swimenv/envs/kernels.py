@@ -308,6 +308,21 @@ def fused_kernel(n_envs: int) -> Any:
     return _fused_parallel if n_envs >= PARALLEL_MIN_BATCH else _fused_serial
 
 
+def model_args(task: Any, compiled: Any, target: np.ndarray) -> tuple:
+    """The fused kernel's arguments after ``actions`` and before ``obs, info``:
+    ``(speed, target, kp, ttab, tabs, values, trace)`` of ``task`` (a SwimmerTask), the
+    surrogate backend's ``compiled`` cycle and the env's ``target`` buffer."""
+    return (
+        compiled.speed,
+        target,
+        np.concatenate([task.params, compiled.model]),
+        task.tables,
+        compiled.tabs,
+        compiled.batch.values,
+        compiled.batch.speed_trace,
+    )
+
+
 #: Action dtypes with a precompiled entry point (:func:`entry_points`).
 ACTION_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
 

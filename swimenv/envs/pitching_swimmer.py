@@ -269,17 +269,8 @@ class PitchingSwimmerEnv(gym.Env):
             self._kernel = None
         else:  # one compiled call per step: action -> gait -> cycle -> outputs
             self._kernel = kernels.fused_kernel(1)
-            self._kernel_args = args = (
-                compiled.speed,
-                self._target,
-                np.concatenate([self.task.params, compiled.model]),
-                self.task.tables,
-                compiled.tabs,
-                compiled.batch.values,
-                compiled.batch.speed_trace,
-                self._obs,
-                self._info,
-            )
+            model = kernels.model_args(self.task, compiled, self._target)
+            self._kernel_args = args = (*model, self._obs, self._info)
             entry = kernels.entry_points(self._kernel, args)
             self._entry32, self._entry64 = entry[_F32], entry[_F64]
         self._renderer = None

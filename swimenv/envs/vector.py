@@ -97,15 +97,7 @@ class PitchingSwimmerVectorEnv(VectorEnv):
         self._no_failure = np.full(self.num_envs, None, dtype=object)
         compiled = self.backend.compiled_cycle()
         self._kernel = kernels.KernelChooser(self.num_envs)
-        self._kernel_model = (
-            compiled.speed,
-            self._target,
-            np.concatenate([self.task.params, compiled.model]),
-            self.task.tables,
-            compiled.tabs,
-            compiled.batch.values,
-            compiled.batch.speed_trace,
-        )
+        self._kernel_model = kernels.model_args(self.task, compiled, self._target)
 
     def _start(self, mask: np.ndarray) -> None:
         n = int(mask.sum())
