@@ -271,6 +271,7 @@ class PitchingSwimmerEnv(gym.Env):
             self._kernel = kernels.fused_kernel(1)
             model = kernels.model_args(self.task, compiled, self._target)
             self._kernel_args = args = (*model, self._obs, self._info)
+            self._trace = compiled.batch.speed_trace  # the kernel writes the cycle here
             entry = kernels.entry_points(self._kernel, args)
             self._entry32, self._entry64 = entry[_F32], entry[_F64]
         self._renderer = None
@@ -329,7 +330,7 @@ class PitchingSwimmerEnv(gym.Env):
         values = self._info_row.tolist()  # the info columns, then the reward
         info = info_dict(values)
         if self.render_mode is not None:
-            self._record(info, self._kernel_args[6])
+            self._record(info, self._trace)
         return self._obs_row.copy(), values[-1], False, False, info
 
     def _step_generic(self, action):
