@@ -11,7 +11,11 @@ same formulas compiled by numba for use inside kernels (tested equal to the Pyth
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
+
+#: a scalar or a numpy array (the formulas broadcast)
+Real = float | np.ndarray
 
 __all__ = [
     "body_drag",
@@ -20,55 +24,47 @@ __all__ = [
     "mass_from_ratio",
     "net_thrust_coefficient",
     "planform_area",
-    "power_coefficient_of",
     "power_scale",
-    "thrust_coefficient_of",
     "thrust_scale",
     "thrust_scale_nb",
 ]
 
 
-def planform_area(aspect_ratio, chord):
+def planform_area(aspect_ratio: Real, chord: Real) -> Real:
     """``S_p = s c = AR c^2`` [m^2]."""
     return aspect_ratio * chord * chord
 
 
-def body_drag(density, lighthill, planform, speed):
+def body_drag(density: Real, lighthill: Real, planform: Real, speed: Real) -> Real:
     """Virtual-body drag ``D = 1/2 rho Li S_p U |U|`` [N] (signed: opposes the motion)."""
     return 0.5 * density * lighthill * planform * speed * abs(speed)
 
 
-def dynamic_pressure_force(density, planform, speed):
+def dynamic_pressure_force(density: Real, planform: Real, speed: Real) -> Real:
     """``1/2 rho S_p U^2`` [N]: the scale of ``C_T,net`` and of the dynamic-pressure forms."""
     return 0.5 * density * planform * speed * speed
 
 
-def thrust_scale(density, planform, frequency, amplitude):
+def thrust_scale(density: Real, planform: Real, frequency: Real, amplitude: Real) -> Real:
     """``rho S_p (f A)^2`` [N], the added-mass force scale of ``C_T`` (A in metres)."""
     return density * planform * (frequency * amplitude) ** 2
 
 
-def power_scale(density, planform, frequency, amplitude, speed):
+def power_scale(
+    density: Real, planform: Real, frequency: Real, amplitude: Real, speed: Real
+) -> Real:
     """``rho S_p (f A)^2 U`` [W], the scale of ``C_P`` (A in metres)."""
     return thrust_scale(density, planform, frequency, amplitude) * speed
 
 
-def thrust_coefficient_of(thrust, density, planform, frequency, amplitude):
-    """``C_T = T / (rho S_p f^2 A^2)`` of a dimensional thrust (A in metres)."""
-    return thrust / thrust_scale(density, planform, frequency, amplitude)
-
-
-def power_coefficient_of(power, density, planform, frequency, amplitude, speed):
-    """``C_P = P / (rho S_p f^2 A^2 U)`` of a dimensional power (A in metres)."""
-    return power / power_scale(density, planform, frequency, amplitude, speed)
-
-
-def net_thrust_coefficient(thrust, drag, density, planform, speed):
+def net_thrust_coefficient(
+    thrust: Real, drag: Real, density: Real, planform: Real, speed: Real
+) -> Real:
     """``C_T,net = (T - D) / (1/2 rho S_p U^2)``: zero at cruise (paper's |C_T,net| <= 1e-5)."""
     return (thrust - drag) / dynamic_pressure_force(density, planform, speed)
 
 
-def mass_from_ratio(mass_ratio, density, planform, chord):
+def mass_from_ratio(mass_ratio: Real, density: Real, planform: Real, chord: Real) -> Real:
     """Swimmer mass ``m = m* rho S_p c`` [kg]."""
     return mass_ratio * density * planform * chord
 
