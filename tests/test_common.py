@@ -120,8 +120,11 @@ def test_subcommand_tables_show_their_units(capsys, tmp_path):
     grid = {"frequency": 1.0, "amplitude": 0.4, "bem_speed": 0.1, "bem_power": 0.01,
             "cycles": 3, "converged": True, "law_numerical_speed_error": 0.0,
             "law_numerical_power_error": 0.0}  # fmt: skip
-    print_compare({"aspect_ratio": 2, "lighthill": 0.1, "coefficient_sets": ["numerical"],
-                   "grid": [grid], "sequences": {}})  # fmt: skip
+    errors = {"numerical": {"speed": 0.0, "power": 0.0}}
+    block = {"aspect_ratio": 2, "grid": [grid], "sequences": {}, "mean_abs_error": errors,
+             "max_abs_error": errors, "sequence_rms_error": {}}  # fmt: skip
+    print_compare({"lighthill": 0.1, "coefficient_sets": ["numerical"],
+                   "aspect_ratios": {"2": block}})  # fmt: skip
     out = capsys.readouterr().out
     assert "f [Hz]" in out and "BEM P [mW]" in out and "BEM U [m/s]" in out
 

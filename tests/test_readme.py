@@ -77,10 +77,13 @@ def _json(name: str) -> dict:
 
 def _figures() -> list[tuple[str, str]]:
     """(what, the text the README must contain), the text made from the committed results."""
+    from training.compare import aspect_ratio_block
+
     env = _json("env_speed.json")
     train = _json("training.json")["results"]
     fid = _json("transfer.json")["fidelity"]
-    grid = _json("compare.json")["grid"]
+    # the README quotes AR 2 (either layout of compare.json: per-AR blocks or the former one)
+    grid = aspect_ratio_block(_json("compare.json"), 2)["grid"]
 
     def span(values, scale=100.0):
         return f"{min(values) * scale:.1f}-{max(values) * scale:.1f} %"

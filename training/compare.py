@@ -1,18 +1,48 @@
-"""Surrogate vs BEM on the same gaits: how good are the scaling laws as a simulator?
+"""Surrogate vs BEM on the same gaits, per aspect ratio: how good are the scaling laws?
 
-    swimenv compare --out runs/compare --aspect-ratio 2 --lighthill 0.1
+    swimenv compare --out runs/compare --aspect-ratio 1 2 4 10 --lighthill 0.1
+
+For every aspect ratio (``--aspect-ratio``, default AR 1, 2, 4 and 10):
 
 1. A grid of gaits (f, A*): the BEM swims each to cruise (|C_T,net| <= tol); the scaling-law
-   cruise speed and power are predicted with every coefficient set available (NUMERICAL,
-   EXPERIMENTAL and, once fitted, our own ``bem`` refit); the table gives the laws'
-   errors as everywhere in the reports: simulated (BEM) over predicted (law), minus one.
-2. RL-like sequences with gait changes: both backends start from the same speed and play
-   the same gaits cycle by cycle; the table gives the RMS of BEM/surrogate - 1 over the
-   sequence, i.e. how well the surrogate's cycle-averaged dynamics track the BEM's.
+   cruise speed and power are predicted with every coefficient set available
+   (``numerical``, ``experimental`` and our own ``bem`` refit, ``solver/data/bem.json``);
+   the errors are, as everywhere in the reports, simulated (BEM) over predicted (law),
+   minus one (:func:`training.common.metrics.law_error`).
+2. RL-like sequences with gait changes: the BEM and one surrogate per coefficient set start
+   from the same speed (the NUMERICAL cruise of the first gait) and play the same gaits
+   cycle by cycle; the error is the RMS of BEM/surrogate - 1 over the cycles, i.e. how well
+   the surrogate's cycle-averaged dynamics track the BEM's.
 3. The compute-speed ratio: wall seconds per cycle of each backend, measured in this run.
 
-Prints tables (powers in mW), writes ``compare.json`` (atomically; SI units: m/s, W, s)
-and ``compare.png`` under ``--out``.
+The BEM runs once per (AR, gait) and once per (AR, sequence); every coefficient set is
+compared against that same BEM run.
+
+``compare.json`` (written atomically; SI units: m/s, W, s)::
+
+    {"units", "law_error_convention", "lighthill", "bem": {resolution, steps_per_cycle,
+     tol, max_cycles}, "coefficient_sets": [...],
+     "aspect_ratios": {"1": BLOCK, "2": BLOCK, ...}}      # keys f"{AR:g}"
+
+where each BLOCK has the keys of the former single-AR file, plus the per-set summaries:
+
+- ``aspect_ratio``; ``grid``: one row per gait (``frequency``, ``amplitude``,
+  ``converged``, ``cycles``, ``C_T_net``, ``bem_speed``, ``bem_power``,
+  ``bem_seconds_per_cycle`` and per set ``law_<set>_speed``, ``law_<set>_power``,
+  ``law_<set>_speed_error``, ``law_<set>_power_error``);
+- ``sequences``: per sequence ``gaits``, ``bem_speed``, ``bem_power`` (per cycle),
+  ``bem_seconds_per_cycle``, ``surrogates``: per set ``surrogate_speed``,
+  ``surrogate_power``, ``speed_rms_error``, ``power_rms_error``,
+  ``surrogate_seconds_per_cycle``; the unprefixed ``surrogate_*`` and ``*_rms_error`` keys
+  of a sequence are the NUMERICAL surrogate's (the env's default), as before;
+- ``mean_abs_error`` and ``max_abs_error``: per set ``{"speed", "power"}`` over the grid;
+  ``sequence_rms_error``: per set ``{"speed", "power"}``, the RMS over all cycles of all
+  sequences;
+- ``seconds_per_cycle`` ``{"bem", "surrogate"}`` and ``bem_over_surrogate_time``.
+
+:func:`aspect_ratio_blocks` reads this layout and the former single-AR one (top-level
+``aspect_ratio``, ``grid``, ...). Prints tables (powers in mW) and draws ``compare.png``
+(one row of panels per AR) under ``--out``.
 """
 
 from __future__ import annotations
@@ -20,6 +50,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -33,13 +64,67 @@ from training.common.metrics import law_error
 from training.common.tables import add_row, new_table, print_tables
 from training.sweep import CHORD, DENSITY
 
-__all__ = ["DEFAULT_SEQUENCES", "compare", "register"]
+__all__ = [
+    "DEFAULT_ASPECT_RATIOS",
+    "DEFAULT_SEQUENCES",
+    "aspect_ratio_block",
+    "aspect_ratio_blocks",
+    "compare",
+    "register",
+]
+
+#: Aspect ratios compared by default (issue 10: AR 1, 2, 4 and 10).
+DEFAULT_ASPECT_RATIOS: tuple[float, ...] = (1.0, 2.0, 4.0, 10.0)
 
 #: Gait sequences (f [Hz], A*, cycles) that mimic an agent changing its mind.
 DEFAULT_SEQUENCES: dict[str, list[tuple[float, float, int]]] = {
     "speed-up": [(1.0, 0.3, 8), (2.0, 0.3, 8)],
     "amplitude-switch": [(1.5, 0.5, 6), (1.5, 0.2, 6), (1.5, 0.5, 6)],
 }
+
+#: The set whose surrogate fills a sequence's unprefixed ``surrogate_*`` keys.
+DEFAULT_SET = "numerical"
+
+
+# ------------------------------------------------------------------------- reading
+def ar_key(aspect_ratio: float) -> str:
+    """Key of an aspect ratio in ``result["aspect_ratios"]``: ``f"{AR:g}"`` ("2", "10")."""
+    return f"{float(aspect_ratio):g}"
+
+
+def aspect_ratio_blocks(result: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """The per-AR blocks of a compare result, keyed ``f"{AR:g}"``.
+
+    Reads the per-AR layout (``result["aspect_ratios"]``) and the former single-AR one
+    (``aspect_ratio``, ``grid``, ``sequences``, ... at the top level), which it returns as
+    one block.
+    """
+    if "aspect_ratios" in result:
+        return result["aspect_ratios"]
+    return {ar_key(result["aspect_ratio"]): result}
+
+
+def aspect_ratio_block(result: dict[str, Any], aspect_ratio: float) -> dict[str, Any]:
+    """The block of one aspect ratio (either layout); KeyError naming those present."""
+    blocks = aspect_ratio_blocks(result)
+    try:
+        return blocks[ar_key(aspect_ratio)]
+    except KeyError:
+        raise KeyError(
+            f"no AR {aspect_ratio:g} in the compare result (has {list(blocks)})"
+        ) from None
+
+
+# ------------------------------------------------------------------------- running
+@dataclass(frozen=True)
+class _Run:
+    """What every case of one ``compare`` call shares."""
+
+    lighthill: float
+    bem_kwargs: dict[str, Any]  # resolution, steps_per_cycle
+    tol: float
+    max_cycles: int
+    sets: dict[str, Any]  # coefficient set name -> ScalingCoefficients
 
 
 def _coefficient_sets() -> dict[str, Any]:
@@ -52,20 +137,20 @@ def _coefficient_sets() -> dict[str, Any]:
     return sets
 
 
-def _grid_case(
-    ar: float, li: float, f: float, a: float, bem_kwargs: dict, tol: float, max_cycles: int
-) -> dict[str, Any]:
+def _bem_cruise(run: _Run, ar: float, f: float, a: float) -> dict[str, Any]:
+    """The BEM swum to cruise at one gait: the grid row without the law columns."""
     from solver.bem import Swimmer
 
+    li = run.lighthill
     swimmer = Swimmer(
         ar, li, chord=CHORD, density=DENSITY,
-        initial_speed=start_speed(ar, a, li, f, CHORD), **bem_kwargs,
+        initial_speed=start_speed(ar, a, li, f, CHORD), **run.bem_kwargs,
     )  # fmt: skip
     start = time.perf_counter()
-    res = swimmer.run_to_cruise(f, a, tol=tol, max_cycles=max_cycles, progress=False)
+    res = swimmer.run_to_cruise(f, a, tol=run.tol, max_cycles=run.max_cycles, progress=False)
     wall = time.perf_counter() - start
     st = res.stats
-    row: dict[str, Any] = {
+    return {
         "frequency": f,
         "amplitude": a,
         "converged": bool(res.converged),
@@ -75,67 +160,176 @@ def _grid_case(
         "bem_power": float(st.power),
         "bem_seconds_per_cycle": wall / max(res.cycles, 1),
     }
-    for name, coefficients in _coefficient_sets().items():
-        c = cruise(ar, a, li, coefficients)
+
+
+def _law_columns(run: _Run, ar: float, row: dict[str, Any]) -> None:
+    """Add each set's law cruise speed and power, and their errors, to a grid row."""
+    f, a = row["frequency"], row["amplitude"]
+    for name, coefficients in run.sets.items():
+        c = cruise(ar, a, run.lighthill, coefficients)
         u, p = float(c.speed(f, CHORD)), float(c.power(f, CHORD, DENSITY))
         row[f"law_{name}_speed"], row[f"law_{name}_power"] = u, p
         row[f"law_{name}_speed_error"] = law_error(row["bem_speed"], u)
         row[f"law_{name}_power_error"] = law_error(row["bem_power"], p)
-    return row
 
 
-def _sequence(
-    ar: float, li: float, gaits: list[tuple[float, float, int]], bem_kwargs: dict
-) -> dict[str, Any]:
-    from solver.surrogate import SurrogateModel
-    from swimenv.backends.bem import BEMBackend
-    from swimenv.backends.surrogate import SurrogateBackend
-
-    f0, a0, _ = gaits[0]
-    u0 = float(cruise(ar, a0, li).speed(f0, CHORD))
-    bem = BEMBackend(aspect_ratio=ar, lighthill=li, chord=CHORD, density=DENSITY, **bem_kwargs)
-    sur = SurrogateBackend(SurrogateModel(ar, li, chord=CHORD, density=DENSITY))
-    # one throwaway cycle of each so the timings below exclude numba's compilation (on a
-    # fresh cache it costs ~0.2 s, more than a whole coarse BEM cycle)
-    for warm in (
-        BEMBackend(aspect_ratio=ar, lighthill=li, chord=CHORD, density=DENSITY, **bem_kwargs),
-        SurrogateBackend(SurrogateModel(ar, li, chord=CHORD, density=DENSITY)),
-    ):
-        warm.reset(np.array([u0]))
-        warm.run_cycle(np.array([f0]), np.array([a0]))
-    bem.reset(np.array([u0]))
-    sur.reset(np.array([u0]))
-    rows = {"bem_speed": [], "bem_power": [], "surrogate_speed": [], "surrogate_power": []}
-    times = {"bem": 0.0, "surrogate": 0.0}
+def _play(backend: Any, u0: float, gaits: list[tuple[float, float, int]], name: str) -> dict:
+    """Play the gaits cycle by cycle from speed ``u0``: per-cycle speed and power, wall time."""
+    backend.reset(np.array([u0]))
+    speed, power, seconds = [], [], 0.0
     for f, a, n in gaits:
         for _ in range(n):
-            for name, backend in (("bem", bem), ("surrogate", sur)):
-                start = time.perf_counter()
-                out = backend.run_cycle(np.array([f]), np.array([a]))
-                times[name] += time.perf_counter() - start
-                if out.failure[0] is not None:
-                    raise RuntimeError(f"{name} failed: {out.failure[0]}")
-                rows[f"{name}_speed"].append(float(out.cycle.speed_mean[0]))
-                rows[f"{name}_power"].append(float(out.cycle.power[0]))
-    arr = {k: np.array(v) for k, v in rows.items()}
-    n_cycles = arr["bem_speed"].size
+            start = time.perf_counter()
+            out = backend.run_cycle(np.array([f]), np.array([a]))
+            seconds += time.perf_counter() - start
+            if out.failure[0] is not None:
+                raise RuntimeError(f"{name} failed: {out.failure[0]}")
+            speed.append(float(out.cycle.speed_mean[0]))
+            power.append(float(out.cycle.power[0]))
+    return {"speed": speed, "power": power, "seconds_per_cycle": seconds / max(len(speed), 1)}
+
+
+def _rms_error(simulated: list[float], predicted: list[float]) -> float:
+    return float(np.sqrt(np.mean(law_error(np.array(simulated), np.array(predicted)) ** 2)))
+
+
+def _bem_backend(run: _Run, ar: float) -> Any:
+    from swimenv.backends.bem import BEMBackend
+
+    return BEMBackend(
+        aspect_ratio=ar, lighthill=run.lighthill, chord=CHORD, density=DENSITY, **run.bem_kwargs
+    )
+
+
+def _surrogate_backend(run: _Run, ar: float, coefficients: Any) -> Any:
+    from solver.surrogate import SurrogateModel
+    from swimenv.backends.surrogate import SurrogateBackend
+
+    model = SurrogateModel(ar, run.lighthill, chord=CHORD, density=DENSITY, coeffs=coefficients)
+    return SurrogateBackend(model)
+
+
+def _sequence_start(run: _Run, ar: float, gaits: list[tuple[float, float, int]]) -> float:
+    """The common start speed: the NUMERICAL law cruise of the first gait."""
+    f0, a0, _ = gaits[0]
+    return float(cruise(ar, a0, run.lighthill).speed(f0, CHORD))
+
+
+def _warm_up(run: _Run, ar: float, gaits: list[tuple[float, float, int]]) -> None:
+    """One throwaway cycle of each backend, so the timings exclude numba's compilation
+    (on a fresh cache ~0.2 s, more than a whole coarse BEM cycle)."""
+    u0, first = _sequence_start(run, ar, gaits), [(gaits[0][0], gaits[0][1], 1)]
+    _play(_bem_backend(run, ar), u0, first, "bem warm-up")
+    for coefficients in run.sets.values():
+        _play(_surrogate_backend(run, ar, coefficients), u0, first, "surrogate warm-up")
+
+
+def _sequence(run: _Run, ar: float, gaits: list[tuple[float, float, int]]) -> dict[str, Any]:
+    """One BEM run of the sequence, and one surrogate run per coefficient set."""
+    u0 = _sequence_start(run, ar, gaits)
+    bem = _play(_bem_backend(run, ar), u0, gaits, "bem")
+    surrogates = {}
+    for name, coefficients in run.sets.items():
+        sur = _play(_surrogate_backend(run, ar, coefficients), u0, gaits, f"surrogate ({name})")
+        surrogates[name] = {
+            "surrogate_speed": sur["speed"],
+            "surrogate_power": sur["power"],
+            "speed_rms_error": _rms_error(bem["speed"], sur["speed"]),
+            "power_rms_error": _rms_error(bem["power"], sur["power"]),
+            "surrogate_seconds_per_cycle": sur["seconds_per_cycle"],
+        }
     return {
         "gaits": gaits,
-        **{k: v.tolist() for k, v in arr.items()},
-        "speed_rms_error": float(
-            np.sqrt(np.mean(law_error(arr["bem_speed"], arr["surrogate_speed"]) ** 2))
-        ),
-        "power_rms_error": float(
-            np.sqrt(np.mean(law_error(arr["bem_power"], arr["surrogate_power"]) ** 2))
-        ),
-        "bem_seconds_per_cycle": times["bem"] / n_cycles,
-        "surrogate_seconds_per_cycle": times["surrogate"] / n_cycles,
+        "bem_speed": bem["speed"],
+        "bem_power": bem["power"],
+        "bem_seconds_per_cycle": bem["seconds_per_cycle"],
+        **surrogates.get(DEFAULT_SET, {}),
+        "surrogates": surrogates,
+    }
+
+
+# ------------------------------------------------------------------------- summaries
+def _grid_errors(grid: list[dict], sets: list[str], reduce: Any) -> dict[str, dict[str, float]]:
+    return {
+        name: {
+            q: float(reduce([abs(r[f"law_{name}_{q}_error"]) for r in grid]))
+            for q in ("speed", "power")
+        }
+        for name in sets
+    }
+
+
+def _sequence_errors(sequences: dict[str, dict], sets: list[str]) -> dict[str, dict[str, float]]:
+    """Per set, the RMS of BEM/surrogate - 1 over all cycles of all sequences."""
+    if not sequences:
+        return {}
+    out = {}
+    for name in sets:
+        out[name] = {
+            q: _rms_error(
+                sum((s[f"bem_{q}"] for s in sequences.values()), []),
+                sum((s["surrogates"][name][f"surrogate_{q}"] for s in sequences.values()), []),
+            )
+            for q in ("speed", "power")
+        }
+    return out
+
+
+def _timings(sequences: dict[str, dict]) -> dict[str, Any]:
+    if not sequences:
+        return {"seconds_per_cycle": {"bem": None, "surrogate": None},
+                "bem_over_surrogate_time": None}  # fmt: skip
+    bem = float(np.mean([s["bem_seconds_per_cycle"] for s in sequences.values()]))
+    sur = float(np.mean([s["surrogate_seconds_per_cycle"] for s in sequences.values()]))
+    return {
+        "seconds_per_cycle": {"bem": bem, "surrogate": sur},
+        "bem_over_surrogate_time": bem / sur,
+    }
+
+
+def _grid(run: _Run, ar: float, gaits: list[tuple[float, float]], bar: Any) -> list[dict]:
+    """The BEM cruise of every gait, with every set's law prediction and error."""
+    rows = []
+    for f, a in gaits:
+        row = _bem_cruise(run, ar, f, a)
+        _law_columns(run, ar, row)
+        rows.append(row)
+        bar.update()
+    return rows
+
+
+def _sequences(run: _Run, ar: float, sequences: dict[str, list], bar: Any) -> dict[str, dict]:
+    """Every gait sequence on the BEM and on each set's surrogate."""
+    if sequences:
+        _warm_up(run, ar, next(iter(sequences.values())))
+    rows = {}
+    for name, gaits in sequences.items():
+        rows[name] = _sequence(run, ar, gaits)
+        bar.update()
+    return rows
+
+
+def _aspect_ratio_block(
+    run: _Run, ar: float, gaits: list[tuple[float, float]], sequences: dict, bar: Any
+) -> dict[str, Any]:
+    """The grid and the sequences at one aspect ratio, with their summaries."""
+    grid = _grid(run, ar, gaits, bar)
+    seq_rows = _sequences(run, ar, sequences, bar)
+    names = list(run.sets)
+    return {
+        "aspect_ratio": ar,
+        "grid": grid,
+        "sequences": seq_rows,
+        "mean_abs_error": _grid_errors(grid, names, np.mean),
+        "max_abs_error": _grid_errors(grid, names, np.max),
+        "sequence_rms_error": _sequence_errors(seq_rows, names),
+        **_timings(seq_rows),
     }
 
 
 def compare(
     out_dir: str | Path = "runs/compare",
-    aspect_ratio: float = 2.0,
+    aspect_ratios: tuple[float, ...] = DEFAULT_ASPECT_RATIOS,
     lighthill: float = 0.1,
     frequencies: tuple[float, ...] = (1.0, 2.0),
     amplitudes: tuple[float, ...] = (0.2, 0.4, 0.6),
@@ -146,46 +340,27 @@ def compare(
     max_cycles: int = 40,
     progress: bool = True,
 ) -> dict[str, Any]:
-    """Run the gait grid and the sequences on both backends; print, save and plot."""
+    """Run the gait grid and the sequences on both backends per AR; print, save and plot."""
     from tqdm.auto import tqdm
 
     bem_kwargs = {"resolution": resolution, "steps_per_cycle": steps_per_cycle}
+    run = _Run(lighthill, bem_kwargs, tol, max_cycles, _coefficient_sets())
     sequences = DEFAULT_SEQUENCES if sequences is None else sequences
     gaits = list(itertools.product(frequencies, amplitudes))
-    bar = tqdm(total=len(gaits) + len(sequences), desc="compare", disable=not progress)
-    grid_rows = []
-    for f, a in gaits:
-        grid_rows.append(_grid_case(aspect_ratio, lighthill, f, a, bem_kwargs, tol, max_cycles))
-        bar.update()
-    seq_rows = {}
-    for name, seq in sequences.items():
-        seq_rows[name] = _sequence(aspect_ratio, lighthill, seq, bem_kwargs)
-        bar.update()
+    aspect_ratios = list(dict.fromkeys(float(ar) for ar in aspect_ratios))  # once each
+    bar = tqdm(total=len(aspect_ratios) * (len(gaits) + len(sequences)), desc="compare",
+               disable=not progress)  # fmt: skip
+    blocks = {ar_key(ar): _aspect_ratio_block(run, ar, gaits, sequences, bar)
+              for ar in aspect_ratios}  # fmt: skip
     bar.close()
-    sets = [
-        name for name in ("numerical", "experimental", "bem") if f"law_{name}_speed" in grid_rows[0]
-    ]
-    bem_spc = np.mean([r["bem_seconds_per_cycle"] for r in seq_rows.values()]) if seq_rows else None
-    sur_spc = (
-        np.mean([r["surrogate_seconds_per_cycle"] for r in seq_rows.values()]) if seq_rows else None
-    )
     result = {
         "units": {"speed": "m/s", "power": "W", "time": "s"},
-        "aspect_ratio": aspect_ratio,
+        "law_error_convention": "simulated / predicted - 1 (grid: BEM over law; "
+        "sequences: BEM over surrogate)",
         "lighthill": lighthill,
         "bem": {**bem_kwargs, "tol": tol, "max_cycles": max_cycles},
-        "coefficient_sets": sets,
-        "grid": grid_rows,
-        "sequences": seq_rows,
-        "mean_abs_error": {
-            name: {
-                "speed": float(np.mean([abs(r[f"law_{name}_speed_error"]) for r in grid_rows])),
-                "power": float(np.mean([abs(r[f"law_{name}_power_error"]) for r in grid_rows])),
-            }
-            for name in sets
-        },
-        "seconds_per_cycle": {"bem": bem_spc, "surrogate": sur_spc},
-        "bem_over_surrogate_time": (bem_spc / sur_spc) if seq_rows else None,
+        "coefficient_sets": list(run.sets),
+        "aspect_ratios": blocks,
     }
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -195,69 +370,103 @@ def compare(
     return result
 
 
-def _print(result: dict[str, Any]) -> None:
+# ------------------------------------------------------------------------- reporting
+def _grid_table(block: dict[str, Any], sets: list[str], li: float) -> Any:
     columns = ["f [Hz]", "A*", "BEM U [m/s]", "BEM P [mW]", "cycles"]
-    for name in result["coefficient_sets"]:
+    for name in sets:
         columns += [f"{name} dU", f"{name} dP"]
-    t = new_table(f"surrogate vs BEM at cruise (AR {result['aspect_ratio']}, "
-                  f"Li {result['lighthill']}; errors = BEM/law - 1)", columns)  # fmt: skip
-    tables = [t]
-    for r in result["grid"]:
+    t = new_table(f"surrogate vs BEM at cruise (AR {block['aspect_ratio']:g}, Li {li:g}; "
+                  "errors = BEM/law - 1)", columns)  # fmt: skip
+    for r in block["grid"]:
         cells = [
             f"{r['frequency']:g}", f"{r['amplitude']:g}", f"{r['bem_speed']:.4f}",
             f"{1e3 * r['bem_power']:.3f}", f"{r['cycles']}{'' if r['converged'] else '*'}",
         ]  # fmt: skip
-        for name in result["coefficient_sets"]:
+        for name in sets:
             cells += [
                 f"{r[f'law_{name}_speed_error']:+.1%}",
                 f"{r[f'law_{name}_power_error']:+.1%}",
             ]
         add_row(t, *cells)
-    if result["sequences"]:
-        s = new_table("gait sequences: RMS of BEM/surrogate - 1 over the cycles",
-                      ("sequence", "cycles", "speed", "power", "BEM [s/cycle]",
-                       "surrogate [s/cycle]"))  # fmt: skip
-        for name, r in result["sequences"].items():
+    return t
+
+
+def _summary_table(result: dict[str, Any]) -> Any:
+    t = new_table(
+        "law errors per AR and coefficient set (grid: |BEM/law - 1|; sequences: RMS of "
+        "BEM/surrogate - 1)",
+        ("AR", "set", "mean |dU|", "max |dU|", "mean |dP|", "max |dP|", "seq RMS dU",
+         "seq RMS dP", "BEM/sur time"),
+    )  # fmt: skip
+    for block in aspect_ratio_blocks(result).values():
+        seq = block.get("sequence_rms_error", {})
+        ratio = block.get("bem_over_surrogate_time")
+        for name in result["coefficient_sets"]:
+            mean, peak = block["mean_abs_error"][name], block["max_abs_error"][name]
+            rms = seq.get(name)
             add_row(
-                s, name, str(len(r["bem_speed"])), f"{r['speed_rms_error']:.2%}",
-                f"{r['power_rms_error']:.2%}", f"{r['bem_seconds_per_cycle']:.3g}",
-                f"{r['surrogate_seconds_per_cycle']:.2e}",
+                t, f"{block['aspect_ratio']:g}", name, f"{mean['speed']:.1%}",
+                f"{peak['speed']:.1%}", f"{mean['power']:.1%}", f"{peak['power']:.1%}",
+                f"{rms['speed']:.2%}" if rms else "-", f"{rms['power']:.2%}" if rms else "-",
+                f"{ratio:.3g}" if ratio else "-",
             )  # fmt: skip
-        tables.append(s)
-    print_tables(tables, 120)
-    if result["sequences"]:
-        print(f"BEM / surrogate wall time per cycle: {result['bem_over_surrogate_time']:.3g}")
+    return t
+
+
+def _print(result: dict[str, Any]) -> None:
+    sets = result["coefficient_sets"]
+    tables = [
+        _grid_table(b, sets, result["lighthill"]) for b in aspect_ratio_blocks(result).values()
+    ]
+    tables.append(_summary_table(result))
+    print_tables(tables, 140)  # 3 sets x (dU, dP) columns in the grid tables
+
+
+def _plot_grid(ax: Any, block: dict[str, Any], sets: list[str]) -> None:
+    labels = [f"{r['frequency']:g} Hz, {r['amplitude']:g}" for r in block["grid"]]
+    x = np.arange(len(labels))
+    width = 0.8 / max(2 * len(sets), 1)
+    for i, name in enumerate(sets):
+        for j, q in enumerate(("speed", "power")):
+            vals = [100 * r[f"law_{name}_{q}_error"] for r in block["grid"]]
+            ax.bar(x + (2 * i + j) * width, vals, width, label=f"{name} {q}",
+                   color=f"C{i}", alpha=1.0 if q == "speed" else 0.5)  # fmt: skip
+    ax.axhline(0, color="k", lw=0.8)
+    ax.set_xticks(x + 0.4 - width / 2, labels, rotation=30, fontsize=7)
+    ax.set(ylabel="BEM / law - 1 [%]",
+           title=f"AR {block['aspect_ratio']:g}: law errors per gait")  # fmt: skip
+    ax.margins(y=0.3)  # room for the legend above the bars
+    ax.legend(fontsize=6, ncol=len(sets), loc="upper center")
+
+
+def _plot_sequence(ax: Any, name: str, seq: dict[str, Any], ar: float) -> None:
+    n = np.arange(1, len(seq["bem_speed"]) + 1)
+    ax.plot(n, seq["bem_speed"], "k-", label="BEM")
+    surrogates = seq.get("surrogates") or {DEFAULT_SET: seq}
+    for i, (set_name, sur) in enumerate(surrogates.items()):
+        ax.plot(n, sur["surrogate_speed"], f"C{i}--", label=f"surrogate ({set_name})")
+    ax.set(xlabel="cycle", ylabel="cycle-mean U [m/s]", title=f"AR {ar:g}: {name}")
+    ax.legend(fontsize=6)
 
 
 def _plot(result: dict[str, Any], path: Path) -> Path:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    n_seq = len(result["sequences"])
-    fig = Figure(figsize=(5 * (1 + n_seq), 4), dpi=100, layout="constrained")
+    blocks = list(aspect_ratio_blocks(result).values())
+    n_seq = max(len(b["sequences"]) for b in blocks)
+    fig = Figure(figsize=(5 * (1 + n_seq), 3.6 * len(blocks)), dpi=100, layout="constrained")
     FigureCanvasAgg(fig)
-    axes = np.atleast_1d(fig.subplots(1, 1 + n_seq))
-    labels = [f"{r['frequency']:g} Hz, {r['amplitude']:g}" for r in result["grid"]]
-    x = np.arange(len(labels))
-    width = 0.8 / max(2 * len(result["coefficient_sets"]), 1)
-    for i, name in enumerate(result["coefficient_sets"]):
-        for j, q in enumerate(("speed", "power")):
-            vals = [100 * r[f"law_{name}_{q}_error"] for r in result["grid"]]
-            axes[0].bar(x + (2 * i + j) * width, vals, width, label=f"{name} {q}")
-    axes[0].axhline(0, color="k", lw=0.8)
-    axes[0].set_xticks(x + 0.4 - width / 2, labels, rotation=30, fontsize=7)
-    axes[0].set(ylabel="BEM / law - 1 [%]", title="law errors per gait (simulated / law - 1)")
-    axes[0].legend(fontsize=6)
-    for ax, (name, r) in zip(axes[1:], result["sequences"].items(), strict=True):
-        n = np.arange(1, len(r["bem_speed"]) + 1)
-        ax.plot(n, r["bem_speed"], "k-", label="BEM")
-        ax.plot(n, r["surrogate_speed"], "C0--", label="surrogate")
-        ax.set(xlabel="cycle", ylabel="cycle-mean U [m/s]", title=name)
-        ax.legend(fontsize=7)
+    axes = np.atleast_2d(fig.subplots(len(blocks), 1 + n_seq, squeeze=False))
+    for row, block in zip(axes, blocks, strict=True):
+        _plot_grid(row[0], block, result["coefficient_sets"])
+        for ax, (name, seq) in zip(row[1:], block["sequences"].items(), strict=False):
+            _plot_sequence(ax, name, seq, block["aspect_ratio"])
     atomic_savefig(fig, path)
     return path
 
 
+# ------------------------------------------------------------------------- CLI
 def register(subparsers) -> None:
     """Add the ``compare`` subcommand to the ``swimenv`` CLI."""
     p = add_subcommand(
@@ -265,7 +474,8 @@ def register(subparsers) -> None:
         "surrogate vs BEM on the same gaits (cruise errors, sequences, speed ratio)", __doc__,
     )  # fmt: skip
     p.add_argument("--out", default="runs/compare", help="output folder")
-    p.add_argument("--aspect-ratio", type=float, default=2.0, help="AR = span/chord")
+    p.add_argument("--aspect-ratio", type=float, nargs="+", default=list(DEFAULT_ASPECT_RATIOS),
+                   help="AR = span/chord, one or more")  # fmt: skip
     p.add_argument("--lighthill", type=float, default=0.1, help="Lighthill number Li")
     p.add_argument("--frequency", type=float, nargs="+", default=[1.0, 2.0], help="f [Hz] grid")
     p.add_argument("--amplitude", type=float, nargs="+", default=[0.2, 0.4, 0.6], help="A* grid")
@@ -280,7 +490,7 @@ def register(subparsers) -> None:
 def _main(args: argparse.Namespace) -> int:
     compare(
         out_dir=args.out,
-        aspect_ratio=args.aspect_ratio,
+        aspect_ratios=tuple(args.aspect_ratio),
         lighthill=args.lighthill,
         frequencies=tuple(args.frequency),
         amplitudes=tuple(args.amplitude),
