@@ -15,8 +15,13 @@ Parts (select with --parts, default all):
   after 10 cycles (the wake at its lumped size): cycles per second with 1 and 2 numba
   threads (under oversubscription one thread is faster: a parallel region then waits for
   a descheduled worker).
+* ``env_processes``: the registered env through ``gym.make_vec(..., backend="bem",
+  vectorization_mode="async")`` with 1 and 2 worker processes (one env each, numba on one
+  thread per worker), the same gait and start as ``env``: total env cycles per second
+  across the envs (median over batched steps after a warm-up), at ``--processes-resolution``
+  and ``--processes-steps-per-cycle`` (default coarse, 30).
 
-Run: ``python benchmarks/bench_bem_speed.py [--parts kernels,env,wake,cruise,ptera]
+Run: ``python benchmarks/bench_bem_speed.py [--parts kernels,env,env_processes,wake,cruise,ptera]
 [--threads 1]``.
 The machine has 2 shared cores: timings are medians of repeats where cheap.
 """
@@ -205,6 +210,67 @@ def part_env(steps: int = 30, warm: int = 10, repeats: int = 5) -> dict:
     return out
 
 
+def part_env_processes(
+    resolution: str = "coarse",
+    steps_per_cycle: int = 30,
+    processes: tuple[int, ...] = (1, 2),
+    warm: int = 10,
+    repeats: int = 5,
+) -> dict:
+    """Env cycles per second of ``gym.make_vec(..., vectorization_mode="async")`` BEM envs.
+
+    One env per worker process, each stepping the cruise gait (f 1 Hz, A* 0.4 through the
+    env's action mapping) from the law's cruise speed, as ``part_env``; a batched step
+    steps every env once. ``cycles_per_s`` = envs / median batched-step time after ``warm``
+    steps. The workers start from a forkserver: this process may already have run the
+    BEM's GNU OpenMP threads (another part), after which a forked worker could not.
+    """
+    import os
+
+    import gymnasium as gym
+
+    import swimenv
+    from agents.baselines import gait_to_action
+    from solver.cruise import start_speed
+    from swimenv.envs.config import make_config
+
+    u0 = start_speed(AR, AMP, LI, FREQ, CHORD)
+    kw = dict(backend="bem", aspect_ratio=AR, lighthill=LI, chord=CHORD, resolution=resolution,
+              steps_per_cycle=steps_per_cycle, target_speed=u0, initial_speed=u0,
+              bem_threads=1)  # fmt: skip
+    out = {"resolution": str(resolution), "steps_per_cycle": steps_per_cycle,
+           "warm_steps": warm, "repeats": repeats, "start_method": "forkserver",
+           "load_average_at_start": os.getloadavg()}  # fmt: skip
+    for n in processes:
+        t0 = time.perf_counter()
+        venv = gym.make_vec(swimenv.ENV_ID, num_envs=n, vectorization_mode="async",
+                            vector_kwargs={"context": "forkserver"}, **kw)  # fmt: skip
+        actions = np.tile(gait_to_action(make_config(dict(kw)), FREQ, AMP), (n, 1))
+        try:
+            venv.reset(seed=0)
+            start_s = time.perf_counter() - t0  # worker start-up, imports, reset
+            t1 = time.perf_counter()
+            venv.step(actions)
+            first_s = time.perf_counter() - t1  # includes loading the cached kernels
+            for _ in range(warm - 1):
+                venv.step(actions)
+            t = []
+            for _ in range(repeats):
+                t1 = time.perf_counter()
+                _, _, terminated, _, info = venv.step(actions)
+                t.append(time.perf_counter() - t1)
+            if terminated.any():
+                raise RuntimeError(f"a BEM env failed: {info['failure']}")
+        finally:
+            venv.close()
+        med = float(np.median(t))
+        out[f"processes_{n}"] = {"cycles_per_s": n / med, "step_wall_s": t,
+                                 "first_step_s": first_s, "start_s": start_s}  # fmt: skip
+        print(f"  {n} process(es): {n / med:.2f} cycles/s", flush=True)
+    out["load_average_after"] = os.getloadavg()
+    return out
+
+
 def part_wake(steps: int = 30, cycles: int = 12) -> dict:
     """Time per step against wake length, coarse preset, lumped and unlumped."""
     out = {}
@@ -279,11 +345,19 @@ def part_kernels() -> dict:
 def main() -> None:
     """Run the selected parts and merge them into benchmarks/results/bem_speed.json."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--parts", default="kernels,env,wake,cruise,ptera")
+    ap.add_argument("--parts", default="kernels,env,env_processes,wake,cruise,ptera")
     ap.add_argument("--ptera-cycles", type=int, default=4)
     ap.add_argument("--ptera-steps", default="200",
                     type=lambda v: tuple(int(x) for x in v.split(",")))  # fmt: skip
     ap.add_argument("--threads", type=int, default=None, help="numba threads (default all)")
+    ap.add_argument("--processes-resolution", default="coarse",
+                    help="BEM preset of the env_processes part")  # fmt: skip
+    ap.add_argument("--processes-steps-per-cycle", type=int, default=30,
+                    help="BEM steps per cycle of the env_processes part")  # fmt: skip
+    ap.add_argument("--processes-warm", type=int, default=10,
+                    help="env_processes: warm-up steps before timing")  # fmt: skip
+    ap.add_argument("--processes-repeats", type=int, default=5,
+                    help="env_processes: timed batched steps (median)")  # fmt: skip
     args = ap.parse_args()
     import os
 
@@ -303,6 +377,11 @@ def main() -> None:
         t0 = time.perf_counter()
         if part == "ptera":
             data[part] = part_ptera(args.ptera_cycles, ptera_steps=args.ptera_steps)
+        elif part == "env_processes":
+            data[part] = part_env_processes(args.processes_resolution,
+                                            args.processes_steps_per_cycle,
+                                            warm=args.processes_warm,
+                                            repeats=args.processes_repeats)  # fmt: skip
         else:
             data[part] = globals()[f"part_{part}"]()
         print(part, json.dumps(data[part])[:800], f"({time.perf_counter() - t0:.0f} s)", flush=True)

@@ -64,8 +64,119 @@ def test_bem_keywords_validated(kwargs, word):
 
 
 def test_native_vector_env_refuses_bem():
-    with pytest.raises(ValueError, match="surrogate only"):
+    with pytest.raises(ValueError, match="surrogate only") as err:
         gym.make_vec(swimenv.ENV_ID, num_envs=2, backend="bem")
+    # points to the processes (fast on several cores), with 'sync' as the one-process choice
+    assert "vectorization_mode='async'" in str(err.value) and "'sync'" in str(err.value)
+
+
+VEC = dict(backend="bem", resolution="coarse", steps_per_cycle=8, target_speed=0.2)
+VEC_SEEDS = [1, 2]
+VEC_ACTIONS = np.array(
+    [[[0.2, -0.3], [-0.5, 0.5]], [[1.0, 1.0], [-1.0, 0.0]], [[0.0, 0.0], [0.3, -1.0]]],
+    dtype=np.float32,
+)  # (steps, envs, 2)
+
+
+def _single_env_trajectories():
+    """Observations (steps + 1, envs, 6) and rewards (steps, envs) of one gym.make env each."""
+    obs, rewards = [], []
+    for i, seed in enumerate(VEC_SEEDS):
+        env = gym.make(swimenv.ENV_ID, **VEC)
+        o, _ = env.reset(seed=seed)
+        obs.append([o])
+        rewards.append([])
+        for step in VEC_ACTIONS:
+            o, r, terminated, _, _ = env.step(step[i])
+            assert not terminated
+            obs[-1].append(o)
+            rewards[-1].append(r)
+        env.close()
+    return np.swapaxes(np.array(obs), 0, 1), np.array(rewards).T
+
+
+def _vector_trajectories(venv):
+    o, _ = venv.reset(seed=VEC_SEEDS)
+    obs, rewards = [o], []
+    for step in VEC_ACTIONS:
+        o, r, terminated, _, _ = venv.step(step)
+        assert not terminated.any()
+        obs.append(o)
+        rewards.append(r)
+    venv.close()
+    return np.array(obs), np.array(rewards)
+
+
+def test_sync_and_async_vector_bem_envs_match_single_envs():
+    """gym.make_vec with backend='bem': the same trajectories as one gym.make env per seed.
+
+    Async with a forkserver: this test process may have run the BEM's GNU OpenMP threads
+    already (the default fork is covered in a fresh process below)."""
+    obs, rewards = _single_env_trajectories()
+    sync = gym.make_vec(swimenv.ENV_ID, num_envs=2, vectorization_mode="sync", **VEC)
+    workers = gym.make_vec(
+        swimenv.ENV_ID,
+        num_envs=2,
+        vectorization_mode="async",
+        vector_kwargs={"context": "forkserver"},
+        **VEC,
+    )
+    for venv in (sync, workers):
+        v_obs, v_rewards = _vector_trajectories(venv)
+        np.testing.assert_array_equal(v_obs, obs)
+        np.testing.assert_array_equal(v_rewards, rewards)
+    assert obs[-1, 0, 0] != obs[-1, 1, 0]  # the two envs really differ
+
+
+_FORK_SCRIPT = """
+import json, sys
+import numpy as np, gymnasium as gym
+import swimenv
+from tests.test_env_bem import VEC, _vector_trajectories
+
+# the default start method (fork on Linux), from a process that has run no BEM yet
+venv = gym.make_vec(swimenv.ENV_ID, num_envs=2, vectorization_mode="async", **VEC)
+obs, rewards = _vector_trajectories(venv)
+# after a BEM step here (numba's OpenMP threads started), a forked worker cannot run it
+env = gym.make(swimenv.ENV_ID, **VEC)
+env.reset(seed=0)
+env.step(np.zeros(2, dtype=np.float32))
+import numba
+error = None
+if numba.threading_layer() == "omp":
+    venv = gym.make_vec(swimenv.ENV_ID, num_envs=2, vectorization_mode="async", **VEC)
+    try:
+        venv.reset(seed=0)
+    except RuntimeError as exc:
+        error = str(exc)
+    venv.close()
+else:
+    error = "skip"
+json.dump({"obs": obs.tolist(), "rewards": rewards.tolist(), "error": error}, sys.stdout)
+"""
+
+
+def test_async_bem_envs_with_the_default_fork_in_a_fresh_process():
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    run = subprocess.run(
+        [sys.executable, "-W", "ignore", "-c", _FORK_SCRIPT],
+        cwd=root,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
+    got = json.loads(run.stdout.strip().splitlines()[-1])
+    obs, rewards = _single_env_trajectories()
+    np.testing.assert_array_equal(np.array(got["obs"], dtype=np.float32), obs)
+    np.testing.assert_array_equal(np.array(got["rewards"]), rewards)
+    if got["error"] != "skip":  # numba on GNU OpenMP: a clear error, not a killed worker
+        assert "forkserver" in got["error"] and "GNU OpenMP" in got["error"]
 
 
 def test_bem_threads_do_not_change_the_physics():

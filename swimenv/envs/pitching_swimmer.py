@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import gymnasium as gym
@@ -24,7 +25,14 @@ from swimenv.envs.task import (
     info_dict,
 )
 
-__all__ = ["ActionBox", "PitchingSwimmerEnv", "action_space", "make_backend", "observation_space"]
+__all__ = [
+    "ActionBox",
+    "PitchingSwimmerEnv",
+    "action_space",
+    "forked_openmp_problem",
+    "make_backend",
+    "observation_space",
+]
 
 #: Action dtypes the compiled step takes as they are (others are copied to float64 first).
 _F32, _F64 = kernels.ACTION_DTYPES
@@ -48,6 +56,51 @@ class ActionBox(spaces.Box):
             return super().sample(mask=mask, probability=probability)
         # U[0, 1) in float32 scaled onto [low, high): one generator call, no masks
         return self.low + self._span * self.np_random.random(self.shape, dtype=np.float32)
+
+
+#: True in a process forked from one that had imported this module (the default start
+#: method of ``gym.make_vec(..., vectorization_mode="async")`` on Linux).
+_FORKED = False
+
+
+def _mark_forked() -> None:
+    global _FORKED
+    _FORKED = True
+
+
+os.register_at_fork(after_in_child=_mark_forked)
+
+
+def forked_openmp_problem() -> str | None:
+    """Why the BEM's parallel numba kernels cannot run in this process, or None.
+
+    numba's ``omp`` threading layer on GNU OpenMP is not fork-safe: a process forked after
+    its parent ran a parallel kernel is killed by numba at its first parallel kernel
+    ("Terminating: fork() called from a process already using GNU OpenMP"), which an
+    AsyncVectorEnv reports as an EOFError. The BEM env checks this at ``reset`` (inside the
+    worker's error handling, so the parent gets this message instead).
+    """
+    if not _FORKED:
+        return None
+    import numba
+
+    try:
+        layer = numba.threading_layer()  # inherited from the parent; ValueError if unused
+    except ValueError:
+        return None
+    if layer != "omp":
+        return None
+    from numba.np.ufunc import omppool
+
+    if getattr(omppool, "openmp_vendor", "GNU") != "GNU":
+        return None
+    return (
+        "the BEM's numba kernels cannot run in this process: it was forked (the default "
+        "start method of vectorization_mode='async' on Linux) from a process that had "
+        "already run numba's GNU OpenMP threads, which are not fork-safe. Make the async "
+        "vector env before running any BEM in the parent process, or pass "
+        "vector_kwargs={'context': 'forkserver'} (or 'spawn') to gym.make_vec"
+    )
 
 
 def action_space() -> ActionBox:
@@ -220,10 +273,13 @@ class PitchingSwimmerEnv(gym.Env):
     |                      |                | episode, [0, target_horizon)                       |
     | target_horizon       | 200            | the switch cycles are distinct, uniform in         |
     |                      |                | 1 .. target_horizon - 1 (integer in [2, 10^4])     |
-    | resolution           | "coarse"       | BEM mesh: "coarse", "paper" or a Resolution        |
-    | steps_per_cycle      | 30             | BEM time steps per cycle, >= 8                     |
-    | bem_threads          | 1              | numba threads of the BEM kernels (2 on idle cores: |
-    |                      |                | 6.8 vs 4.3 cycles/s; on busy cores keep 1)         |
+    | resolution           | "rl"           | BEM numerics: "rl" (two extrapolated levels, see   |
+    |                      |                | solver.panel.extrapolated), mesh "coarse",         |
+    |                      |                | "paper" or a Resolution                            |
+    | steps_per_cycle      | None           | BEM time steps per cycle, >= 8: None is the        |
+    |                      |                | resolution's own (rl 20, only; coarse 30; paper 50)|
+    | bem_threads          | 1              | numba threads of the BEM kernels (keep 1 on busy   |
+    |                      |                | cores; use async vector envs for parallelism)      |
 
     The last three apply to ``backend="bem"`` only (the defaults shown are the BEM's;
     passing one with the surrogate is a ValueError). Numbers must be real numbers (not
@@ -279,6 +335,8 @@ class PitchingSwimmerEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Start an episode: sample target and initial speed (see *Starting State*)."""
+        if self.config.backend == "bem" and (problem := forked_openmp_problem()):
+            raise RuntimeError(problem)
         super().reset(seed=seed)
         self._target[:], speed = self.task.sample_start(self.np_random, 1)
         self._switches = self.task.sample_switches(self.np_random, 1)

@@ -76,7 +76,9 @@ class PitchingSwimmerVectorEnv(VectorEnv):
         if self.config.backend != "surrogate":
             raise ValueError(
                 f"the native vector env batches the surrogate only (backend={self.config.backend!r}"
-                "): use gym.make_vec(..., vectorization_mode='sync') for BEM swimmers"
+                "): use gym.make_vec(..., vectorization_mode='async') for BEM swimmers (one "
+                "process per env, the fast one on several cores), or vectorization_mode='sync' "
+                "to step them one after the other in this process"
             )
         self.num_envs = int(num_envs)
         self.max_episode_steps = max_episode_steps
