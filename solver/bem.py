@@ -3,6 +3,7 @@
 Everything a user of the panel method needs, importable from one place::
 
     from solver.bem import Swimmer, Numerics, steady_wing, Resolution, SimulationError
+    from solver.bem import make_swimmer  # a Swimmer, or the extrapolated pair of resolution='rl'
 """
 
 from __future__ import annotations
@@ -17,6 +18,14 @@ from solver.panel.body import (
     mesh_quads,
 )
 from solver.panel.cycles import CruiseResult, CycleStats
+from solver.panel.extrapolated import (
+    EXTRAPOLATED_PRESETS,
+    ExtrapolatedPreset,
+    ExtrapolatedSwimmer,
+    default_steps,
+    make_swimmer,
+    preset_steps,
+)
 from solver.panel.geometry import PanelMesh, Resolution, resolve_resolution, wing_mesh
 from solver.panel.numerics import Numerics
 from solver.panel.state import SwimmerState
@@ -31,10 +40,13 @@ from solver.panel.steady import (
 from solver.panel.stepper import SimulationError, Swimmer
 
 __all__ = [
+    "EXTRAPOLATED_PRESETS",
     "KUTTA_CONDITIONS",
     "BodySystem",
     "CruiseResult",
     "CycleStats",
+    "ExtrapolatedPreset",
+    "ExtrapolatedSwimmer",
     "KuttaCoupling",
     "Numerics",
     "PanelMesh",
@@ -44,9 +56,12 @@ __all__ = [
     "Swimmer",
     "SwimmerState",
     "default_kutta",
+    "default_steps",
     "kutta_operator",
+    "make_swimmer",
     "matvec",
     "mesh_quads",
+    "preset_steps",
     "pressure_forces",
     "resolve_resolution",
     "solve_steady",

@@ -23,6 +23,7 @@ def tiny(tmp_path_factory):
         frequencies=(1.0,),
         amplitudes=(0.4,),
         sequences={"switch": [(1.0, 0.4, 1), (2.0, 0.4, 1)]},
+        resolution="coarse",  # the pipeline, cheaply (the rl preset fixes 20 steps)
         steps_per_cycle=8,
         tol=1e-2,
         max_cycles=2,

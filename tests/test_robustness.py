@@ -338,11 +338,13 @@ def test_target_horizon_is_bounded():
 @pytest.mark.parametrize("key", sorted(BEM_DEFAULTS))
 def test_bem_keywords_refused_on_the_surrogate(key):
     value = BEM_DEFAULTS[key]
+    if value is None:  # steps_per_cycle: None is the resolution's own (rl: 20)
+        value = 20
     with pytest.raises(ValueError, match=rf"{key} apply to backend='bem' only, got {key}="):
         gym.make(ENV_ID, **{key: value})
     with pytest.raises(ValueError, match="backend='bem' only"):
         PitchingSwimmerVectorEnv(num_envs=2, **{key: value})
-    # the BEM defaults are unchanged
+    # the BEM defaults: the rl preset at its own 20 steps per cycle, one thread
     config = gym.make(ENV_ID, backend="bem").unwrapped.config
     assert getattr(config, key) == value
 

@@ -24,6 +24,7 @@ TINY = {
     "tol": 5e-2,
     "max_cycles": 2,
     "cruise_settle_cycles": 1,
+    "resolution": "coarse",  # the pipeline, cheaply (the rl preset fixes 20 steps)
     "steps_per_cycle": 8,
     "progress": False,
     "show": False,

@@ -139,10 +139,10 @@ def _coefficient_sets() -> dict[str, Any]:
 
 def _bem_cruise(run: _Run, ar: float, f: float, a: float) -> dict[str, Any]:
     """The BEM swum to cruise at one gait: the grid row without the law columns."""
-    from solver.bem import Swimmer
+    from solver.bem import make_swimmer
 
     li = run.lighthill
-    swimmer = Swimmer(
+    swimmer = make_swimmer(
         ar, li, chord=CHORD, density=DENSITY,
         initial_speed=start_speed(ar, a, li, f, CHORD), **run.bem_kwargs,
     )  # fmt: skip
@@ -334,8 +334,8 @@ def compare(
     frequencies: tuple[float, ...] = (1.0, 2.0),
     amplitudes: tuple[float, ...] = (0.2, 0.4, 0.6),
     sequences: dict[str, list[tuple[float, float, int]]] | None = None,
-    resolution: str = "coarse",
-    steps_per_cycle: int = 30,
+    resolution: str = "rl",
+    steps_per_cycle: int | None = None,
     tol: float = 1e-4,
     max_cycles: int = 40,
     progress: bool = True,
@@ -343,7 +343,10 @@ def compare(
     """Run the gait grid and the sequences on both backends per AR; print, save and plot."""
     from tqdm.auto import tqdm
 
-    bem_kwargs = {"resolution": resolution, "steps_per_cycle": steps_per_cycle}
+    from solver.bem import default_steps
+
+    steps = default_steps(resolution, steps_per_cycle)  # None: the resolution's own
+    bem_kwargs = {"resolution": resolution, "steps_per_cycle": steps}
     run = _Run(lighthill, bem_kwargs, tol, max_cycles, _coefficient_sets())
     sequences = DEFAULT_SEQUENCES if sequences is None else sequences
     gaits = list(itertools.product(frequencies, amplitudes))
@@ -479,8 +482,17 @@ def register(subparsers) -> None:
     p.add_argument("--lighthill", type=float, default=0.1, help="Lighthill number Li")
     p.add_argument("--frequency", type=float, nargs="+", default=[1.0, 2.0], help="f [Hz] grid")
     p.add_argument("--amplitude", type=float, nargs="+", default=[0.2, 0.4, 0.6], help="A* grid")
-    p.add_argument("--resolution", default="coarse", help="BEM mesh preset (coarse, paper)")
-    p.add_argument("--steps-per-cycle", type=int, default=30, help="BEM time steps per cycle")
+    p.add_argument(
+        "--resolution",
+        default="rl",
+        help="BEM numerics: rl (two extrapolated levels), or the mesh presets coarse, paper",
+    )
+    p.add_argument(
+        "--steps-per-cycle",
+        type=int,
+        default=None,
+        help="BEM time steps per cycle (default: the resolution's own: rl 20, coarse 30)",
+    )
     p.add_argument("--tol", type=float, default=1e-4, help="cruise criterion |C_T,net| <= tol")
     p.add_argument("--max-cycles", type=int, default=40, help="BEM cruise cycle limit")
     p.add_argument("--no-sequences", action="store_true", help="grid only")

@@ -11,7 +11,7 @@ cycle and tolerance are those asked: other settings are an error (use a new ``--
 (:mod:`training.common.cases`) is rerun with a warning naming it. ``<out>/results.csv`` is
 the table of all finished cases.
 
-    swimenv sweep --out runs/study --backend bem --resolution coarse
+    swimenv sweep --out runs/study --backend bem --resolution rl
     swimenv sweep --out runs/quick --backend surrogate --aspect-ratio 1 2 --lighthill 0.1
 
 A record names its backend in the field ``solver`` (the name the committed study files
@@ -185,11 +185,11 @@ def _bem_to_cruise(
     """
     import numba
 
-    from solver.bem import Swimmer
+    from solver.bem import make_swimmer
     from solver.cruise import start_speed
 
     numba.set_num_threads(1)
-    swimmer = Swimmer(
+    swimmer = make_swimmer(
         case.aspect_ratio,
         case.lighthill,
         mass_ratio=case.mass_ratio,
@@ -220,8 +220,8 @@ def _bem_to_cruise(
 def run_case(
     case: Case,
     backend: str | None = None,
-    resolution: str = "coarse",
-    steps_per_cycle: int = 50,
+    resolution: str = "rl",
+    steps_per_cycle: int | None = None,
     tol: float = 1e-5,
     max_cycles: int = 200,
     *,
@@ -231,6 +231,7 @@ def run_case(
     ``"surrogate"``) and return its record; failures become ``status="failed"``.
     ``solver`` is the deprecated name of ``backend``."""
     backend = _backend(backend, solver)
+    steps_per_cycle = _steps(backend, resolution, steps_per_cycle)
     start = time.perf_counter()
     try:
         if backend == "surrogate":
@@ -243,6 +244,13 @@ def run_case(
     values["wall_time"] = time.perf_counter() - start
     res, steps = _numerics(backend, resolution, steps_per_cycle)
     return _record(case, backend, res, steps, tol=float(tol), **values)
+
+
+def _steps(backend: str, resolution: str, steps_per_cycle: int | None) -> int:
+    """Steps per cycle of a BEM case (None: the resolution's own); 0 for the surrogate."""
+    from solver.bem import default_steps
+
+    return default_steps(resolution, steps_per_cycle) if backend == "bem" else 0
 
 
 def _numerics(backend: str, resolution: str, steps_per_cycle: int) -> tuple[str, int]:
@@ -339,8 +347,8 @@ def run_sweep(
     cases: Iterable[Case],
     out_dir: str | Path,
     backend: str | None = None,
-    resolution: str = "coarse",
-    steps_per_cycle: int = 50,
+    resolution: str = "rl",
+    steps_per_cycle: int | None = None,
     tol: float = 1e-5,
     max_cycles: int = 200,
     scheduler: str | None = None,
@@ -367,6 +375,7 @@ def run_sweep(
     from tqdm.auto import tqdm
 
     backend = _backend(backend, solver)
+    steps_per_cycle = _steps(backend, resolution, steps_per_cycle)
     out = Path(out_dir)
     (out / "cases").mkdir(parents=True, exist_ok=True)
     cases = list(dict.fromkeys(cases))
@@ -426,8 +435,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--backend", choices=BACKENDS, default="bem", help="physics of each case")
     # the former name of --backend: still accepted, not shown
     p.add_argument("--solver", choices=BACKENDS, dest="backend", help=argparse.SUPPRESS)
-    p.add_argument("--resolution", default="coarse", help="BEM mesh preset (coarse, paper)")
-    p.add_argument("--steps-per-cycle", type=int, default=50, help="BEM time steps per cycle")
+    p.add_argument(
+        "--resolution",
+        default="rl",
+        help="BEM numerics: rl (two extrapolated levels), or the mesh presets coarse, paper",
+    )
+    p.add_argument(
+        "--steps-per-cycle",
+        type=int,
+        default=None,
+        help="BEM time steps per cycle (default: the resolution's own: rl 20, coarse 30, paper 50)",
+    )
     for name, values in PAPER_GRID.items():
         p.add_argument(
             "--" + name.replace("_", "-"), type=float, nargs="+", default=values,

@@ -24,7 +24,8 @@ __all__ = ["BEMBackend"]
 class BEMBackend(Backend):
     """A single self-propelled BEM swimmer behind the backend interface.
 
-    ``swimmer_kwargs`` go to :class:`solver.bem.Swimmer` (aspect_ratio, lighthill,
+    ``swimmer_kwargs`` go to :func:`solver.bem.make_swimmer` (a :class:`solver.bem.Swimmer`,
+    or the Richardson-extrapolated pair of ``resolution="rl"``: aspect_ratio, lighthill,
     mass_ratio, chord, density, resolution, steps_per_cycle, ...) except ``mode`` and
     ``initial_speed``, which the backend sets (self-propelled, started at the speed given
     to :meth:`reset`). The solver's numba kernels run on ``bem_threads`` threads during a
@@ -50,20 +51,25 @@ class BEMBackend(Backend):
                 )
         self.swimmer_kwargs = dict(swimmer_kwargs)
         self.bem_threads = validate.optional(validate.integer, "bem_threads", bem_threads, lo=1)
-        self.steps_per_cycle = int(self.swimmer_kwargs.get("steps_per_cycle", 50))
+        from solver.bem import preset_steps
+
+        steps = preset_steps(
+            self.swimmer_kwargs.get("resolution"), self.swimmer_kwargs.get("steps_per_cycle")
+        )
+        self.steps_per_cycle = int(50 if steps is None else steps)
         self.swimmer = None
         self._dead: str | None = None
         self._batch = CycleBatch.empty(1, self.steps_per_cycle + 1)
 
     def reset(self, speed: np.ndarray, mask: np.ndarray | None = None) -> None:
         """Start a fresh swimmer (new wake) moving at ``speed`` [m/s] (> 0)."""
-        from solver.bem import Swimmer
+        from solver.bem import make_swimmer
 
         u0 = float(np.asarray(speed, dtype=float).reshape(-1)[0])
         if not (np.isfinite(u0) and u0 > 0):
             raise ValueError(f"the BEM swimmer needs a positive initial speed, got {u0!r}")
         # the start speed is always passed: the panel method is never left to choose one
-        self.swimmer = Swimmer(mode="self_propelled", initial_speed=u0, **self.swimmer_kwargs)
+        self.swimmer = make_swimmer(mode="self_propelled", initial_speed=u0, **self.swimmer_kwargs)
         self.speed[:] = u0
         self._dead = None
 

@@ -38,7 +38,9 @@ MIN_BEM_STEPS = 8
 TARGET_HORIZON_MAX = 10_000
 #: Keywords that only the BEM backend uses, with their defaults there (None in the config
 #: of a surrogate env: passing one with backend="surrogate" is a ValueError).
-BEM_DEFAULTS = {"resolution": "coarse", "steps_per_cycle": 30, "bem_threads": 1}
+#: ``steps_per_cycle`` None resolves to the resolution's own (:func:`solver.bem.default_steps`:
+#: rl 20, its only validated value; coarse 30; paper 50).
+BEM_DEFAULTS = {"resolution": "rl", "steps_per_cycle": None, "bem_threads": 1}
 #: The BEM integrates the swimming speed explicitly (U^{n+1} = U^n + F_x dt / M), and the
 #: fluid's added mass acts on a light body like a negative mass: below this m* the speed
 #: oscillation grows within the first cycle and reverses the swimmer (measured: m* = 0.01
@@ -184,11 +186,15 @@ class SwimmerConfig:
                 )
 
     def _validate_bem(self) -> None:
-        from solver.panel.geometry import resolve_resolution
+        from solver.bem import EXTRAPOLATED_PRESETS, default_steps, preset_steps, resolve_resolution
 
         for key, default in BEM_DEFAULTS.items():
             if getattr(self, key) is None:
                 object.__setattr__(self, key, default)
+        res = self.resolution
+        extrapolated = isinstance(res, str) and res in EXTRAPOLATED_PRESETS
+        if self.steps_per_cycle is None:
+            object.__setattr__(self, "steps_per_cycle", default_steps(res))
         if self.mass_ratio < BEM_MASS_RATIO_MIN:
             raise ValueError(
                 f"mass_ratio must be >= {BEM_MASS_RATIO_MIN:g} with backend='bem' (the explicit "
@@ -202,9 +208,15 @@ class SwimmerConfig:
             )
 
         try:
-            resolve_resolution(self.resolution)
+            if extrapolated:
+                preset_steps(res, self.steps_per_cycle)
+            else:
+                resolve_resolution(res)
         except ValueError as exc:
-            raise ValueError(f"resolution: {exc}") from None
+            msg = str(exc)
+            if not extrapolated:
+                msg += f" or the extrapolated {sorted(EXTRAPOLATED_PRESETS)}"
+            raise ValueError(f"resolution: {msg}") from None
         validate.integer("steps_per_cycle (for the BEM)", self.steps_per_cycle, lo=MIN_BEM_STEPS)
         validate.integer("bem_threads", self.bem_threads, lo=1)
         if self.initial_speed is not None and self.initial_speed <= 0:

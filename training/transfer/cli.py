@@ -63,7 +63,11 @@ def register(subparsers) -> None:
         default=15,
         help="free cycles after the first BEM cruise, then cruise again (0: stop at the first)",
     )
-    p.add_argument("--resolution", default="coarse", help="BEM mesh preset (coarse, paper)")
+    p.add_argument(
+        "--resolution",
+        default="rl",
+        help="BEM numerics: rl (two extrapolated levels), or the mesh presets coarse, paper",
+    )
     p.add_argument("--steps-per-cycle", type=int, default=None,
                    help="BEM time steps per cycle (default: the env's)")  # fmt: skip
     p.add_argument("--aspect-ratio", type=float, default=2.0, help="AR = span/chord")

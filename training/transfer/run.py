@@ -61,7 +61,7 @@ class TransferSettings:
     tol: float = 1e-4
     max_cycles: int = 40
     cruise_settle_cycles: int = 15
-    resolution: str = "coarse"
+    resolution: str = "rl"
     steps_per_cycle: int | None = None
     aspect_ratio: float = 2.0
     lighthill: float = 0.1
@@ -93,7 +93,7 @@ class _Setup:
 
 
 def _setup(s: TransferSettings) -> _Setup:
-    from swimenv.envs.config import BEM_DEFAULTS
+    from solver.bem import default_steps
     from swimenv.envs.task import SwimmerConfig, SwimmerTask
 
     out = Path(s.out_dir)
@@ -101,10 +101,7 @@ def _setup(s: TransferSettings) -> _Setup:
     base = {"aspect_ratio": s.aspect_ratio, "lighthill": s.lighthill,
             "coefficients": s.coefficients}  # fmt: skip
     config = SwimmerConfig(**base)
-    steps = s.steps_per_cycle
-    if steps is None:  # the BEM env's default (a surrogate config leaves it None)
-        steps = config.steps_per_cycle or BEM_DEFAULTS["steps_per_cycle"]
-    steps = int(steps)
+    steps = default_steps(s.resolution, s.steps_per_cycle)  # None: the resolution's own
     targets = s.targets
     if targets is None:
         targets = np.linspace(*SwimmerTask(config).target_range, s.n_targets).tolist()

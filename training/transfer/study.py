@@ -41,7 +41,7 @@ def bem_cruise(
 ) -> dict[str, Any]:
     """One self-propelled BEM run to cruise at (f, A*), cached as its own JSON file.
 
-    ``swimmer_kwargs`` go to :class:`solver.bem.Swimmer` (aspect_ratio, lighthill,
+    ``swimmer_kwargs`` go to :func:`solver.bem.make_swimmer` (aspect_ratio, lighthill,
     mass_ratio, chord, density, resolution, steps_per_cycle). The record holds the last
     cycle's statistics (speed, power, thrust, drag, efficiency, C_T_net, ...), the derived
     ``k`` = f c / U and ``power_constant`` = P / U^3, ``converged``, ``cycles`` and the wall
@@ -50,7 +50,7 @@ def bem_cruise(
     cruise is in ``first_cruise``). With ``cache_dir`` a record already on disk for the same
     inputs is returned as is.
     """
-    from solver.bem import SimulationError, Swimmer
+    from solver.bem import SimulationError, make_swimmer
     from solver.cruise import start_speed
 
     inputs = {
@@ -81,7 +81,7 @@ def bem_cruise(
             frequency,
             swimmer_kwargs.get("chord", 0.1),
         )  # the speed the panel method would start from (the law's cruise, NUMERICAL)
-        swimmer = Swimmer(mode="self_propelled", initial_speed=u0, **swimmer_kwargs)
+        swimmer = make_swimmer(mode="self_propelled", initial_speed=u0, **swimmer_kwargs)
         res = swimmer.run_to_cruise(
             frequency, amplitude, tol=tol, max_cycles=max_cycles, progress=progress
         )

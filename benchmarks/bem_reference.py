@@ -1,0 +1,277 @@
+"""Mesh- and dt-converged reference of the BEM on the check cases, by Richardson extrapolation.
+
+Three levels refine the panels (chordwise, spanwise, tip) and the time step together by
+~sqrt(2) each (h = 40 / n_chord: 1.43, 1, 0.71; ``paper`` is the middle level). Every check
+case runs to cruise (|C_T,net| <= 1e-5, the paper's criterion) on each level; the cruise
+speed and cycle-mean power are then extrapolated to h -> 0 from the three levels, assuming
+f(h) = f* + C h^p with the observed order p (solved from the three values; the
+extrapolation is reported only where the three levels converge monotonically, else the
+finest level stands, flagged). Every (level, case) is written atomically to its own file
+under ``benchmarks/results/bem_reference/``, so a killed run resumes where it stopped; the
+summary (levels, per-case values, p, extrapolated values, the convergence table) is
+``benchmarks/results/bem_reference.json``.
+
+    python benchmarks/bem_reference.py run --workers 1       # ~1 h on one core
+    python benchmarks/bem_reference.py summary               # table + bem_reference.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from training.common.io import atomic_write_json, read_json  # noqa: E402
+
+OUT = ROOT / "benchmarks" / "results" / "bem_reference"
+SUMMARY = ROOT / "benchmarks" / "results" / "bem_reference.json"
+CHORD, FREQUENCY, MASS_RATIO = 0.1, 1.0, 1.0
+#: Cruise criterion of the paper (|C_T,net| <= 1e-5) and a cap on the cycles.
+TOL, MAX_CYCLES = 1e-5, 60
+#: Cycles of the fixed-velocity case (its mean thrust settles to < 0.1 % by the fourth).
+FIXED_CYCLES = 6
+
+#: The levels: panels per side (chordwise x spanwise, tip rows) and steps per cycle, all
+#: refined together, half-cosine chordwise spacing with the extrapolated Kutta condition.
+LEVELS: dict[str, dict] = {
+    "L1": {"n_chord": 28, "n_span": 14, "n_tip": 3, "steps": 35},
+    "L2": {"n_chord": 40, "n_span": 20, "n_tip": 4, "steps": 50},  # = the paper preset
+    "L3": {"n_chord": 56, "n_span": 28, "n_tip": 6, "steps": 70},
+}
+#: Coarser members of the same family (the two levels of the ``rl`` preset and one below),
+#: run on the same cases to check that the family is in its asymptotic range down there;
+#: not part of the extrapolation.
+FAMILY: dict[str, dict] = {
+    "F12": {"n_chord": 12, "n_span": 6, "n_tip": 2, "steps": 15, "free_wake_cycles": 1.0},
+    "F16": {"n_chord": 16, "n_span": 8, "n_tip": 2, "steps": 20, "free_wake_cycles": 1.0},
+    "F24": {"n_chord": 24, "n_span": 12, "n_tip": 3, "steps": 30, "free_wake_cycles": 1.0},
+}
+#: Other candidates measured against the reference: the former RL default (``coarse``
+#: preset, cosine spacing, 30 steps, free wake 2 periods).
+OTHERS: dict[str, dict] = {"coarse30": {"preset": "coarse", "steps": 30}}
+ALL_LEVELS = {**LEVELS, **FAMILY, **OTHERS}
+
+
+def check_cases() -> list[dict]:
+    """The issue's check cases: self-propelled AR x A* at Li 0.1, two more Li, one fixed U."""
+    cases = [
+        {"mode": "self_propelled", "aspect_ratio": ar, "amplitude": a, "lighthill": 0.1}
+        for ar in (1.0, 2.0, 4.0, 10.0, 1000.0)
+        for a in (0.2, 0.4, 0.6)
+    ]
+    cases += [
+        {"mode": "self_propelled", "aspect_ratio": 2.0, "amplitude": 0.4, "lighthill": li}
+        for li in (0.05, 0.15)
+    ]
+    # fixed velocity at k = f c / U = 0.5
+    cases.append(
+        {
+            "mode": "fixed_velocity",
+            "aspect_ratio": 2.0,
+            "amplitude": 0.4,
+            "lighthill": 0.1,
+            "k": 0.5,
+        }
+    )
+    for c in cases:
+        c["key"] = case_key(c)
+    return cases
+
+
+def case_key(case: dict) -> str:
+    """File-name-safe identifier of a check case."""
+    key = f"AR{case['aspect_ratio']:g}_A{case['amplitude']:g}_Li{case['lighthill']:g}"
+    return key + (f"_fixed_k{case['k']:g}" if case["mode"] == "fixed_velocity" else "")
+
+
+def level_h(level: str) -> float:
+    """Refinement parameter h = 40 / n_chord (1 at the paper preset)."""
+    return 40.0 / LEVELS[level]["n_chord"]
+
+
+def run_one(level: str, case: dict, resolution=None, steps: int | None = None) -> dict:
+    """Run one check case on one level (or on ``resolution``/``steps``) and return its record."""
+    import numba
+
+    from solver.bem import Resolution, Swimmer
+    from solver.cruise import start_speed
+
+    numba.set_num_threads(1)
+    lv = ALL_LEVELS.get(level, {})
+    extra = {"free_wake_cycles": lv["free_wake_cycles"]} if "free_wake_cycles" in lv else {}
+    if resolution is None and "preset" in lv:
+        resolution = lv["preset"]
+    elif resolution is None:
+        resolution = Resolution(lv["n_chord"], lv["n_span"], lv["n_tip"], chordwise="half_cosine")
+    steps = lv["steps"] if steps is None else steps
+    ar, a, li = case["aspect_ratio"], case["amplitude"], case["lighthill"]
+    start = time.perf_counter()
+    if case["mode"] == "fixed_velocity":
+        sw = Swimmer(
+            ar,
+            li,
+            chord=CHORD,
+            mode="fixed_velocity",
+            speed=FREQUENCY * CHORD / case["k"],
+            resolution=resolution,
+            steps_per_cycle=steps,
+            **extra,
+        )
+        for _ in range(FIXED_CYCLES):
+            st = sw.run_cycle(FREQUENCY, a)
+        cycles, converged = FIXED_CYCLES, True
+    else:
+        u0 = start_speed(ar, a, li, FREQUENCY, CHORD)
+        sw = Swimmer(
+            ar,
+            li,
+            mass_ratio=MASS_RATIO,
+            chord=CHORD,
+            initial_speed=u0,
+            resolution=resolution,
+            steps_per_cycle=steps,
+            **extra,
+        )
+        res = sw.run_to_cruise(FREQUENCY, a, tol=TOL, max_cycles=MAX_CYCLES, progress=False)
+        st, cycles, converged = res.stats, res.cycles, res.converged
+    return {
+        "level": level,
+        "case": case,
+        "steps_per_cycle": steps,
+        "n_panels": int(sw.mesh.n_panels),
+        "converged": bool(converged),
+        "cycles": int(cycles),
+        "speed": float(st.speed),
+        "power": float(st.power),
+        "thrust": float(st.thrust),
+        "k": float(st.k),
+        "C_T_net": float(st.C_T_net),
+        "wall_time": time.perf_counter() - start,
+    }
+
+
+def _task(level: str, case: dict) -> str:
+    path = OUT / level / f"{case['key']}.json"
+    atomic_write_json(path, run_one(level, case), indent=1, sort_keys=True)
+    return str(path)
+
+
+def run(levels: list[str], workers: int) -> None:
+    """Run every (level, case) not yet on disk, coarsest level first."""
+    from tqdm.auto import tqdm
+
+    todo = [
+        (lv, c)
+        for lv in levels
+        for c in check_cases()
+        if read_json(OUT / lv / f"{c['key']}.json") is None
+    ]
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = [pool.submit(_task, lv, c) for lv, c in todo]
+        for fut in tqdm(as_completed(futures), total=len(futures), desc="reference"):
+            fut.result()
+
+
+def richardson(h: list[float], f: list[float]) -> tuple[float, float | None]:
+    """Extrapolate f(h) = f* + C h^p from three levels (h decreasing).
+
+    Returns (f*, p); where the differences change sign (no monotone convergence) or p is
+    outside (0.5, 4) the finest value is returned with p = None.
+    """
+    d1, d2 = f[0] - f[1], f[1] - f[2]
+    if d1 == 0 or d2 == 0 or d1 * d2 < 0:
+        return f[2], None
+
+    def g(p: float) -> float:  # (h1^p - h2^p) / (h2^p - h3^p) - d1 / d2
+        return (h[0] ** p - h[1] ** p) / (h[1] ** p - h[2] ** p) - d1 / d2
+
+    lo, hi = 0.5, 4.0
+    if g(lo) * g(hi) > 0:
+        return f[2], None
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if g(lo) * g(mid) > 0 else (lo, mid)
+    p = 0.5 * (lo + hi)
+    c = d2 / (h[1] ** p - h[2] ** p)
+    return f[2] - c * h[2] ** p, p
+
+
+def summary() -> dict:
+    """Per-case level values, observed orders and extrapolated references; writes the JSON."""
+    levels = list(LEVELS)
+    h = [level_h(lv) for lv in levels]
+    rows = []
+    for case in check_cases():
+        recs = [read_json(OUT / lv / f"{case['key']}.json") for lv in levels]
+        if any(r is None for r in recs):
+            continue
+        row = {"key": case["key"], "case": case}
+        for q in ("speed", "power"):
+            vals = [r[q] for r in recs]
+            ref, p = richardson(h, vals)
+            row[q] = {
+                "levels": vals,
+                "order": p,
+                "reference": ref,
+                "finest_minus_reference": vals[-1] / ref - 1.0,
+            }
+        row["converged"] = all(r["converged"] for r in recs)
+        row["wall_time"] = [r["wall_time"] for r in recs]
+        rows.append(row)
+    out = {
+        "description": __doc__.split("\n\n")[0],
+        "command": "python benchmarks/bem_reference.py run && "
+        "python benchmarks/bem_reference.py summary",
+        "levels": {
+            lv: {**LEVELS[lv], "h": level_h(lv), "chordwise": "half_cosine"} for lv in levels
+        },
+        "frequency": FREQUENCY,
+        "chord": CHORD,
+        "mass_ratio": MASS_RATIO,
+        "tol": TOL,
+        "cases": rows,
+    }
+    atomic_write_json(SUMMARY, out, indent=1)
+    return out
+
+
+def print_table(out: dict) -> None:
+    """Convergence table: speed and power per level, order p and the reference."""
+    print(
+        f"{'case':28s} {'q':6s} {'L1':>10s} {'L2':>10s} {'L3':>10s} {'p':>5s} "
+        f"{'ref':>10s} {'L2/ref-1':>9s} {'L3/ref-1':>9s}"
+    )
+    for row in out["cases"]:
+        for q in ("speed", "power"):
+            r = row[q]
+            p = "-" if r["order"] is None else f"{r['order']:.2f}"
+            v = r["levels"]
+            print(
+                f"{row['key']:28s} {q:6s} "
+                + " ".join(f"{x:10.5g}" for x in v)
+                + f" {p:>5s} {r['reference']:10.5g} {v[1] / r['reference'] - 1:+9.2%}"
+                f" {v[2] / r['reference'] - 1:+9.2%}"
+            )
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="cmd", required=True)
+    p_run = sub.add_parser("run", help="run the levels (resumes)")
+    p_run.add_argument("--levels", nargs="+", default=list(LEVELS), choices=list(ALL_LEVELS))
+    p_run.add_argument("--workers", type=int, default=1)
+    sub.add_parser("summary", help="extrapolate and write bem_reference.json")
+    args = parser.parse_args(argv)
+    if args.cmd == "run":
+        run(args.levels, args.workers)
+    out = summary()
+    print_table(out)
+
+
+if __name__ == "__main__":
+    main()

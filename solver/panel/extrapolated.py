@@ -1,0 +1,305 @@
+"""Richardson-extrapolated BEM: two coarse members of one refinement family, run side by side.
+
+The panel method converges slowly here: refining the panels and the time step together
+(h = 40 / n_chord, steps per cycle = 1.25 n_chord, the attached Kutta panel 0.4 U dt) the
+cruise speed and the cycle-mean power approach their limit as C h^p with p ~ 1.1 (speed)
+and ~ 1.3 (power), measured on the check cases of ``benchmarks/bem_reference.py``
+(``benchmarks/results/bem_reference.json``): the 16 x 8 mesh at 20 steps is 11-17 % fast
+and 25-32 % over in power, the paper preset still 4-7 % and 7-10 %. The same law holds from
+n_chord = 12 up (the observed order is the same from the (12, 16, 40) and (28, 40, 56)
+triples), so two cheap members of the family, run at the same gait, extrapolate to the
+converged answer: f* = f_fine + (f_fine - f_coarse) / (r^p - 1), r = h_coarse / h_fine.
+
+:class:`ExtrapolatedSwimmer` holds the two :class:`solver.panel.stepper.Swimmer` levels.
+Each is a complete simulation with its own self-propelled dynamics and wake (started at
+the same speed, driven by the same gaits); only the cycle means are combined. Preset names
+(:data:`EXTRAPOLATED_PRESETS`) are accepted wherever a resolution is (``resolution="rl"``):
+:func:`make_swimmer` builds the right swimmer for either.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from solver.panel import cycles
+from solver.panel.cycles import CruiseResult, CycleStats
+from solver.panel.geometry import Resolution
+from solver.panel.numerics import Numerics
+from solver.panel.state import SwimmerState
+from solver.panel.stepper import Swimmer
+
+__all__ = [
+    "EXTRAPOLATED_PRESETS",
+    "ExtrapolatedPreset",
+    "ExtrapolatedSwimmer",
+    "default_steps",
+    "make_swimmer",
+    "preset_steps",
+]
+
+#: CycleStats fields extrapolated with the speed's order (speeds, and the forces, which at
+#: cruise are the drag of that speed) and with the power's; the rest are recomputed.
+_SPEED_FIELDS = ("speed", "speed_min", "speed_max", "thrust", "drag", "lift")
+_POWER_FIELDS = ("power",)
+
+
+@dataclass(frozen=True)
+class ExtrapolatedPreset:
+    """Two levels of one refinement family and the observed orders that combine them.
+
+    ``coarse``/``fine``: their :class:`Numerics` (panels and steps per cycle refined by
+    the same ``ratio`` = h_coarse / h_fine). ``speed_order``/``power_order``: the observed
+    order p of the cycle-mean speed and power in this family (median over the check
+    cases, ``benchmarks/results/bem_reference.json``).
+    """
+
+    name: str
+    coarse: Numerics
+    fine: Numerics
+    ratio: float
+    speed_order: float
+    power_order: float
+
+    def weight(self, order: float) -> float:
+        """w in f* = f_fine + w (f_fine - f_coarse): 1 / (r^p - 1)."""
+        return 1.0 / (self.ratio**order - 1.0)
+
+    @property
+    def steps_per_cycle(self) -> int:
+        """Steps per cycle of the fine level (the one the preset is named by)."""
+        return int(self.fine.steps_per_cycle)
+
+
+def _level(n_chord: int, n_span: int, n_tip: int, steps: int) -> Numerics:
+    # the free wake is one period long: 2 periods changed the cruise speed by 1e-4
+    # (20 x 10 panels, 30 steps, AR 2, A* 0.4) and cost 1.7x the time
+    res = Resolution(n_chord, n_span, n_tip, chordwise="half_cosine")
+    return Numerics(resolution=res, steps_per_cycle=steps, free_wake_cycles=1.0)
+
+
+EXTRAPOLATED_PRESETS: dict[str, ExtrapolatedPreset] = {
+    # the reinforcement-learning preset: 12 x 6 at 15 steps and 16 x 8 at 20 steps per cycle
+    "rl": ExtrapolatedPreset(
+        name="rl",
+        coarse=_level(12, 6, 2, 15),
+        fine=_level(16, 8, 2, 20),
+        ratio=16 / 12,
+        speed_order=1.12,
+        power_order=1.30,
+    ),
+}
+
+
+#: Steps per cycle of the named mesh presets when none is given: ``coarse`` 30 (the former
+#: RL default), ``paper`` 50 (its convergence test); a custom Resolution 30.
+MESH_PRESET_STEPS = {"coarse": 30, "paper": 50}
+CUSTOM_RESOLUTION_STEPS = 30
+
+
+def default_steps(resolution: Any, steps_per_cycle: int | None = None) -> int:
+    """Steps per cycle for ``resolution``: ``steps_per_cycle`` (checked against an
+    extrapolated preset by :func:`preset_steps`), or when None the resolution's own."""
+    steps = preset_steps(resolution, steps_per_cycle)
+    if steps is None:
+        named = isinstance(resolution, str)
+        steps = MESH_PRESET_STEPS.get(resolution, CUSTOM_RESOLUTION_STEPS) if named else None
+    return int(CUSTOM_RESOLUTION_STEPS if steps is None else steps)
+
+
+def preset_steps(resolution: Any, steps_per_cycle: int | None) -> int | None:
+    """Steps per cycle a swimmer of ``resolution`` runs, checked against its preset.
+
+    An extrapolated preset fixes its time steps (its levels refine panels and dt together,
+    and its orders were measured for exactly those): ``steps_per_cycle`` must be None or
+    the preset's own, else ValueError naming the validated value. Other resolutions return
+    ``steps_per_cycle`` unchanged.
+    """
+    preset = EXTRAPOLATED_PRESETS.get(resolution) if isinstance(resolution, str) else None
+    if preset is None:
+        return steps_per_cycle
+    if steps_per_cycle is not None and int(steps_per_cycle) != preset.steps_per_cycle:
+        raise ValueError(
+            f"resolution={resolution!r} is validated at steps_per_cycle="
+            f"{preset.steps_per_cycle} only (its two levels run "
+            f"{preset.coarse.steps_per_cycle} and {preset.fine.steps_per_cycle} steps: panels "
+            f"and time step are refined together), got steps_per_cycle={steps_per_cycle!r}; "
+            "leave it unset, or use resolution='paper' or a Resolution for other time steps"
+        )
+    return preset.steps_per_cycle
+
+
+class ExtrapolatedSwimmer:
+    """Two :class:`Swimmer` levels of a preset whose cycle means are Richardson-extrapolated.
+
+    Takes the problem arguments of :class:`Swimmer` (``aspect_ratio``, ``lighthill``,
+    ``mass_ratio``, ``chord``, ``mode``, ``speed``, ``initial_speed``, ``density``,
+    ``thickness``) and a preset name. :meth:`run_cycle` plays one period on both levels
+    and returns the extrapolated :class:`CycleStats`; :attr:`U` is the extrapolated
+    current speed; :meth:`state` and :attr:`mesh` are the fine level's (for drawing).
+    """
+
+    def __init__(self, *args: Any, preset: str = "rl", **problem: Any) -> None:
+        if preset not in EXTRAPOLATED_PRESETS:
+            raise ValueError(
+                f"unknown extrapolated preset {preset!r}; "
+                f"presets are {sorted(EXTRAPOLATED_PRESETS)}"
+            )
+        self.preset = EXTRAPOLATED_PRESETS[preset]
+        self.levels = (
+            Swimmer(*args, numerics=self.preset.coarse, **problem),
+            Swimmer(*args, numerics=self.preset.fine, **problem),
+        )
+
+    # -- the fine level stands for the pair where one swimmer is needed -----------------
+    @property
+    def fine(self) -> Swimmer:
+        """The finer of the two levels."""
+        return self.levels[1]
+
+    @property
+    def mesh(self):
+        """The fine level's panel mesh."""
+        return self.fine.mesh
+
+    @property
+    def wake(self):
+        """The fine level's wake."""
+        return self.fine.wake
+
+    def state(self) -> SwimmerState:
+        """The fine level's read-only snapshot (:meth:`Swimmer.state`)."""
+        return self.fine.state()
+
+    def __getattr__(self, name: str) -> Any:
+        # problem parameters and counters (chord, mode, lighthill, t, cycle_index, ...)
+        # are the same on both levels: read them from the fine one
+        if name in _SHARED:
+            return getattr(self.levels[1], name)
+        raise AttributeError(f"{type(self).__name__!s} has no attribute {name!r}")
+
+    @property
+    def steps_per_cycle(self) -> int:
+        """Steps per cycle of the fine level."""
+        return self.preset.steps_per_cycle
+
+    @property
+    def U(self) -> float | None:
+        """Extrapolated current swimming speed [m/s] (None before a speed is set)."""
+        u_c, u_f = (lv.U for lv in self.levels)
+        if u_c is None or u_f is None:
+            return None
+        return self._extrapolate(u_c, u_f, self.preset.speed_order)
+
+    def shift_speed(self, du: float) -> None:
+        """Jump both levels' speeds by ``du`` (see :meth:`Swimmer.shift_speed`)."""
+        for lv in self.levels:
+            lv.shift_speed(du)
+
+    # -- cycles ---------------------------------------------------------------------------
+    def run_cycle(
+        self,
+        frequency: float,
+        amplitude: float,
+        schedule: Callable[[float], float] | None = None,
+    ) -> CycleStats:
+        """One pitching period on both levels; the extrapolated :class:`CycleStats`."""
+        coarse, fine = (cycles.run_cycle(lv, frequency, amplitude, schedule) for lv in self.levels)
+        return self.combine(coarse, fine)
+
+    def run_to_cruise(
+        self,
+        frequency: float,
+        amplitude: float,
+        tol: float = 1e-5,
+        max_cycles: int = 60,
+        accelerate: bool = True,
+        progress: bool = True,
+    ) -> CruiseResult:
+        """Each level to its own cruise (:func:`solver.panel.cycles.run_to_cruise`), combined.
+
+        ``converged`` when both levels are; ``cycles`` is the larger count; ``history``
+        pairs the levels' cycles index by index (the shorter level's last cycle repeated).
+        """
+        res = [
+            cycles.run_to_cruise(lv, frequency, amplitude, tol, max_cycles, accelerate, progress)
+            for lv in self.levels
+        ]
+        n = max(r.cycles for r in res)
+        hist = [
+            self.combine(res[0].history[min(i, res[0].cycles - 1)],
+                         res[1].history[min(i, res[1].cycles - 1)])
+            for i in range(n)
+        ]  # fmt: skip
+        return CruiseResult(
+            converged=all(r.converged for r in res),
+            cycles=n,
+            stats=self.combine(res[0].stats, res[1].stats),
+            history=hist,
+            speed_jumps=[0.0] * n,
+        )
+
+    def combine(self, coarse: CycleStats, fine: CycleStats) -> CycleStats:
+        """Extrapolated cycle means of one period from the two levels' :class:`CycleStats`."""
+        p = self.preset
+        values = {name: getattr(fine, name) for name in _STAT_FIELDS}
+        for names, order in ((_SPEED_FIELDS, p.speed_order), (_POWER_FIELDS, p.power_order)):
+            for name in names:
+                values[name] = self._extrapolate(getattr(coarse, name), getattr(fine, name), order)
+        values["wake_panels"] = coarse.wake_panels + fine.wake_panels
+        return _with_derived(values, self.fine)
+
+    def _extrapolate(self, coarse: float, fine: float, order: float) -> float:
+        return fine + self.preset.weight(order) * (fine - coarse)
+
+
+_STAT_FIELDS = tuple(f.name for f in dataclasses.fields(CycleStats))
+#: Attributes equal on both levels, read from the fine one (and its step count).
+_SHARED = frozenset(
+    {"aspect_ratio", "lighthill", "mass_ratio", "chord", "density", "mode", "span", "s_p",
+     "mass", "t", "theta", "cycle_index", "schedule", "step_index"}
+)  # fmt: skip
+
+
+def _with_derived(values: dict[str, Any], swimmer: Swimmer) -> CycleStats:
+    """CycleStats from extrapolated dimensional means, the coefficients recomputed."""
+    from solver.nondim import net_thrust_coefficient, power_scale, thrust_scale
+
+    f, u = values["frequency"], values["speed"]
+    amp = values["amplitude"] * swimmer.chord
+    rho, s_p = swimmer.density, swimmer.s_p
+    t, p, d = values["thrust"], values["power"], values["drag"]
+    values.update(
+        efficiency=t * u / p if p != 0 else float("nan"),
+        k=f * swimmer.chord / u,
+        St=f * amp / u,
+        C_T=t / thrust_scale(rho, s_p, f, amp),
+        C_P=p / power_scale(rho, s_p, f, amp, u),
+        C_T_net=net_thrust_coefficient(t, d, rho, s_p, u),
+    )
+    return CycleStats(**values)
+
+
+def make_swimmer(
+    *args: Any, resolution: Any = None, **kwargs: Any
+) -> Swimmer | ExtrapolatedSwimmer:
+    """A :class:`Swimmer`, or an :class:`ExtrapolatedSwimmer` when ``resolution`` names one.
+
+    For an extrapolated preset ``steps_per_cycle`` must be None or the preset's own
+    (:func:`preset_steps`) and no other numerics keyword is accepted (the preset was
+    validated as it is); anything else goes to :class:`Swimmer` unchanged.
+    """
+    if isinstance(resolution, str) and resolution in EXTRAPOLATED_PRESETS:
+        preset_steps(resolution, kwargs.pop("steps_per_cycle", None))
+        numerics = sorted(set(kwargs) & {f.name for f in dataclasses.fields(Numerics)})
+        if numerics or "numerics" in kwargs:
+            raise ValueError(
+                f"resolution={resolution!r} fixes its numerics; do not pass "
+                f"{', '.join(numerics) or 'numerics'}"
+            )
+        return ExtrapolatedSwimmer(*args, preset=resolution, **kwargs)
+    if resolution is not None:
+        kwargs["resolution"] = resolution
+    return Swimmer(*args, **kwargs)
