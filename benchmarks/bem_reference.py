@@ -53,7 +53,11 @@ FAMILY: dict[str, dict] = {
 }
 #: Other candidates measured against the reference: the former RL default (``coarse``
 #: preset, cosine spacing, 30 steps, free wake 2 periods).
-OTHERS: dict[str, dict] = {"coarse30": {"preset": "coarse", "steps": 30}}
+#: and the extrapolated ``rl`` preset itself (solver.bem.make_swimmer, its own 20 steps).
+OTHERS: dict[str, dict] = {
+    "coarse30": {"preset": "coarse", "steps": 30},
+    "rl": {"preset": "rl", "steps": None},
+}
 ALL_LEVELS = {**LEVELS, **FAMILY, **OTHERS}
 
 
@@ -98,7 +102,7 @@ def run_one(level: str, case: dict, resolution=None, steps: int | None = None) -
     """Run one check case on one level (or on ``resolution``/``steps``) and return its record."""
     import numba
 
-    from solver.bem import Resolution, Swimmer
+    from solver.bem import Resolution, make_swimmer
     from solver.cruise import start_speed
 
     numba.set_num_threads(1)
@@ -108,11 +112,11 @@ def run_one(level: str, case: dict, resolution=None, steps: int | None = None) -
         resolution = lv["preset"]
     elif resolution is None:
         resolution = Resolution(lv["n_chord"], lv["n_span"], lv["n_tip"], chordwise="half_cosine")
-    steps = lv["steps"] if steps is None else steps
+    steps = lv.get("steps") if steps is None else steps
     ar, a, li = case["aspect_ratio"], case["amplitude"], case["lighthill"]
     start = time.perf_counter()
     if case["mode"] == "fixed_velocity":
-        sw = Swimmer(
+        sw = make_swimmer(
             ar,
             li,
             chord=CHORD,
@@ -127,7 +131,7 @@ def run_one(level: str, case: dict, resolution=None, steps: int | None = None) -
         cycles, converged = FIXED_CYCLES, True
     else:
         u0 = start_speed(ar, a, li, FREQUENCY, CHORD)
-        sw = Swimmer(
+        sw = make_swimmer(
             ar,
             li,
             mass_ratio=MASS_RATIO,
@@ -142,8 +146,8 @@ def run_one(level: str, case: dict, resolution=None, steps: int | None = None) -
     return {
         "level": level,
         "case": case,
-        "steps_per_cycle": steps,
-        "n_panels": int(sw.mesh.n_panels),
+        "steps_per_cycle": int(sw.steps_per_cycle),
+        "n_panels": sum(int(m.mesh.n_panels) for m in getattr(sw, "levels", [sw])),
         "converged": bool(converged),
         "cycles": int(cycles),
         "speed": float(st.speed),
@@ -181,7 +185,7 @@ def richardson(h: list[float], f: list[float]) -> tuple[float, float | None]:
     """Extrapolate f(h) = f* + C h^p from three levels (h decreasing).
 
     Returns (f*, p); where the differences change sign (no monotone convergence) or p is
-    outside (0.5, 4) the finest value is returned with p = None.
+    outside (0.2, 4) the finest value is returned with p = None.
     """
     d1, d2 = f[0] - f[1], f[1] - f[2]
     if d1 == 0 or d2 == 0 or d1 * d2 < 0:
@@ -190,7 +194,7 @@ def richardson(h: list[float], f: list[float]) -> tuple[float, float | None]:
     def g(p: float) -> float:  # (h1^p - h2^p) / (h2^p - h3^p) - d1 / d2
         return (h[0] ** p - h[1] ** p) / (h[1] ** p - h[2] ** p) - d1 / d2
 
-    lo, hi = 0.5, 4.0
+    lo, hi = 0.2, 4.0
     if g(lo) * g(hi) > 0:
         return f[2], None
     for _ in range(100):
@@ -199,6 +203,44 @@ def richardson(h: list[float], f: list[float]) -> tuple[float, float | None]:
     p = 0.5 * (lo + hi)
     c = d2 / (h[1] ** p - h[2] ** p)
     return f[2] - c * h[2] ** p, p
+
+
+#: The scheme's formal order: its leading errors (the attached Kutta panel of 0.4 U dt, the
+#: long half-cosine trailing-edge panels) are first order in h.
+FORMAL_ORDER = 1.0
+#: GCI safety factor of Roache (three levels, observed order used).
+GCI_SAFETY = 1.25
+QUANTITIES = ("speed", "power", "thrust")
+
+
+def extrapolate(h: list[float], f: list[float]) -> dict:
+    """Reference value of one quantity from three levels, with its order and uncertainty.
+
+    The observed order p_obs comes from :func:`richardson`; the extrapolation from the two
+    finest levels uses p = p_obs clipped to [FORMAL_ORDER, 2]: where the observed order
+    is below the formal one (the local order of the low-AR speeds falls from ~1.1 at
+    n_chord 12-24 to ~0.6 at 28-56: a second, slower error term) extrapolating with it
+    would run far past the data, so the formal order is used and the difference to the
+    p_obs extrapolation is reported as ``order_spread``. ``gci`` = 1.25 |f2 - f3| /
+    (r^p - 1) relative to the reference (Roache's grid convergence index, fine level).
+    """
+    _, p_obs = richardson(h, f)
+    if f[1] == f[2]:
+        return {"levels": f, "order": p_obs, "order_used": None, "reference": f[2],
+                "gci": 0.0, "order_spread": 0.0}  # fmt: skip
+    p = FORMAL_ORDER if p_obs is None else min(max(p_obs, FORMAL_ORDER), 2.0)
+    r = h[1] / h[2]
+    ref = f[2] + (f[2] - f[1]) / (r**p - 1.0)
+    ref_obs = ref if p_obs is None else f[2] + (f[2] - f[1]) / (r**p_obs - 1.0)
+    return {
+        "levels": f,
+        "order": p_obs,
+        "order_used": p,
+        "reference": ref,
+        "gci": GCI_SAFETY * abs(f[2] - f[1]) / (r**p - 1.0) / abs(ref),
+        "order_spread": abs(ref_obs / ref - 1.0),
+        "finest_minus_reference": f[2] / ref - 1.0,
+    }
 
 
 def summary() -> dict:
@@ -211,15 +253,8 @@ def summary() -> dict:
         if any(r is None for r in recs):
             continue
         row = {"key": case["key"], "case": case}
-        for q in ("speed", "power"):
-            vals = [r[q] for r in recs]
-            ref, p = richardson(h, vals)
-            row[q] = {
-                "levels": vals,
-                "order": p,
-                "reference": ref,
-                "finest_minus_reference": vals[-1] / ref - 1.0,
-            }
+        for q in QUANTITIES:
+            row[q] = extrapolate(h, [r[q] for r in recs])
         row["converged"] = all(r["converged"] for r in recs)
         row["wall_time"] = [r["wall_time"] for r in recs]
         rows.append(row)
@@ -230,6 +265,7 @@ def summary() -> dict:
         "levels": {
             lv: {**LEVELS[lv], "h": level_h(lv), "chordwise": "half_cosine"} for lv in levels
         },
+        "formal_order": FORMAL_ORDER,
         "frequency": FREQUENCY,
         "chord": CHORD,
         "mass_ratio": MASS_RATIO,
@@ -241,21 +277,23 @@ def summary() -> dict:
 
 
 def print_table(out: dict) -> None:
-    """Convergence table: speed and power per level, order p and the reference."""
+    """Convergence table: values per level, observed order, reference, GCI and spread."""
     print(
-        f"{'case':28s} {'q':6s} {'L1':>10s} {'L2':>10s} {'L3':>10s} {'p':>5s} "
-        f"{'ref':>10s} {'L2/ref-1':>9s} {'L3/ref-1':>9s}"
+        f"{'case':28s} {'q':6s} {'L1':>10s} {'L2':>10s} {'L3':>10s} {'p_obs':>5s} "
+        f"{'ref':>10s} {'L2/ref-1':>9s} {'L3/ref-1':>9s} {'GCI':>6s} {'spread':>6s}"
     )
     for row in out["cases"]:
-        for q in ("speed", "power"):
+        for q in QUANTITIES:
             r = row[q]
+            if r["order_used"] is None:
+                continue  # held fixed (the speed of the fixed-velocity case)
             p = "-" if r["order"] is None else f"{r['order']:.2f}"
             v = r["levels"]
             print(
                 f"{row['key']:28s} {q:6s} "
                 + " ".join(f"{x:10.5g}" for x in v)
                 + f" {p:>5s} {r['reference']:10.5g} {v[1] / r['reference'] - 1:+9.2%}"
-                f" {v[2] / r['reference'] - 1:+9.2%}"
+                f" {v[2] / r['reference'] - 1:+9.2%} {r['gci']:6.1%} {r['order_spread']:6.1%}"
             )
 
 

@@ -11,15 +11,16 @@ Parts (select with --parts, default all):
 * ``wake``: time per step against wake length, with and without lumping (coarse preset).
 * ``kernels``: Biot-Savart and wake-potential throughput against the DGEMM rate measured
   in the same run.
-* ``env``: the environment's figure, coarse preset at 30 steps per cycle, self-propelled,
-  after 10 cycles (the wake at its lumped size): cycles per second with 1 and 2 numba
+* ``env``: the environment's figure, its default BEM numerics (the extrapolated ``rl``
+  preset: two levels, 15 + 20 steps per env cycle), self-propelled, after 10 cycles (the
+  wake at its lumped size): cycles per second with 1 and 2 numba
   threads (under oversubscription one thread is faster: a parallel region then waits for
   a descheduled worker).
 * ``env_processes``: the registered env through ``gym.make_vec(..., backend="bem",
   vectorization_mode="async")`` with 1 and 2 worker processes (one env each, numba on one
   thread per worker), the same gait and start as ``env``: total env cycles per second
   across the envs (median over batched steps after a warm-up), at ``--processes-resolution``
-  and ``--processes-steps-per-cycle`` (default coarse, 30).
+  and ``--processes-steps-per-cycle`` (default rl, its own 20).
 
 Run: ``python benchmarks/bench_bem_speed.py [--parts kernels,env,env_processes,wake,cruise,ptera]
 [--threads 1]``.
@@ -182,15 +183,19 @@ def part_cruise(steps: int = 50) -> dict:
                                     "k": law.k}}  # fmt: skip
 
 
-def part_env(steps: int = 30, warm: int = 10, repeats: int = 5) -> dict:
-    """Coarse preset, 30 steps per cycle, self-propelled: cycles per second (median)."""
+def part_env(resolution: str = "rl", warm: int = 10, repeats: int = 5) -> dict:
+    """The env's default BEM numerics (``rl``), self-propelled: cycles per second (median)."""
     import numba
 
-    out = {}
+    from solver.bem import make_swimmer
+
+    out = {"resolution": resolution}
     from solver.cruise import start_speed
 
-    sw = Swimmer(AR, LI, resolution="coarse", steps_per_cycle=steps,
-                 initial_speed=start_speed(AR, AMP, LI, FREQ, CHORD))  # fmt: skip
+    sw = make_swimmer(AR, LI, resolution=resolution,
+                      initial_speed=start_speed(AR, AMP, LI, FREQ, CHORD))  # fmt: skip
+    steps = sw.steps_per_cycle
+    n_levels = len(getattr(sw, "levels", [sw]))
     for _ in range(warm):
         sw.run_cycle(FREQ, AMP)
     base = numba.get_num_threads()
@@ -205,14 +210,16 @@ def part_env(steps: int = 30, warm: int = 10, repeats: int = 5) -> dict:
         out[f"threads_{nt}"] = {"cycles_per_s": 1.0 / med, "ms_per_step": 1e3 * med / steps,
                                 "cycle_wall_s": t}  # fmt: skip
     numba.set_num_threads(base)
-    out["wake_panels"] = sw.wake.n_panels
-    out["body_panels"] = sw.mesh.n_panels
+    levels = getattr(sw, "levels", [sw])
+    out["levels"] = n_levels
+    out["wake_panels"] = sum(lv.wake.n_panels for lv in levels)
+    out["body_panels"] = sum(lv.mesh.n_panels for lv in levels)
     return out
 
 
 def part_env_processes(
-    resolution: str = "coarse",
-    steps_per_cycle: int = 30,
+    resolution: str = "rl",
+    steps_per_cycle: int | None = None,
     processes: tuple[int, ...] = (1, 2),
     warm: int = 10,
     repeats: int = 5,
@@ -350,10 +357,10 @@ def main() -> None:
     ap.add_argument("--ptera-steps", default="200",
                     type=lambda v: tuple(int(x) for x in v.split(",")))  # fmt: skip
     ap.add_argument("--threads", type=int, default=None, help="numba threads (default all)")
-    ap.add_argument("--processes-resolution", default="coarse",
+    ap.add_argument("--processes-resolution", default="rl",
                     help="BEM preset of the env_processes part")  # fmt: skip
-    ap.add_argument("--processes-steps-per-cycle", type=int, default=30,
-                    help="BEM steps per cycle of the env_processes part")  # fmt: skip
+    ap.add_argument("--processes-steps-per-cycle", type=int, default=None,
+                    help="env_processes: BEM steps per cycle (None: its own)")  # fmt: skip
     ap.add_argument("--processes-warm", type=int, default=10,
                     help="env_processes: warm-up steps before timing")  # fmt: skip
     ap.add_argument("--processes-repeats", type=int, default=5,

@@ -29,7 +29,7 @@ from solver.panel.cycles import CruiseResult, CycleStats
 from solver.panel.geometry import Resolution
 from solver.panel.numerics import Numerics
 from solver.panel.state import SwimmerState
-from solver.panel.stepper import Swimmer
+from solver.panel.stepper import SimulationError, Swimmer
 
 __all__ = [
     "EXTRAPOLATED_PRESETS",
@@ -88,7 +88,7 @@ EXTRAPOLATED_PRESETS: dict[str, ExtrapolatedPreset] = {
         fine=_level(16, 8, 2, 20),
         ratio=16 / 12,
         speed_order=1.12,
-        power_order=1.30,
+        power_order=1.33,
     ),
 }
 
@@ -205,9 +205,22 @@ class ExtrapolatedSwimmer:
         amplitude: float,
         schedule: Callable[[float], float] | None = None,
     ) -> CycleStats:
-        """One pitching period on both levels; the extrapolated :class:`CycleStats`."""
+        """One pitching period on both levels; the extrapolated :class:`CycleStats`.
+
+        Raises :class:`SimulationError` when either level fails, or when the extrapolated
+        speed is not positive (the levels then disagree by more than the family's
+        convergence allows: no cruise state of the limit can be inferred from them).
+        """
         coarse, fine = (cycles.run_cycle(lv, frequency, amplitude, schedule) for lv in self.levels)
-        return self.combine(coarse, fine)
+        stats = self.combine(coarse, fine)
+        u_end = self.U
+        if not (stats.speed_min > 0 and u_end is not None and u_end > 0):
+            raise SimulationError(
+                "extrapolated swimming speed not positive (levels "
+                f"{coarse.speed:.6g} and {fine.speed:.6g} m/s)",
+                self.fine.step_index,
+            )
+        return stats
 
     def run_to_cruise(
         self,
@@ -221,7 +234,8 @@ class ExtrapolatedSwimmer:
         """Each level to its own cruise (:func:`solver.panel.cycles.run_to_cruise`), combined.
 
         ``converged`` when both levels are; ``cycles`` is the larger count; ``history``
-        pairs the levels' cycles index by index (the shorter level's last cycle repeated).
+        and ``speed_jumps`` pair the levels' cycles index by index (the shorter level's
+        last cycle repeated, its missing jumps zero) and extrapolate them.
         """
         res = [
             cycles.run_to_cruise(lv, frequency, amplitude, tol, max_cycles, accelerate, progress)
@@ -233,12 +247,14 @@ class ExtrapolatedSwimmer:
                          res[1].history[min(i, res[1].cycles - 1)])
             for i in range(n)
         ]  # fmt: skip
+        jumps = [[*r.speed_jumps, *[0.0] * (n - len(r.speed_jumps))] for r in res]
+        order = self.preset.speed_order
         return CruiseResult(
             converged=all(r.converged for r in res),
             cycles=n,
             stats=self.combine(res[0].stats, res[1].stats),
             history=hist,
-            speed_jumps=[0.0] * n,
+            speed_jumps=[self._extrapolate(c, f, order) for c, f in zip(*jumps, strict=True)],
         )
 
     def combine(self, coarse: CycleStats, fine: CycleStats) -> CycleStats:

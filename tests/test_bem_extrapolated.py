@@ -1,0 +1,150 @@
+"""The Richardson-extrapolated ``rl`` preset: formula, factory, invariance, reference."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from solver.bem import (
+    EXTRAPOLATED_PRESETS,
+    ExtrapolatedSwimmer,
+    Swimmer,
+    default_steps,
+    make_swimmer,
+)
+from solver.cruise import start_speed
+
+C = 0.1
+REFERENCE = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "bem_reference.json"
+RL = EXTRAPOLATED_PRESETS["rl"]
+
+
+def _pair(ar=2.0, a=0.4, f=1.0, li=0.1):
+    return make_swimmer(
+        ar, li, chord=C, initial_speed=start_speed(ar, a, li, f, C), resolution="rl"
+    )
+
+
+def test_factory_builds_the_pair_and_checks_its_numerics():
+    sw = _pair()
+    assert isinstance(sw, ExtrapolatedSwimmer)
+    coarse, fine = sw.levels
+    assert coarse.numerics == RL.coarse and fine.numerics == RL.fine
+    # the two levels refine panels and steps by the same ratio
+    assert coarse.numerics.resolution.n_chord * RL.ratio == fine.numerics.resolution.n_chord
+    assert coarse.steps_per_cycle * RL.ratio == fine.steps_per_cycle == sw.steps_per_cycle == 20
+    assert isinstance(make_swimmer(2.0, 0.1, initial_speed=0.2, resolution="coarse"), Swimmer)
+    with pytest.raises(ValueError, match=r"validated at steps_per_cycle=20 only"):
+        make_swimmer(2.0, 0.1, initial_speed=0.2, resolution="rl", steps_per_cycle=10)
+    with pytest.raises(ValueError, match=r"fixes its numerics; do not pass te_factor"):
+        make_swimmer(2.0, 0.1, initial_speed=0.2, resolution="rl", te_factor=0.2)
+    with pytest.raises(ValueError, match=r"make_swimmer"):
+        Swimmer(2.0, 0.1, initial_speed=0.2, resolution="rl")
+    with pytest.raises(ValueError, match=r"unknown extrapolated preset"):
+        ExtrapolatedSwimmer(2.0, 0.1, initial_speed=0.2, preset="fine")
+    assert default_steps("rl") == 20 and default_steps("coarse") == 30
+    assert default_steps("paper") == 50 and default_steps("paper", 64) == 64
+
+
+def test_cycle_is_the_extrapolation_of_two_independent_runs():
+    # the pair's cycle means are exactly f_f + (f_f - f_c) / (r^p - 1) of two plain
+    # Swimmers run alone with the same numerics and start
+    pair = _pair()
+    u0 = start_speed(2.0, 0.4, 0.1, 1.0, C)
+    alone = [Swimmer(2.0, 0.1, chord=C, initial_speed=u0, numerics=n) for n in (RL.coarse, RL.fine)]
+    for _ in range(2):
+        got = pair.run_cycle(1.0, 0.4)
+        sc, sf = (s.run_cycle(1.0, 0.4) for s in alone)
+    w_u, w_p = RL.weight(RL.speed_order), RL.weight(RL.power_order)
+    assert got.speed == pytest.approx(sf.speed + w_u * (sf.speed - sc.speed), rel=1e-12)
+    assert got.thrust == pytest.approx(sf.thrust + w_u * (sf.thrust - sc.thrust), rel=1e-12)
+    assert got.power == pytest.approx(sf.power + w_p * (sf.power - sc.power), rel=1e-12)
+    # coefficients recomputed from the extrapolated means, not extrapolated themselves
+    amp = 0.4 * C
+    assert got.k == pytest.approx(1.0 * C / got.speed)
+    assert got.C_T == pytest.approx(got.thrust / (1000.0 * pair.s_p * amp**2))
+    assert got.efficiency == pytest.approx(got.thrust * got.speed / got.power)
+    assert pair.U == pytest.approx(alone[1].U + w_u * (alone[1].U - alone[0].U), rel=1e-12)
+    assert got.n_steps == 20 and got.wake_panels == sc.wake_panels + sf.wake_panels
+    # the fine level stands for the pair where one swimmer is needed (drawing, VTK)
+    assert pair.state().wake_mu.shape == alone[1].state().wake_mu.shape
+    with pytest.raises(AttributeError):
+        pair.no_such_attribute  # noqa: B018
+
+
+def test_pair_keeps_the_frequency_invariance():
+    # U ~ f holds on each level exactly, so on their extrapolation too
+    out = []
+    for f in (1.0, 2.0):
+        sw = _pair(f=f)
+        out.append([sw.run_cycle(f, 0.4) for _ in range(2)])
+    for a, b in zip(*out, strict=True):
+        assert b.speed / a.speed == pytest.approx(2.0, rel=1e-9)
+        assert b.power / a.power == pytest.approx(8.0, rel=1e-9)
+
+
+def _effective_orders(q: str) -> list[float]:
+    """Per check case, the order p that maps the preset's two levels onto the reference:
+    ref = f_fine + (f_fine - f_coarse) / (r^p - 1), from the stored level records."""
+    data = json.loads(REFERENCE.read_text())
+    out = []
+    for row in data["cases"]:
+        if row[q]["order_used"] is None:
+            continue  # held fixed (the fixed-velocity case's speed)
+        lv = [
+            json.loads(
+                (REFERENCE.parent / "bem_reference" / name / f"{row['key']}.json").read_text()
+            )
+            for name in ("F12", "F16")
+        ]
+        x = 1 + (lv[1][q] - lv[0][q]) / (row[q]["reference"] - lv[1][q])
+        out.append(float(np.log(x) / np.log(RL.ratio)))
+    return out
+
+
+def test_preset_orders_are_the_measured_ones():
+    # the preset's levels are the family members F12 and F16 of the reference study, and its
+    # orders the median effective order over the check cases (not tuned per case)
+    assert RL.coarse.resolution.n_chord == 12 and RL.coarse.free_wake_cycles == 1.0
+    for q, order in (("speed", RL.speed_order), ("power", RL.power_order)):
+        p = _effective_orders(q)
+        assert len(p) >= 9
+        assert abs(np.median(p) - order) < 0.03, (q, np.median(p), order)
+
+
+def test_preset_is_frozen():
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        RL.ratio = 2.0  # type: ignore[misc]
+
+
+def _reference_rows() -> list[dict]:
+    data = json.loads(REFERENCE.read_text())
+    return [row for row in data["cases"] if row["case"]["mode"] == "self_propelled"]
+
+
+#: Check cases where the rl preset misses the issue's tolerances (speed 1.5 %, power 3 %)
+#: against the Richardson reference, measured (benchmarks/bench_bem_presets.py): the
+#: effective order between its levels and the limit scatters 0.97-1.31 (speed) and
+#: 1.19-1.46 (power) around the preset's 1.12 / 1.30, which the extrapolation weight
+#: 1 / (r^p - 1) ~ 2.6 turns into these errors. Strict: a case that starts to pass fails.
+RL_MISSES: dict[str, str] = {}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("key", [row["key"] for row in _reference_rows()])
+def test_rl_preset_against_the_reference(key, request):
+    if key in RL_MISSES:
+        request.applymarker(pytest.mark.xfail(strict=True, reason=RL_MISSES[key]))
+    row = next(r for r in _reference_rows() if r["key"] == key)
+    case = row["case"]
+    ar, a, li = case["aspect_ratio"], case["amplitude"], case["lighthill"]
+    sw = _pair(ar, a, 1.0, li)
+    res = sw.run_to_cruise(1.0, a, tol=1e-5, max_cycles=60, progress=False)
+    assert res.converged
+    du = res.stats.speed / row["speed"]["reference"] - 1
+    dp = res.stats.power / row["power"]["reference"] - 1
+    assert abs(du) <= 0.015 and abs(dp) <= 0.03, (key, du, dp)
