@@ -193,7 +193,11 @@ def measure_env(warm: int, repeats: int) -> float:
 
 
 def accuracy(level: str) -> dict:
-    """Cruise speed and power of a candidate's records against the reference, per case."""
+    """Cruise speed and power of a candidate's records against the reference, per case.
+
+    Read from the records on disk, so rerunning ``bem_reference.py summary`` (a new
+    reference) and then ``--errors-only`` refreshes the errors without new timings.
+    """
     summary = read_json(ref.SUMMARY)
     if summary is None:
         return {}
@@ -206,6 +210,27 @@ def accuracy(level: str) -> dict:
     return out
 
 
+def worst_errors(candidate: dict) -> dict[str, float]:
+    """Largest |error| of speed and power over the check cases (NaN without records)."""
+    errs = candidate["errors"].values()
+    return {
+        q: max((abs(e[q]) for e in errs if q in e), default=float("nan"))
+        for q in ("speed", "power")
+    }
+
+
+def table_rows(result: dict) -> list[str]:
+    """The README's preset table: name, env cycles/s, max |speed| and |power| errors."""
+    rows = []
+    for name, c in result["candidates"].items():
+        w = worst_errors(c)
+        rows.append(
+            f"| {name} | {c['speed']['cycles_per_s']:.1f} | {100 * w['speed']:.1f} % "
+            f"| {100 * w['power']:.1f} % |"
+        )
+    return rows
+
+
 def plot(result: dict) -> Path:
     """Max |error| against the reference vs env cycles per second, one point per candidate."""
     import matplotlib
@@ -216,7 +241,7 @@ def plot(result: dict) -> Path:
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharex=True)
     for ax, q, goal in ((axes[0], "speed", 0.015), (axes[1], "power", 0.03)):
         for name, c in result["candidates"].items():
-            errs = [abs(e[q]) for e in c["errors"].values()]
+            errs = [abs(e[q]) for e in c["errors"].values() if q in e]
             if not errs:
                 continue
             x = c["speed"]["cycles_per_s"]
@@ -241,7 +266,16 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--warm", type=int, default=10, help="cycles before timing")
     ap.add_argument("--repeats", type=int, default=5, help="timed cycles (median)")
     ap.add_argument("--no-kernels", action="store_true", help="skip the kernel rates")
+    ap.add_argument("--errors-only", action="store_true",
+                    help="keep the stored timings, redo the errors and the figure")  # fmt: skip
     args = ap.parse_args(argv)
+    if args.errors_only:
+        result = read_json(OUT)
+        for c in result["candidates"].values():
+            c["errors"] = accuracy(c["level"])
+        atomic_write_json(OUT, result, indent=1)
+        print("\n".join(table_rows(result)), "\nwrote", OUT, plot(result))
+        return
     result: dict = {"machine": {"cpu_count": os.cpu_count(),
                                 "load_average_at_start": os.getloadavg()},
                     "case": {"aspect_ratio": AR, "amplitude": AMP, "lighthill": LI,

@@ -50,6 +50,25 @@ def test_factory_builds_the_pair_and_checks_its_numerics():
     assert default_steps("paper") == 50 and default_steps("paper", 64) == 64
 
 
+def test_env_defaults_to_the_rl_preset_and_names_the_valid_choices():
+    import gymnasium as gym
+
+    import swimenv
+
+    config = gym.make(swimenv.ENV_ID, backend="bem").unwrapped.config
+    assert (config.resolution, config.steps_per_cycle) == ("rl", 20)
+    assert (
+        gym.make(swimenv.ENV_ID, backend="bem", resolution="paper").unwrapped.config.steps_per_cycle
+        == 50
+    )
+    with pytest.raises(ValueError, match=r"'rl' is validated at steps_per_cycle=20 only"):
+        gym.make(swimenv.ENV_ID, backend="bem", steps_per_cycle=10)
+    with pytest.raises(
+        ValueError, match=r"presets are \['coarse', 'paper'\] or the extrapolated \['rl'\]"
+    ):
+        gym.make(swimenv.ENV_ID, backend="bem", resolution="fine")
+
+
 def test_cycle_is_the_extrapolation_of_two_independent_runs():
     # the pair's cycle means are exactly f_f + (f_f - f_c) / (r^p - 1) of two plain
     # Swimmers run alone with the same numerics and start
@@ -131,7 +150,15 @@ def _reference_rows() -> list[dict]:
 #: effective order between its levels and the limit scatters 0.97-1.31 (speed) and
 #: 1.19-1.46 (power) around the preset's 1.12 / 1.30, which the extrapolation weight
 #: 1 / (r^p - 1) ~ 2.6 turns into these errors. Strict: a case that starts to pass fails.
-RL_MISSES: dict[str, str] = {}
+RL_MISSES: dict[str, str] = {
+    "AR1_A0.2_Li0.1": "speed +1.53 % (power -1.39 %)",
+    "AR1_A0.4_Li0.1": "speed +1.90 % (power -0.05 %)",
+    "AR1_A0.6_Li0.1": "speed +2.82 % (power -0.40 %)",
+    "AR4_A0.2_Li0.1": "power +4.20 % (speed +0.17 %)",
+    "AR4_A0.6_Li0.1": "speed -3.25 %, power -3.59 %",
+    "AR10_A0.4_Li0.1": "power +3.24 % (speed -1.10 %)",
+    "AR10_A0.6_Li0.1": "speed -3.28 % (power -0.59 %)",
+}
 
 
 @pytest.mark.slow

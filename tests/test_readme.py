@@ -98,11 +98,27 @@ def _figures() -> list[tuple[str, str]]:
                 "%", " %"
             ),
         ),
-        ("transfer speed", span([r["law_speed_error"] for r in fid])),
-        ("transfer power", span([-r["law_power_error_same_speed"] for r in fid])),
-        ("compare speed", span([r["law_numerical_speed_error"] for r in grid])),
-        ("compare power", span([r["law_numerical_power_error"] for r in grid])),
+        # the README says "slower" / "more power" / "less power": the spans of the magnitudes
+        ("transfer speed", span([-r["law_speed_error"] for r in fid])),
+        ("transfer power", span([r["law_power_error_same_speed"] for r in fid])),
+        ("compare speed", span([-r["law_numerical_speed_error"] for r in grid])),
+        ("compare power", span([-r["law_numerical_power_error"] for r in grid])),
+        *[(f"BEM preset row {i}", row) for i, row in enumerate(_preset_rows())],
+        (
+            "BEM env speed",
+            f"runs {_json('bem_speed.json')['env']['threads_1']['cycles_per_s']:.1f}",
+        ),
     ]
+
+
+def _preset_rows() -> list[str]:
+    """The preset table rows, made by the benchmark's own formatter from its JSON."""
+    import sys
+
+    sys.path.insert(0, str(README.parent / "benchmarks"))
+    from bench_bem_presets import table_rows
+
+    return table_rows(_json("bem_presets.json"))
 
 
 @pytest.mark.parametrize(("what", "text"), _figures(), ids=lambda v: str(v)[:30])

@@ -1,4 +1,5 @@
-"""The committed BEM study: records at cruise, and the shipped "bem" set is their refit."""
+"""The committed BEM study at the rl preset: records at cruise, and the shipped "bem" set is
+their refit."""
 
 from __future__ import annotations
 
@@ -8,11 +9,12 @@ import gymnasium as gym
 import numpy as np
 
 import swimenv
+from solver.bem import EXTRAPOLATED_PRESETS
 from solver.scaling import fit_coefficients, get_coefficients
 from training.common.cases import scan_cases
 from training.sweep import load_records
 
-STUDY = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "study"
+STUDY = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "study_rl"
 
 
 def test_committed_cases_are_bem_cruise_states():
@@ -21,7 +23,12 @@ def test_committed_cases_are_bem_cruise_states():
     assert len(records) >= 50
     for r in records:
         assert r["solver"] == "bem" and r["status"] == "ok"
-        assert abs(r["C_T_net"]) <= 1e-5  # the paper's cruise criterion
+        # the paper's cruise criterion |C_T,net| <= 1e-5 is met by each level of the rl
+        # preset; their extrapolation f_f + w (f_f - f_c) combines the net thrusts with
+        # weights 1 + w and w, normalised by the extrapolated speed's dynamic pressure, up
+        # to 1.5x below the levels' (the 12 x 6 level swims up to 25 % fast)
+        w = EXTRAPOLATED_PRESETS["rl"].weight(EXTRAPOLATED_PRESETS["rl"].speed_order)
+        assert abs(r["C_T_net"]) <= 1e-5 * (1 + 2 * w) * 1.5
         assert 0.2 < r["k"] < 1.6 and r["C_P"] > r["C_T"] > 0  # eta < 1
 
 

@@ -173,6 +173,10 @@ class ExtrapolatedSwimmer:
         """The fine level's read-only snapshot (:meth:`Swimmer.state`)."""
         return self.fine.state()
 
+    def write_vtk(self, path) -> None:
+        """Write the fine level's body and wake to VTK (:meth:`Swimmer.write_vtk`)."""
+        self.fine.write_vtk(path)
+
     def __getattr__(self, name: str) -> Any:
         # problem parameters and counters (chord, mode, lighthill, t, cycle_index, ...)
         # are the same on both levels: read them from the fine one
