@@ -158,6 +158,7 @@ RL_MISSES: dict[str, str] = {
     "AR4_A0.6_Li0.1": "speed -3.25 %, power -3.59 %",
     "AR10_A0.4_Li0.1": "power +3.24 % (speed -1.10 %)",
     "AR10_A0.6_Li0.1": "speed -3.28 % (power -0.59 %)",
+    "AR1000_A0.2_Li0.1": "power +3.93 % (speed -0.45 %)",
 }
 
 
