@@ -225,7 +225,7 @@ def extrapolate(h: list[float], f: list[float]) -> dict:
     (r^p - 1) relative to the reference (Roache's grid convergence index, fine level).
     """
     _, p_obs = richardson(h, f)
-    if f[1] == f[2]:
+    if abs(f[1] - f[2]) <= 1e-12 * abs(f[2]):  # held fixed (the fixed-velocity speed)
         return {"levels": f, "order": p_obs, "order_used": None, "reference": f[2],
                 "gci": 0.0, "order_spread": 0.0}  # fmt: skip
     p = FORMAL_ORDER if p_obs is None else min(max(p_obs, FORMAL_ORDER), 2.0)

@@ -58,7 +58,7 @@ import numpy as np
 
 from solver.cruise import cruise, start_speed
 from solver.scaling import get_coefficients
-from training.common.cli import add_subcommand
+from training.common.cli import add_bem_numerics, add_subcommand
 from training.common.io import atomic_savefig, atomic_write_json
 from training.common.metrics import law_error
 from training.common.tables import add_row, new_table, print_tables
@@ -482,17 +482,7 @@ def register(subparsers) -> None:
     p.add_argument("--lighthill", type=float, default=0.1, help="Lighthill number Li")
     p.add_argument("--frequency", type=float, nargs="+", default=[1.0, 2.0], help="f [Hz] grid")
     p.add_argument("--amplitude", type=float, nargs="+", default=[0.2, 0.4, 0.6], help="A* grid")
-    p.add_argument(
-        "--resolution",
-        default="rl",
-        help="BEM numerics: rl (two extrapolated levels), or the mesh presets coarse, paper",
-    )
-    p.add_argument(
-        "--steps-per-cycle",
-        type=int,
-        default=None,
-        help="BEM time steps per cycle (default: the resolution's own: rl 20, coarse 30)",
-    )
+    add_bem_numerics(p)
     p.add_argument("--tol", type=float, default=1e-4, help="cruise criterion |C_T,net| <= tol")
     p.add_argument("--max-cycles", type=int, default=40, help="BEM cruise cycle limit")
     p.add_argument("--no-sequences", action="store_true", help="grid only")

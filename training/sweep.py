@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from training.common.cases import FIELDS, case_key, scan_cases
-from training.common.cli import add_subcommand
+from training.common.cli import add_bem_numerics, add_subcommand
 from training.common.io import atomic_path, atomic_write_json, read_json
 
 __all__ = [
@@ -435,17 +435,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--backend", choices=BACKENDS, default="bem", help="physics of each case")
     # the former name of --backend: still accepted, not shown
     p.add_argument("--solver", choices=BACKENDS, dest="backend", help=argparse.SUPPRESS)
-    p.add_argument(
-        "--resolution",
-        default="rl",
-        help="BEM numerics: rl (two extrapolated levels), or the mesh presets coarse, paper",
-    )
-    p.add_argument(
-        "--steps-per-cycle",
-        type=int,
-        default=None,
-        help="BEM time steps per cycle (default: the resolution's own: rl 20, coarse 30, paper 50)",
-    )
+    add_bem_numerics(p)
     for name, values in PAPER_GRID.items():
         p.add_argument(
             "--" + name.replace("_", "-"), type=float, nargs="+", default=values,

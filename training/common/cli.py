@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import re
 
-__all__ = ["HelpFormatter", "add_subcommand", "plain"]
+__all__ = ["HelpFormatter", "add_bem_numerics", "add_subcommand", "plain"]
 
 _ROLE = re.compile(r":[a-z]+:`~?([^`]+)`")
 #: Help text that already states its default: "(default ...", "default: ...", "%(default)s".
@@ -60,3 +60,19 @@ def add_subcommand(
         name, help=help, description=plain(doc.strip()) if doc else help,
         formatter_class=HelpFormatter,
     )  # fmt: skip
+
+
+def add_bem_numerics(p: argparse.ArgumentParser) -> None:
+    """``--resolution`` (default the ``rl`` preset) and ``--steps-per-cycle`` (default the
+    resolution's own), the BEM numerics of every subcommand that runs the panel method."""
+    p.add_argument(
+        "--resolution",
+        default="rl",
+        help="BEM numerics: rl (two extrapolated levels), or the mesh presets coarse, paper",
+    )
+    p.add_argument(
+        "--steps-per-cycle",
+        type=int,
+        default=None,
+        help="BEM time steps per cycle (default: the resolution's own: rl 20, coarse 30, paper 50)",
+    )

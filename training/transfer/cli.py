@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from training.common.cli import add_subcommand
+from training.common.cli import add_bem_numerics, add_subcommand
 from training.transfer.run import AMPLITUDES, TransferSettings, run_transfer
 
 __all__ = ["register"]
@@ -63,13 +63,7 @@ def register(subparsers) -> None:
         default=15,
         help="free cycles after the first BEM cruise, then cruise again (0: stop at the first)",
     )
-    p.add_argument(
-        "--resolution",
-        default="rl",
-        help="BEM numerics: rl (two extrapolated levels), or the mesh presets coarse, paper",
-    )
-    p.add_argument("--steps-per-cycle", type=int, default=None,
-                   help="BEM time steps per cycle (default: the env's)")  # fmt: skip
+    add_bem_numerics(p)
     p.add_argument("--aspect-ratio", type=float, default=2.0, help="AR = span/chord")
     p.add_argument("--lighthill", type=float, default=0.1, help="Lighthill number Li")
     p.add_argument("--coefficients", default="numerical", help="scaling-law set")
