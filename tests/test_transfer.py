@@ -146,7 +146,7 @@ def test_cli_help(capsys):
     # each default shown once: by the formatter, or by the help text itself
     flat = " ".join(text.split())
     assert "(default: 1.5)" in flat and "(default: None)" not in flat
-    assert "(default: the env's)" in flat and "env's) (default" not in flat
+    assert "(default: the resolution's own: rl 20" in flat and "paper 50) (default" not in flat
 
 
 def test_settings_dataclass_and_keywords_agree(tmp_path):
