@@ -125,3 +125,12 @@ def test_resolution_validation():
         wing_mesh(0.0)
     with pytest.raises(ValueError, match="aspect_ratio"):
         wing_mesh(float("nan"))
+
+
+def test_degenerate_mesh_is_a_clear_error():
+    # a tip strip of one panel row made the surface-gradient stencil singular (was a bare
+    # LinAlgError from deep inside the mesh builder)
+    from solver.panel.geometry import Resolution, wing_mesh
+
+    with pytest.raises(ValueError, match="degenerate panel mesh"):
+        wing_mesh(2.0, Resolution(12, 6, 1, chordwise="half_cosine"), 0.1, 0.12)

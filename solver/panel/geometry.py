@@ -246,7 +246,15 @@ def _gradient_stencil(centroids, normals, frames, neighbours):
         idx[:, 3 * g : 3 * g + 3] = trip
     # g solves [t1; t2; n] g = [d1; d2; 0]: g = M[:, :, 0] d1 + M[:, :, 1] d2.
     mat = np.stack([dirs[:, 0], dirs[:, 1], normals], axis=1)
-    minv = np.linalg.inv(mat)  # columns map (d1, d2, 0) to g
+    try:
+        minv = np.linalg.inv(mat)  # columns map (d1, d2, 0) to g
+    except np.linalg.LinAlgError:
+        # measured: Resolution(12, 6, 1) at AR 2, and n_span 4 at AR 1000
+        raise ValueError(
+            "degenerate panel mesh: on some panel the two surface-gradient stencil directions "
+            "are parallel (seen with n_tip = 1 and with n_span = 4 at large AR); use more tip "
+            "or spanwise panels"
+        ) from None
     weight = np.empty((n, 6, 3))
     for g in range(2):
         weight[:, 3 * g : 3 * g + 3, :] = wts[:, g, :, None] * minv[:, None, :, g]
