@@ -214,7 +214,7 @@ class SwimmerConfig:
                 resolve_resolution(res)
         except ValueError as exc:
             msg = str(exc)
-            if not extrapolated:
+            if isinstance(res, str) and not extrapolated:  # an unknown name: list them all
                 msg += f" or the extrapolated {sorted(EXTRAPOLATED_PRESETS)}"
             raise ValueError(f"resolution: {msg}") from None
         validate.integer("steps_per_cycle (for the BEM)", self.steps_per_cycle, lo=MIN_BEM_STEPS)
