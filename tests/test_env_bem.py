@@ -124,7 +124,10 @@ def test_sync_and_async_vector_bem_envs_match_single_envs():
     for venv in (sync, workers):
         v_obs, v_rewards = _vector_trajectories(venv)
         np.testing.assert_array_equal(v_obs, obs)
-        np.testing.assert_array_equal(v_rewards, rewards)
+        # float64 rewards agree to the last bits only: seen in CI, 7e-16 relative on 2 of 6
+        # (the reductions of the BLAS and SIMD kernels depend on array alignment, which
+        # differs between processes and allocations); observations are float32 and equal
+        np.testing.assert_allclose(v_rewards, rewards, rtol=1e-12, atol=0)
     assert obs[-1, 0, 0] != obs[-1, 1, 0]  # the two envs really differ
 
 
@@ -174,7 +177,7 @@ def test_async_bem_envs_with_the_default_fork_in_a_fresh_process():
     got = json.loads(run.stdout.strip().splitlines()[-1])
     obs, rewards = _single_env_trajectories()
     np.testing.assert_array_equal(np.array(got["obs"], dtype=np.float32), obs)
-    np.testing.assert_array_equal(np.array(got["rewards"]), rewards)
+    np.testing.assert_allclose(np.array(got["rewards"]), rewards, rtol=1e-12, atol=0)
     if got["error"] != "skip":  # numba on GNU OpenMP: a clear error, not a killed worker
         assert "forkserver" in got["error"] and "GNU OpenMP" in got["error"]
 
