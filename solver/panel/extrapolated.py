@@ -2,13 +2,16 @@
 
 The panel method converges slowly here: refining the panels and the time step together
 (h = 40 / n_chord, steps per cycle = 1.25 n_chord, the attached Kutta panel 0.4 U dt) the
-cruise speed and the cycle-mean power approach their limit as C h^p with p ~ 1.1 (speed)
-and ~ 1.3 (power), measured on the check cases of ``benchmarks/bem_reference.py``
-(``benchmarks/results/bem_reference.json``): the 16 x 8 mesh at 20 steps is 11-17 % fast
-and 25-32 % over in power, the paper preset still 4-7 % and 7-10 %. The same law holds from
-n_chord = 12 up (the observed order is the same from the (12, 16, 40) and (28, 40, 56)
-triples), so two cheap members of the family, run at the same gait, extrapolate to the
-converged answer: f* = f_fine + (f_fine - f_coarse) / (r^p - 1), r = h_coarse / h_fine.
+cruise speed and the cycle-mean power approach their limit as C h^p with p ~ 1 (the
+observed order, speed 0.5-1.3, power 1.0-1.5 over the check cases of
+``benchmarks/bem_reference.py``, ``benchmarks/results/bem_reference.json``): the 16 x 8
+mesh at 20 steps is up to 18 % fast and 34 % over in power, the paper preset still up to
+8 % and 13 %. Two cheap members of the family, run at the same gait, extrapolate toward
+the converged answer: f* = f_fine + (f_fine - f_coarse) / (r^p - 1), r = h_coarse /
+h_fine, with p the median effective order between the two levels and the reference (the
+order that maps them onto it; it scatters from case to case, 0.97-1.31 for speed, which
+is what limits the preset: within 3.3 % of the reference's speed and 4.2 % of its power
+on the check cases, ``benchmarks/bench_bem_presets.py``).
 
 :class:`ExtrapolatedSwimmer` holds the two :class:`solver.panel.stepper.Swimmer` levels.
 Each is a complete simulation with its own self-propelled dynamics and wake (started at
@@ -51,9 +54,10 @@ class ExtrapolatedPreset:
     """Two levels of one refinement family and the observed orders that combine them.
 
     ``coarse``/``fine``: their :class:`Numerics` (panels and steps per cycle refined by
-    the same ``ratio`` = h_coarse / h_fine). ``speed_order``/``power_order``: the observed
-    order p of the cycle-mean speed and power in this family (median over the check
-    cases, ``benchmarks/results/bem_reference.json``).
+    the same ``ratio`` = h_coarse / h_fine). ``speed_order``/``power_order``: the order p
+    that maps the two levels' cycle-mean speed and power onto the reference, the median
+    over the check cases (``benchmarks/results/bem_reference.json``; recomputed in
+    ``tests/test_bem_extrapolated.py``).
     """
 
     name: str
