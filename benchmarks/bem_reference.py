@@ -57,6 +57,8 @@ FAMILY: dict[str, dict] = {
 OTHERS: dict[str, dict] = {
     "coarse30": {"preset": "coarse", "steps": 30},
     "rl": {"preset": "rl", "steps": None},
+    # one level past the reference, run on the cases whose order falls (a check of it)
+    "L4": {"n_chord": 80, "n_span": 40, "n_tip": 8, "steps": 100},
 }
 ALL_LEVELS = {**LEVELS, **FAMILY, **OTHERS}
 
