@@ -147,7 +147,7 @@ def _reference_rows() -> list[dict]:
 
 #: Check cases where the rl preset misses the issue's tolerances (speed 1.5 %, power 3 %)
 #: against the Richardson reference, measured (benchmarks/bench_bem_presets.py): the
-#: effective order between its levels and the limit scatters 0.97-1.38 (speed) and
+#: effective order between its levels and the limit scatters 0.97-1.54 (speed) and
 #: 1.16-1.46 (power) around the preset's 1.12 / 1.33, which the extrapolation weight
 #: 1 / (r^p - 1) ~ 2.6 turns into these errors. Strict: a case that starts to pass fails.
 RL_MISSES: dict[str, str] = {
@@ -160,6 +160,7 @@ RL_MISSES: dict[str, str] = {
     "AR10_A0.6_Li0.1": "speed -3.28 % (power -0.59 %)",
     "AR1000_A0.2_Li0.1": "power +3.93 % (speed -0.45 %)",
     "AR1000_A0.4_Li0.1": "speed -3.03 % (power +2.18 %)",
+    "AR1000_A0.6_Li0.1": "speed -6.29 %, power -3.13 %",
 }
 
 

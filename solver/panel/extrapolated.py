@@ -9,8 +9,8 @@ mesh at 20 steps is up to 18 % fast and 34 % over in power, the paper preset sti
 8 % and 13 %. Two cheap members of the family, run at the same gait, extrapolate toward
 the converged answer: f* = f_fine + (f_fine - f_coarse) / (r^p - 1), r = h_coarse /
 h_fine, with p the median effective order between the two levels and the reference (the
-order that maps them onto it; it scatters from case to case, 0.97-1.38 for speed, which
-is what limits the preset: within 3.3 % of the reference's speed and 4.2 % of its power
+order that maps them onto it; it scatters from case to case, 0.97-1.54 for speed, which
+is what limits the preset: within 6.3 % of the reference's speed and 4.2 % of its power
 on the check cases, ``benchmarks/bench_bem_presets.py``).
 
 :class:`ExtrapolatedSwimmer` holds the two :class:`solver.panel.stepper.Swimmer` levels.
