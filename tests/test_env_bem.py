@@ -131,6 +131,39 @@ def test_sync_and_async_vector_bem_envs_match_single_envs():
     assert obs[-1, 0, 0] != obs[-1, 1, 0]  # the two envs really differ
 
 
+def _make_bem_env(seed: int):
+    """A picklable env factory for SB3's SubprocVecEnv (one BEM env per worker process)."""
+
+    def make():
+        env = gym.make(swimenv.ENV_ID, **VEC)
+        env.reset(seed=seed)
+        return env
+
+    return make
+
+
+def test_sb3_subproc_vec_env_runs_bem_envs_like_single_envs():
+    """Stable-Baselines3's SubprocVecEnv (forkserver workers) steps BEM envs to the same
+    trajectories as one gym.make env per seed (SB3 seeds the workers through ``seed``)."""
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    obs, rewards = _single_env_trajectories()
+    venv = SubprocVecEnv([_make_bem_env(s) for s in VEC_SEEDS], start_method="forkserver")
+    try:
+        venv.seed(VEC_SEEDS[0])  # SB3 gives worker i the seed + i: VEC_SEEDS = [1, 2]
+        got_obs, got_rewards = [venv.reset()], []
+        for step in VEC_ACTIONS:
+            o, r, done, _ = venv.step(step)
+            assert not done.any()
+            got_obs.append(o)
+            got_rewards.append(r)
+    finally:
+        venv.close()
+    np.testing.assert_array_equal(np.array(got_obs), obs)
+    # SB3 hands rewards on as float32
+    np.testing.assert_allclose(np.array(got_rewards), rewards, rtol=1e-6)
+
+
 _FORK_SCRIPT = """
 import json, sys
 import numpy as np, gymnasium as gym
