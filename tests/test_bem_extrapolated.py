@@ -95,6 +95,27 @@ def test_cycle_is_the_extrapolation_of_two_independent_runs():
         pair.no_such_attribute  # noqa: B018
 
 
+def test_a_non_positive_extrapolated_speed_is_a_failure(monkeypatch):
+    # levels that disagree far beyond the family's convergence (coarse 2x the fine speed)
+    # extrapolate to a negative speed: a SimulationError, never an impossible cycle mean
+    from solver.bem import SimulationError
+    from solver.panel import extrapolated
+
+    pair = _pair()
+    real = extrapolated.cycles.run_cycle
+
+    def skewed(swimmer, *args):
+        st = real(swimmer, *args)
+        if swimmer is pair.levels[0]:
+            swimmer.U *= 2.0
+            return dataclasses.replace(st, speed=2 * st.speed, speed_min=2 * st.speed_min)
+        return st
+
+    monkeypatch.setattr(extrapolated.cycles, "run_cycle", skewed)
+    with pytest.raises(SimulationError, match="extrapolated swimming speed not positive"):
+        pair.run_cycle(1.0, 0.4)
+
+
 def test_pair_keeps_the_frequency_invariance():
     # U ~ f holds on each level exactly, so on their extrapolation too
     out = []
