@@ -86,7 +86,9 @@ class Resolution:
 
 
 RESOLUTIONS: dict[str, Resolution] = {
-    # RL backend: a few hundred panels (384), assembly + LU in a few milliseconds.
+    # the former RL default (cosine, 384 panels; 21 % fast and 32 % over in power at 30 steps
+    # against the converged reference): the RL preset is now the extrapolated "rl" pair
+    # (solver.panel.extrapolated), a name resolve_resolution does not know
     "coarse": Resolution(n_chord=16, n_span=10, n_tip=2),
     # Ayancik et al. (Methods, appendix A): 20 spanwise x 40 chordwise per side. Half-cosine
     # chordwise spacing (with the extrapolated Kutta condition it implies): measured
