@@ -99,7 +99,7 @@ def test_tables_keep_units_in_brackets():
 
 
 def test_subcommand_tables_show_their_units(capsys, tmp_path):
-    from training.compare import _print as print_compare
+    from training.compare_report import print_result as print_compare
     from training.demo import run_demo
     from training.evaluate import evaluate_targets, report_tables
     from training.learn import summary_table

@@ -86,7 +86,7 @@ def test_compare_sequences_share_one_bem_run(tiny):
 
 
 def test_compare_files(tiny, capsys):
-    from training.compare import _print
+    from training.compare_report import print_result as _print
 
     out, result = tiny
     saved = json.loads((out / "compare.json").read_text())

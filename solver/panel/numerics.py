@@ -54,6 +54,21 @@ WAKE_FAR_FACTOR_MIN = 1.5
 WAKE_CYCLES_MAX = 1000.0
 
 
+def _refuse_extrapolated(resolution: object) -> None:
+    """ValueError naming :func:`make_swimmer` for an extrapolated preset's name: it is a
+    pair of levels, not the one mesh a :class:`Numerics` (and a Swimmer) holds."""
+    if not isinstance(resolution, str):
+        return  # a Resolution (the presets' own levels are built that way, at import)
+    from solver.panel.extrapolated import EXTRAPOLATED_PRESETS  # imports this module
+
+    if resolution in EXTRAPOLATED_PRESETS:
+        raise ValueError(
+            f"resolution={resolution!r} is a pair of extrapolated levels, not one mesh: build "
+            f"it with solver.bem.make_swimmer(..., resolution={resolution!r}) (an "
+            "ExtrapolatedSwimmer)"
+        )
+
+
 @dataclass(frozen=True)
 class Numerics:
     """Numerical parameters of a :class:`Swimmer` (the physics lives on the Swimmer).
@@ -85,6 +100,7 @@ class Numerics:
     kutta: str | None = None
 
     def __post_init__(self) -> None:
+        _refuse_extrapolated(self.resolution)
         object.__setattr__(self, "resolution", resolve_resolution(self.resolution))
         validate.integer("steps_per_cycle", self.steps_per_cycle, lo=MIN_STEPS_PER_CYCLE)
         validate.optional(validate.non_negative, "core", self.core)

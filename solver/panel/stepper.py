@@ -69,18 +69,6 @@ class SimulationError(RuntimeError):
         self.step = step
 
 
-def _refuse_extrapolated(resolution: Any) -> None:
-    """ValueError naming :func:`make_swimmer` for an extrapolated preset's name."""
-    from solver.panel.extrapolated import EXTRAPOLATED_PRESETS
-
-    if isinstance(resolution, str) and resolution in EXTRAPOLATED_PRESETS:
-        raise ValueError(
-            f"resolution={resolution!r} is a pair of extrapolated levels, not one mesh: build "
-            "it with solver.bem.make_swimmer(..., resolution="
-            f"{resolution!r}) (an ExtrapolatedSwimmer)"
-        )
-
-
 class _Pose(NamedTuple):
     """Body pose at one time: pitch, pitch rate, rotation (body -> inertial), leading edge."""
 
@@ -146,7 +134,6 @@ class Swimmer:
             raise ValueError("fixed_velocity mode needs a positive speed")
         speed = validate.optional(validate.positive, "speed", speed)
         initial_speed = validate.optional(validate.positive, "initial_speed", initial_speed)
-        _refuse_extrapolated(numerics_kwargs.get("resolution"))
         base = Numerics() if numerics is None else numerics
         self.numerics = dataclasses.replace(base, **numerics_kwargs) if numerics_kwargs else base
         self.wake_params = self.numerics.wake_params(self.chord)
