@@ -1,0 +1,495 @@
+"""Stable-Baselines3 ``VecEnv`` whose sub-envs are dask actors, one per worker where possible.
+
+Each sub-env is a ``gym.make("swimenv/PitchingSwimmer-v0", **env_kwargs)`` living in a
+dask actor, so the BEM backend (one cycle ~0.1 s on one core) scales over the cores of a
+machine or the workers of a cluster. ``step_async`` sends every action at once (one actor
+call per sub-env), ``step_wait`` gathers them; a finished sub-env is reset inside the same
+step (SB3's convention: ``infos[i]["terminal_observation"]``). A sub-env whose worker
+dies ends its episode as a failure (``infos[i]["failure"]`` names the worker and the
+error; reward: the env's failure reward) and continues in a fresh actor on a live worker.
+
+    from swimenv.dask_vec import DaskVecEnv
+    venv = DaskVecEnv(4, backend="bem")                         # own LocalCluster
+    venv = DaskVecEnv(64, scheduler="tcp://head:8786", backend="bem")  # existing cluster
+    model = PPO("MlpPolicy", venv)
+
+Workers run numba with one thread: parallelism is one env per worker, and extra kernel
+threads on busy cores idle-wait (see ``training.sweep``). The LocalCluster's workers get
+``NUMBA_NUM_THREADS=1`` (:data:`WORKER_ENV`); start external workers with it too
+(``NUMBA_NUM_THREADS=1 dask worker ADDRESS --nthreads 1``).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import os
+import pickle
+import time
+import uuid
+from collections import Counter
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
+
+from swimenv import MAX_EPISODE_STEPS
+from swimenv.envs.task import FAILURE_KEY, INFO_KEYS, as_actions
+
+__all__ = ["WORKER_ENV", "DaskVecEnv", "local_cluster", "make_dask_vec_env"]
+
+log = logging.getLogger(__name__)
+
+#: Environment of the LocalCluster's worker processes (set before numba is imported).
+WORKER_ENV = {"NUMBA_NUM_THREADS": "1"}
+#: How often a wait for an actor checks that the actor still exists [s].
+_POLL_S = 1.0
+
+
+def _sub_env_class() -> type:
+    """The actor class, made inside a function so that dask pickles it by value.
+
+    By reference, every worker would import this module to unpickle it, and with it
+    Stable-Baselines3 and torch (~2 s and ~240 MB per worker) for a class that needs
+    neither. Its methods use modules only (numpy, pickle, or imported inside them)
+    for the same reason: a function of this module would be pickled by reference.
+    """
+
+    class SubEnv:
+        """One swimmer env on a dask worker; every call returns ``(ok, value)`` so that
+        the client tells the env's own errors (``ok`` False) from a lost worker."""
+
+        def __init__(
+            self, env_kwargs: dict[str, Any], max_episode_steps: int | None, warm_up: bool
+        ) -> None:
+            import dataclasses
+
+            import gymnasium as gym
+
+            import swimenv
+
+            # the spec's own limit replaced, so that None means no limit (as in SB3 adapters)
+            spec = dataclasses.replace(
+                gym.spec(swimenv.ENV_ID), max_episode_steps=max_episode_steps
+            )
+            if warm_up:  # a throwaway env's reset and cycle load every kernel (_start)
+                env = gym.make(spec, **env_kwargs)
+                env.reset(seed=0)
+                env.step(np.zeros(env.action_space.shape, env.action_space.dtype))
+                env.close()
+            self.env = gym.make(spec, **env_kwargs)
+
+        def _run(self, function, *args):
+            try:
+                return True, function(*args)
+            except Exception as exc:  # handed to the client, which raises it
+                import traceback
+
+                text = traceback.format_exc()
+                try:
+                    pickle.dumps(exc)
+                except Exception:
+                    exc = RuntimeError(f"{type(exc).__name__}: {exc}")
+                return False, (exc, text)
+
+        def describe(self):
+            import numba
+
+            env = self.env
+            return True, dict(
+                observation_space=env.observation_space,
+                action_space=env.action_space,
+                failure_reward=-float(env.unwrapped.config.speed_weight),  # as the env's
+                numba_threads=numba.config.NUMBA_NUM_THREADS,
+            )
+
+        def reset(self, seed: int | None, options: dict | None):
+            return self._run(lambda: self.env.reset(seed=seed, options=options))
+
+        def step(self, action: np.ndarray):
+            def run():
+                obs, reward, terminated, truncated, info = self.env.step(action)
+                done = bool(terminated or truncated)
+                reset_info = None
+                if done:  # SB3's same-step autoreset
+                    info["terminal_observation"] = obs
+                    info["TimeLimit.truncated"] = bool(truncated and not terminated)
+                    obs, reset_info = self.env.reset()
+                return obs, float(reward), done, info, reset_info
+
+            return self._run(run)
+
+        def get_attr(self, name: str):
+            return self._run(self.env.get_wrapper_attr, name)
+
+        def set_attr(self, name: str, value: Any):
+            return self._run(self.env.set_wrapper_attr, name, value)
+
+        def env_method(self, name: str, args: tuple, kwargs: dict):
+            return self._run(lambda: self.env.get_wrapper_attr(name)(*args, **kwargs))
+
+        def wrapper_names(self):
+            def run():
+                import gymnasium as gym
+
+                names, env = set(), self.env
+                while isinstance(env, gym.Wrapper):
+                    names.update((c.__module__, c.__qualname__) for c in type(env).__mro__)
+                    env = env.env
+                return names
+
+            return self._run(run)
+
+        def close(self):
+            return self._run(self.env.close)
+
+    # pickle tries a class by reference first and imports the module named here to
+    # look for it (distributed does, for the type of every task result): naming the
+    # package, which the sub-env imports anyway, keeps this module off the workers
+    SubEnv.__module__ = "swimenv"
+    return SubEnv
+
+
+_SubEnv = _sub_env_class()
+
+
+class _WorkerLost(Exception):
+    """An actor's worker died or stopped answering (the message says which and why)."""
+
+
+def local_cluster(n_workers: int):
+    """A LocalCluster of ``n_workers`` single-threaded worker processes that run numba
+    with one thread (:data:`WORKER_ENV`); its nanny restarts a worker that dies."""
+    from dask.distributed import LocalCluster
+
+    return LocalCluster(
+        n_workers=n_workers,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=":0",  # a free port: several clusters may run (client.dashboard_link)
+        env=dict(WORKER_ENV),
+    )
+
+
+class DaskVecEnv(VecEnv):
+    """SB3 vectorised env of ``num_envs`` pitching swimmers, each in a dask actor.
+
+    Keywords other than the ones below are those of ``swimenv/PitchingSwimmer-v0``
+    (``backend="bem"`` ...). By default a :func:`local_cluster` of
+    ``min(num_envs, os.cpu_count())`` workers (``n_workers``) is started and closed with
+    the env; ``scheduler`` attaches to a running scheduler instead (ConnectionError if it
+    does not answer within ``connect_timeout`` s) and ``client`` uses a given
+    ``distributed.Client`` (give it ``direct_to_workers=True``: otherwise every call goes
+    through the scheduler). Sub-envs are spread over the workers, one per worker where
+    there are enough. ``max_episode_steps`` truncates episodes (None: never). A dead
+    worker's sub-env is replaced on a live one; ``respawn_wait`` s are given to a
+    restarting worker, ``respawn_timeout`` s to find any. ``infos[i]`` has the env's info
+    keys as floats and ``failure`` (None or why the episode ended), like
+    :class:`swimenv.sb3.SwimmerVecEnv`.
+    """
+
+    def __init__(
+        self,
+        num_envs: int = 2,
+        *,
+        scheduler: str | None = None,
+        client: Any = None,
+        n_workers: int | None = None,
+        max_episode_steps: int | None = MAX_EPISODE_STEPS,
+        connect_timeout: float = 10.0,
+        worker_timeout: float = 60.0,
+        respawn_wait: float = 10.0,
+        respawn_timeout: float = 60.0,
+        **env_kwargs: Any,
+    ) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        if scheduler is not None and client is not None:
+            raise ValueError("pass scheduler or client, not both")
+        self.env_kwargs, self.max_episode_steps = dict(env_kwargs), max_episode_steps
+        self.respawn_wait, self.respawn_timeout = respawn_wait, respawn_timeout
+        self.cluster, self.closed = None, False
+        self.client, self._own_client = self._connect(
+            num_envs, scheduler, client, n_workers, connect_timeout
+        )
+        self.worker_failures: list[str] = []  # every worker loss, in order
+        self._handles: list[Any] = [None] * num_envs
+        self._actors: list[Any] = [None] * num_envs
+        self._pending: list[Any] | None = None
+        self._respawn_rng = np.random.default_rng()
+        try:
+            try:
+                self.client.wait_for_workers(n_workers or 1, timeout=worker_timeout)
+            except TimeoutError as exc:
+                where = scheduler or "the cluster"
+                raise TimeoutError(
+                    f"no {n_workers or 1} dask worker(s) joined {where} within {worker_timeout}"
+                    f" s: start workers (`NUMBA_NUM_THREADS=1 dask worker {where} --nthreads 1`)"
+                ) from exc
+            live = self._live_workers()
+            self._n_live = len(live)
+            # no timeout: after a code change the first actor compiles the kernels (minutes)
+            workers = [live[i % len(live)] for i in range(num_envs)]
+            self._start(list(range(num_envs)), workers, None, warm_up=True)
+            spec = self._unwrap(0, self._wait(0, self._actors[0].describe()))
+        except BaseException:
+            self.close()
+            raise
+        self.failure_reward: float = spec["failure_reward"]
+        self.worker_numba_threads: int = spec["numba_threads"]
+        self._last_obs = np.zeros((num_envs, *spec["observation_space"].shape), np.float32)
+        super().__init__(num_envs, spec["observation_space"], spec["action_space"])
+
+    # ---------------------------------------------------------------- cluster and actors
+    def _connect(self, num_envs, scheduler, client, n_workers, timeout):
+        from dask.distributed import Client
+
+        if client is not None:
+            return client, False
+        if scheduler is None:
+            self.cluster = local_cluster(n_workers or min(num_envs, os.cpu_count() or 1))
+            return Client(self.cluster, direct_to_workers=True), True
+        try:
+            return Client(scheduler, timeout=timeout, direct_to_workers=True), True
+        except (OSError, TimeoutError) as exc:
+            raise ConnectionError(
+                f"no dask scheduler answered at {scheduler!r} within {timeout} s "
+                f"({type(exc).__name__}: {exc}). Start one (`dask scheduler`, then workers "
+                f"with `NUMBA_NUM_THREADS=1 dask worker {scheduler} --nthreads 1`), check "
+                "the address, or leave scheduler=None to start a LocalCluster"
+            ) from exc
+
+    def _live_workers(self) -> list[str]:
+        return sorted(self.client.scheduler_info(n_workers=-1)["workers"])
+
+    def _start(self, indices: list[int], workers: list[str], timeout, warm_up=False) -> None:
+        """Create the actors of sub-envs ``indices`` on ``workers`` (loosely: another
+        worker takes one whose worker is gone) and wait up to ``timeout`` s for them.
+
+        With ``warm_up`` the first one starts alone and runs a cycle, which compiles (or
+        loads from numba's on-disk cache) every kernel, so that the others only load it.
+        """
+        todo = list(zip(indices, workers, strict=True))
+        for batch in [todo[:1], todo[1:]] if warm_up else [todo]:
+            for i, worker in batch:
+                self._handles[i] = self.client.submit(
+                    _SubEnv,
+                    self.env_kwargs,
+                    self.max_episode_steps,
+                    warm_up and i == indices[0],
+                    actor=True,
+                    key=f"swimenv-sub-env-{i}-{uuid.uuid4().hex[:8]}",
+                    workers=[worker],
+                    allow_other_workers=True,
+                )
+            for i, _ in batch:
+                actor = self._handles[i].result(timeout=timeout)
+                # an unpickled proxy binds to the process's default client
+                # (distributed.actor.Actor._try_bind_worker_client): bind it to ours, and
+                # to our future, whose state tells when its worker is lost
+                actor._client, actor._future = self.client, self._handles[i]
+                self._actors[i] = actor
+
+    @property
+    def addresses(self) -> list[str]:
+        """The address of the worker that holds each sub-env."""
+        return [actor._address for actor in self._actors]
+
+    def _send(self, i: int, method: str, *args: Any) -> Any:
+        try:
+            return getattr(self._actors[i], method)(*args)
+        except Exception as exc:  # the proxy refuses calls once its worker is known lost
+            return exc  # for _wait to report
+
+    def _wait(self, i: int, future: Any) -> tuple[bool, Any]:
+        """The ``(ok, value)`` of an actor call; _WorkerLost if its worker is gone."""
+        address = self._actors[i]._address
+        if isinstance(future, Exception):
+            raise _WorkerLost(f"dask worker {address} died: {type(future).__name__}: {future}")
+        while True:
+            done = future.done()  # then what it raises is its outcome, not our timeout
+            try:
+                return future.result(timeout=_POLL_S)
+            except (Exception, asyncio.CancelledError) as exc:
+                # the env's own errors come back as (False, ...): anything raised is dask's
+                if done or not isinstance(exc, TimeoutError):
+                    raise _WorkerLost(
+                        f"dask worker {address} died: {type(exc).__name__}: {exc}"
+                    ) from exc
+            # still running: a slow step, or a call that will never return (distributed.actor
+            # awaits a lost actor's unfinished task future, whose error escapes its callback)
+            status = self._handles[i].status
+            if status != "finished":
+                raise _WorkerLost(f"dask worker {address} died: actor task {status}")
+
+    def _unwrap(self, i: int, result: tuple[bool, Any]) -> Any:
+        ok, value = result
+        if ok:
+            return value
+        exc, text = value
+        exc.add_note(f"raised by sub-env {i} on dask worker {self._actors[i]._address}:\n{text}")
+        raise exc
+
+    def _replace(self, indices: list[int], seeds: list[int | None], options: list) -> list:
+        """Fresh actors for the sub-envs ``indices`` whose workers were lost, reset with
+        ``seeds`` and ``options``; returns their ``(obs, reset_info)``."""
+        dead = {self._actors[i]._address for i in indices}
+        self.client.cancel([self._handles[i] for i in indices])
+        start = time.monotonic()
+        # a nanny restarts a killed worker in ~1 s (new address): give it respawn_wait s,
+        # so that the replacement does not share a core with another sub-env
+        while True:
+            live = [w for w in self._live_workers() if w not in dead]
+            waited = time.monotonic() - start
+            if live and (len(live) >= self._n_live or waited > self.respawn_wait):
+                break
+            if waited > self.respawn_timeout:
+                raise RuntimeError(
+                    f"no live dask worker to replace sub-envs {indices} within "
+                    f"{self.respawn_timeout} s (lost: {sorted(dead)})"
+                )
+            time.sleep(0.1)
+        self._n_live = len(live)
+        load = Counter(a._address for j, a in enumerate(self._actors) if j not in indices)
+        workers = []
+        for _ in indices:  # least-loaded first, then in address order
+            worker = min(live, key=lambda w: (load[w], live.index(w)))
+            load[worker] += 1
+            workers.append(worker)
+        try:
+            self._start(indices, workers, self.respawn_timeout)
+            futures = [self._send(i, "reset", seeds[k], options[k]) for k, i in enumerate(indices)]
+            return [self._unwrap(i, self._wait(i, futures[k])) for k, i in enumerate(indices)]
+        except _WorkerLost as exc:
+            raise RuntimeError(f"the replacement of sub-envs {indices} failed: {exc}") from exc
+
+    # -------------------------------------------------------------------- the VecEnv API
+    def reset(self) -> np.ndarray:
+        """Reset every sub-env, with the seeds given to :meth:`seed` (sub-env i: seed + i)."""
+        seeds, options = self._seeds, [o or None for o in self._options]
+        if any(s is not None for s in seeds):  # replacements' seeds follow the given ones
+            self._respawn_rng = np.random.default_rng([s for s in seeds if s is not None])
+        self._pending = None
+        futures = [self._send(i, "reset", seeds[i], options[i]) for i in range(self.num_envs)]
+        results, lost = self._gather(futures)
+        if lost:
+            fresh = self._replace(list(lost), [seeds[i] for i in lost], [options[i] for i in lost])
+            results.update(zip(lost, fresh, strict=True))
+        for i, (obs, info) in results.items():
+            self._last_obs[i], self.reset_infos[i] = obs, info
+        self._reset_seeds()
+        self._reset_options()
+        return self._last_obs.copy()
+
+    def _gather(self, futures: list[Any]) -> tuple[dict[int, Any], dict[int, str]]:
+        """Values of one call per sub-env, and why each lost one was lost."""
+        results, lost = {}, {}
+        for i, future in enumerate(futures):
+            try:
+                result = self._wait(i, future)
+            except _WorkerLost as exc:
+                lost[i] = str(exc)
+                self.worker_failures.append(f"sub-env {i}: {exc}")
+                log.warning("sub-env %d: %s; replacing it", i, exc)
+                continue
+            results[i] = self._unwrap(i, result)
+        return results, lost
+
+    def step_async(self, actions: np.ndarray) -> None:
+        """Send the batch of actions (real numbers, shape (num_envs, 2)) to the actors.
+
+        ValueError for another shape or non-real values; the step raises
+        :class:`gymnasium.error.ResetNeeded` before the first :meth:`reset`.
+        """
+        actions = as_actions(actions, (self.num_envs, 2))
+        self._pending = [self._send(i, "step", actions[i]) for i in range(self.num_envs)]
+
+    def step_wait(self):
+        """Gather the cycle of every sub-env; finished ones are reset in the same step,
+        and a sub-env whose worker was lost ends its episode as a failure and continues
+        in a fresh actor."""
+        if self._pending is None:
+            raise RuntimeError("step_wait() without step_async()")
+        futures, self._pending = self._pending, None
+        results, lost = self._gather(futures)
+        if lost:
+            seeds = [int(self._respawn_rng.integers(2**31)) for _ in lost]
+            fresh = self._replace(list(lost), seeds, [None] * len(lost))
+            for (i, why), (obs, reset_info) in zip(lost.items(), fresh, strict=True):
+                info = {**dict.fromkeys(INFO_KEYS, float("nan")), FAILURE_KEY: why}
+                info["terminal_observation"] = self._last_obs[i].copy()
+                info["TimeLimit.truncated"] = False
+                results[i] = (obs, self.failure_reward, True, info, reset_info)
+        rows = [results[i] for i in range(self.num_envs)]  # (obs, reward, done, info, reset)
+        for i, row in enumerate(rows):
+            if row[2]:
+                self.reset_infos[i] = row[4]
+        self._last_obs[:] = obs = np.array([row[0] for row in rows], np.float32)
+        rewards = np.array([row[1] for row in rows], np.float32)
+        return obs, rewards, np.array([row[2] for row in rows]), [row[3] for row in rows]
+
+    def close(self) -> None:
+        """Close the sub-envs and their actors, then the client and cluster if this env
+        made them (a lost worker's sub-env is skipped)."""
+        if self.closed:
+            return
+        self.closed = True
+        futures = [self._send(i, "close") for i, a in enumerate(self._actors) if a]
+        for future in futures:
+            try:
+                future.result(timeout=5)
+            except (Exception, asyncio.CancelledError):
+                pass  # a lost worker has nothing left to close (nor a future to wait on)
+        handles = [h for h in self._handles if h is not None]
+        if handles and self.client.status == "running":
+            self.client.cancel(handles)
+        if self._own_client:
+            self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+    def _call(self, method: str, indices: VecEnvIndices, *args: Any) -> list[Any]:
+        chosen = list(self._get_indices(indices))
+        futures = [self._send(i, method, *args) for i in chosen]
+        out = []
+        for i, future in zip(chosen, futures, strict=True):
+            try:
+                out.append(self._unwrap(i, self._wait(i, future)))
+            except _WorkerLost as exc:
+                raise RuntimeError(f"{method} on sub-env {i}: {exc}") from exc
+        return out
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        """An attribute of each requested sub-env (through its wrappers), by value."""
+        return self._call("get_attr", indices, attr_name)
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        """Set an attribute of each requested sub-env (on the wrapper that has it)."""
+        self._call("set_attr", indices, attr_name, value)
+
+    def env_method(self, method_name: str, *args, indices: VecEnvIndices = None, **kwargs):
+        """Call a method of each requested sub-env on its worker; returns the results."""
+        return self._call("env_method", indices, method_name, args, kwargs)
+
+    def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
+        """Whether each requested sub-env is wrapped in ``wrapper_class`` (by its module
+        and name, so that workers need not import the wrapper's module)."""
+        key = (wrapper_class.__module__, wrapper_class.__qualname__)
+        return [key in names for names in self._call("wrapper_names", indices)]
+
+
+def make_dask_vec_env(
+    num_envs: int,
+    scheduler: str | None = None,
+    seed: int | None = None,
+    max_episode_steps: int | None = MAX_EPISODE_STEPS,
+    **env_kwargs: Any,
+) -> DaskVecEnv:
+    """A :class:`DaskVecEnv` of ``num_envs`` sub-envs (on a LocalCluster, or on the
+    scheduler at ``scheduler``), seeded with ``seed`` (sub-env i: seed + i) when given."""
+    venv = DaskVecEnv(
+        num_envs, scheduler=scheduler, max_episode_steps=max_episode_steps, **env_kwargs
+    )
+    if seed is not None:
+        venv.seed(seed)
+    return venv
