@@ -6,7 +6,9 @@ Single envs are timed with Gymnasium's ``benchmark_step`` (random actions from t
 space, reset at episode end). Vector envs (1, 64, 1024 sub-envs) are stepped with random
 actions drawn beforehand, so the figure is the env's own cost. Each figure is the median of
 ``--repeats`` runs; results go to ``benchmarks/results/env_speed.json``.
-Targets: single env >= CartPole-v1; 1024-env vector env >= 1e6 env-steps/s on 2 cores.
+Targets: single env >= CartPole-v1; 1024-env vector env >= 1e6 env-steps/s on 2 cores,
+also with the wake memory of the surrogate (``dynamics="wake_lag"``, the ``*_wake_lag``
+figures).
 """
 
 from __future__ import annotations
@@ -52,9 +54,9 @@ def vector_rate(env_id: str, num_envs: int, duration: float, **kwargs) -> float:
     return rate
 
 
-def single_rate(env_id: str, duration: float) -> float:
+def single_rate(env_id: str, duration: float, **kwargs) -> float:
     """Steps per second of one ``gym.make`` env (Gymnasium's ``benchmark_step``)."""
-    env = gym.make(env_id)
+    env = gym.make(env_id, **kwargs)
     benchmark_step(env, target_duration=0.2)  # warm-up
     return float(benchmark_step(env, target_duration=duration))
 
@@ -77,6 +79,13 @@ def main(argv: list[str] | None = None) -> dict:
             runs.setdefault(f"swimmer_vector_{n}", []).append(
                 vector_rate(swimenv.ENV_ID, n, args.duration)
             )
+        lag = {"dynamics": "wake_lag", "coefficients": "bem"}
+        runs.setdefault("swimmer_single_wake_lag", []).append(
+            single_rate(swimenv.ENV_ID, args.duration, **lag)
+        )
+        runs.setdefault("swimmer_vector_1024_wake_lag", []).append(
+            vector_rate(swimenv.ENV_ID, 1024, args.duration, **lag)
+        )
     med = {k: statistics.median(v) for k, v in runs.items()}
     result = {
         "units": "env-steps per second (median of repeats)",
@@ -87,6 +96,9 @@ def main(argv: list[str] | None = None) -> dict:
             "single_vs_cartpole": med["swimmer_single"] / med["cartpole_single"],
             "vector64_vs_cartpole_vector64": med["swimmer_vector_64"] / med["cartpole_vector_64"],
             "vector1024_vs_1e6_target": med["swimmer_vector_1024"] / 1e6,
+            "vector1024_wake_lag_vs_1e6_target": med["swimmer_vector_1024_wake_lag"] / 1e6,
+            "wake_lag_vs_quasi_steady_1024": med["swimmer_vector_1024_wake_lag"]
+            / med["swimmer_vector_1024"],
         },
         "command": "python benchmarks/bench_env_speed.py",
     }

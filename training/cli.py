@@ -23,6 +23,7 @@ SUBCOMMANDS = [
     "training.evaluate",
     "training.sweep",
     "training.fit",
+    "training.fit_wake",
     "training.compare",
     "training.transfer",
 ]

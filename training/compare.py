@@ -21,7 +21,7 @@ compared against that same BEM run.
 ``compare.json`` (written atomically; SI units: m/s, W, s)::
 
     {"units", "law_error_convention", "lighthill", "bem": {resolution, steps_per_cycle,
-     tol, max_cycles}, "coefficient_sets": [...],
+     tol, max_cycles}, "coefficient_sets": [...], "sequence_sets": [...],
      "aspect_ratios": {"1": BLOCK, "2": BLOCK, ...}}      # keys f"{AR:g}"
 
 where each BLOCK has the keys of the former single-AR file, plus the per-set summaries:
@@ -34,7 +34,9 @@ where each BLOCK has the keys of the former single-AR file, plus the per-set sum
   ``bem_seconds_per_cycle``, ``surrogates``: per set ``surrogate_speed``,
   ``surrogate_power``, ``speed_rms_error``, ``power_rms_error``,
   ``surrogate_seconds_per_cycle``; the unprefixed ``surrogate_*`` and ``*_rms_error`` keys
-  of a sequence are the NUMERICAL surrogate's (the env's default), as before;
+  of a sequence are the NUMERICAL surrogate's (the env's default), as before; the
+  sequences' sets (``sequence_sets``) add ``bem+memory``: the bem refit with the wake
+  memory of :mod:`solver.wake_memory` (``dynamics="wake_lag"`` of the env);
 - ``mean_abs_error`` and ``max_abs_error``: per set ``{"speed", "power"}`` over the grid;
   ``sequence_rms_error``: per set ``{"speed", "power"}``, the RMS over all cycles of all
   sequences;
@@ -81,6 +83,8 @@ __all__ = [
     "register",
 ]
 
+#: The sequences' surrogate with the bem refit and the wake memory of solver.wake_memory.
+MEMORY_SET = "bem+memory"
 #: Aspect ratios compared by default (issue 10: AR 1, 2, 4 and 10).
 DEFAULT_ASPECT_RATIOS: tuple[float, ...] = (1.0, 2.0, 4.0, 10.0)
 
@@ -101,6 +105,8 @@ class _Run:
     tol: float
     max_cycles: int
     sets: dict[str, Any]  # coefficient set name -> ScalingCoefficients
+    # surrogates of the sequences: name -> (coefficients, with wake memory?)
+    sequence_sets: dict[str, tuple[Any, bool]]
 
 
 def _coefficient_sets() -> dict[str, Any]:
@@ -177,12 +183,24 @@ def _bem_backend(run: _Run, ar: float) -> Any:
     )
 
 
-def _surrogate_backend(run: _Run, ar: float, coefficients: Any) -> Any:
+def _sequence_sets(sets: dict[str, Any]) -> dict[str, tuple[Any, bool]]:
+    """Every coefficient set quasi-steady, and the ``bem`` refit with wake memory too
+    (``bem+memory``, :mod:`solver.wake_memory`) when both exist."""
+    from solver.wake_memory import DATA_FILE
+
+    out = {name: (coefficients, False) for name, coefficients in sets.items()}
+    if "bem" in sets and DATA_FILE.exists():
+        out[MEMORY_SET] = (sets["bem"], True)
+    return out
+
+
+def _surrogate_backend(run: _Run, ar: float, coefficients: Any, memory: bool = False) -> Any:
     from solver.surrogate import SurrogateModel
+    from solver.wake_memory import load_wake_memory
     from swimenv.backends.surrogate import SurrogateBackend
 
     model = SurrogateModel(ar, run.lighthill, chord=CHORD, density=DENSITY, coeffs=coefficients)
-    return SurrogateBackend(model)
+    return SurrogateBackend(model, memory=load_wake_memory(ar) if memory else None)
 
 
 def _sequence_start(run: _Run, ar: float, gaits: list[tuple[float, float, int]]) -> float:
@@ -196,8 +214,8 @@ def _warm_up(run: _Run, ar: float, gaits: list[tuple[float, float, int]]) -> Non
     (on a fresh cache ~0.2 s, more than a whole coarse BEM cycle)."""
     u0, first = _sequence_start(run, ar, gaits), [(gaits[0][0], gaits[0][1], 1)]
     _play(_bem_backend(run, ar), u0, first, "bem warm-up")
-    for coefficients in run.sets.values():
-        _play(_surrogate_backend(run, ar, coefficients), u0, first, "surrogate warm-up")
+    for coefficients, memory in run.sequence_sets.values():
+        _play(_surrogate_backend(run, ar, coefficients, memory), u0, first, "surrogate warm-up")
 
 
 def _sequence(run: _Run, ar: float, gaits: list[tuple[float, float, int]]) -> dict[str, Any]:
@@ -205,8 +223,9 @@ def _sequence(run: _Run, ar: float, gaits: list[tuple[float, float, int]]) -> di
     u0 = _sequence_start(run, ar, gaits)
     bem = _play(_bem_backend(run, ar), u0, gaits, "bem")
     surrogates = {}
-    for name, coefficients in run.sets.items():
-        sur = _play(_surrogate_backend(run, ar, coefficients), u0, gaits, f"surrogate ({name})")
+    for name, (coefficients, memory) in run.sequence_sets.items():
+        backend = _surrogate_backend(run, ar, coefficients, memory)
+        sur = _play(backend, u0, gaits, f"surrogate ({name})")
         surrogates[name] = {
             "surrogate_speed": sur["speed"],
             "surrogate_power": sur["power"],
@@ -298,7 +317,7 @@ def _aspect_ratio_block(
         "sequences": seq_rows,
         "mean_abs_error": _grid_errors(grid, names, np.mean),
         "max_abs_error": _grid_errors(grid, names, np.max),
-        "sequence_rms_error": _sequence_errors(seq_rows, names),
+        "sequence_rms_error": _sequence_errors(seq_rows, list(run.sequence_sets)),
         **_timings(seq_rows),
     }
 
@@ -323,7 +342,8 @@ def compare(
 
     steps = default_steps(resolution, steps_per_cycle)  # None: the resolution's own
     bem_kwargs = {"resolution": resolution, "steps_per_cycle": steps}
-    run = _Run(lighthill, bem_kwargs, tol, max_cycles, _coefficient_sets())
+    sets = _coefficient_sets()
+    run = _Run(lighthill, bem_kwargs, tol, max_cycles, sets, _sequence_sets(sets))
     sequences = DEFAULT_SEQUENCES if sequences is None else sequences
     gaits = list(itertools.product(frequencies, amplitudes))
     aspect_ratios = list(dict.fromkeys(float(ar) for ar in aspect_ratios))  # once each
@@ -339,6 +359,7 @@ def compare(
         "lighthill": lighthill,
         "bem": {**bem_kwargs, "tol": tol, "max_cycles": max_cycles},
         "coefficient_sets": list(run.sets),
+        "sequence_sets": list(run.sequence_sets),
         "aspect_ratios": blocks,
     }
     out = Path(out_dir)

@@ -88,12 +88,12 @@ def _summary_table(result: dict[str, Any]) -> Any:
     for block in aspect_ratio_blocks(result).values():
         seq = block.get("sequence_rms_error", {})
         ratio = block.get("bem_over_surrogate_time")
-        for name in result["coefficient_sets"]:
-            mean, peak = block["mean_abs_error"][name], block["max_abs_error"][name]
+        for name in result.get("sequence_sets", result["coefficient_sets"]):
+            mean, peak = block["mean_abs_error"].get(name), block["max_abs_error"].get(name)
             rms = seq.get(name)
+            grid = [f"{d[q]:.1%}" if d else "-" for q in ("speed", "power") for d in (mean, peak)]
             add_row(
-                t, f"{block['aspect_ratio']:g}", name, f"{mean['speed']:.1%}",
-                f"{peak['speed']:.1%}", f"{mean['power']:.1%}", f"{peak['power']:.1%}",
+                t, f"{block['aspect_ratio']:g}", name, *grid,
                 f"{rms['speed']:.2%}" if rms else "-", f"{rms['power']:.2%}" if rms else "-",
                 f"{ratio:.3g}" if ratio else "-",
             )  # fmt: skip

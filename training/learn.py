@@ -183,17 +183,59 @@ def register(subparsers) -> None:
     p.add_argument("--timesteps", type=int, default=None,
                    help="PPO budget (default: ppo.yml n_timesteps)")  # fmt: skip
     p.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: ppo.yml)")
-    p.add_argument("--n-targets", type=int, default=5, help="evaluation target speeds")
+    p.add_argument("--n-targets", type=int, default=None,
+                   help="evaluation target speeds (default: 5; 3 with --backend bem)")  # fmt: skip
     p.add_argument("--tracking-changes", type=int, default=3, help="0: skip tracking")
     p.add_argument("--out", default="swimenv_learn", help="evaluation output folder")
     p.add_argument("--runs", default="runs", help="root of the training run folders")
     p.add_argument("--seed", type=int, default=0, help="random seed")
     p.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
-    p.set_defaults(func=_main)
+    bem = p.add_argument_group("--backend bem (issue 11: policies that reach the BEM's optimum)")
+    bem.add_argument(
+        "--backend",
+        choices=("surrogate", "bem"),
+        default="surrogate",
+        help="bem: train (a) numerical, (b) bem+memory on the surrogate, (c) (b) "
+        "fine-tuned on the BEM; evaluate all three on the BEM (training.learn_bem)",
+    )
+    bem.add_argument(
+        "--finetune-timesteps",
+        type=int,
+        default=None,
+        help="BEM fine-tuning budget (default: ppo_bem.yml n_timesteps)",
+    )
+    bem.add_argument(
+        "--n-bem-envs",
+        type=int,
+        default=None,
+        help="BEM swimmers in parallel (default: ppo_bem.yml n_envs)",
+    )
+    bem.add_argument(
+        "--vec-env",
+        default="auto",
+        choices=("auto", "subproc", "dummy", "dask"),
+        help="how the BEM swimmers run (auto: one process each)",
+    )
+    bem.add_argument("--scheduler", default=None, help="dask scheduler ADDRESS (--vec-env dask)")
+    bem.add_argument("--cycles", type=int, default=30, help="BEM cycles per evaluation target")
+    p.set_defaults(func=_main)  # fmt: skip
 
 
 def _main(args) -> int:
     hp = {"n_envs": args.n_envs} if args.n_envs else None
+    if args.backend == "bem":
+        from training.learn_bem import run_learn_bem
+
+        run_learn_bem(
+            args.aspect_ratio, args.lighthill, out_dir=args.out, runs_root=args.runs,
+            seed=args.seed, surrogate_timesteps=args.timesteps,
+            finetune_timesteps=args.finetune_timesteps, n_bem_envs=args.n_bem_envs,
+            vec_env=args.vec_env, scheduler=args.scheduler,
+            cycles=args.cycles, tracking_changes=min(args.tracking_changes, 2),
+            n_targets=args.n_targets or 3,
+            progress=not args.no_progress_bar, hyperparams=hp,
+        )  # fmt: skip
+        return 0
     run_learn(
         tuple(args.coefficients),
         args.aspect_ratio,
@@ -202,7 +244,7 @@ def _main(args) -> int:
         out_dir=args.out,
         runs_root=args.runs,
         seed=args.seed,
-        n_targets=args.n_targets,
+        n_targets=args.n_targets or 5,
         tracking_changes=args.tracking_changes,
         progress_bar=not args.no_progress_bar,
         hyperparams=hp,

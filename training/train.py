@@ -56,6 +56,8 @@ from training.run_folder import (
     update_settings,
     write_summary,
 )
+from training.train_args import add_train_arguments
+from training.vec_envs import init_model, make_env
 
 __all__ = [
     "ALGOS",
@@ -79,20 +81,6 @@ __all__ = [
 
 #: Names of the algorithms (the registry is :data:`agents.learned.ALGOS`).
 ALGOS = tuple(ALGORITHMS)
-
-
-def make_env(env_id: str, n_envs: int, env_kwargs: dict[str, Any], seed: int | None = None):
-    """SB3 VecEnv of ``n_envs`` copies: the native batched swimmer for swimenv's id, SB3's
-    ``make_vec_env`` (a DummyVecEnv of ``gym.make``) for any other id."""
-    if env_id == swimenv.ENV_ID:
-        from swimenv.sb3 import SwimmerVecEnv
-
-        venv = SwimmerVecEnv(num_envs=n_envs, **env_kwargs)
-        venv.seed(seed)
-        return venv
-    from stable_baselines3.common.env_util import make_vec_env
-
-    return make_vec_env(env_id, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs)
 
 
 @dataclass
@@ -168,6 +156,8 @@ DEFAULT_SETTINGS: dict[str, Any] = {
     "torch_threads": 1,
     "progress_bar": True,
     "verbose": 0,
+    "vec_env": "auto",
+    "scheduler": None,
 }
 
 
@@ -195,15 +185,20 @@ def _prepare_run(algo, env_id, env_kwargs, hyperparams, n_timesteps, runs_root, 
     return run, options
 
 
-def _build_envs(run: RunFolder, settings: dict[str, Any], n_eval_episodes: int):
+def _build_envs(run: RunFolder, settings: dict[str, Any], opts: dict[str, Any]):
+    """(training env, evaluation env or None when evaluation is off)."""
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from training.callbacks import monitor
 
     env_kwargs, n_envs = settings["env_kwargs"], settings["n_envs"]
-    venv = monitor(make_env(run.env_id, n_envs, env_kwargs, run.seed),
+    vec = {"vec_env": opts["vec_env"], "scheduler": opts["scheduler"]}
+    venv = monitor(make_env(run.env_id, n_envs, env_kwargs, run.seed, **vec),
                    run.run_dir / "monitor.csv", run.resumed)  # fmt: skip
-    eval_env = VecMonitor(make_env(run.env_id, min(n_eval_episodes, 8), env_kwargs, run.seed + 1))
+    if opts["eval_freq"] <= 0:
+        return venv, None
+    n_eval = min(opts["n_eval_episodes"], 8)
+    eval_env = VecMonitor(make_env(run.env_id, n_eval, env_kwargs, run.seed + 1, **vec))
     if settings["normalize"] is not None:
         eval_env = VecNormalize(eval_env, training=False, norm_reward=False)
     return venv, eval_env
@@ -246,7 +241,8 @@ def _restore(run: RunFolder, venv, normalize: dict | None, trust: bool):
     raise ValueError(f"{run.run_dir}: no checkpoint can be loaded ({'; '.join(problems)})")
 
 
-def _build_model(run: RunFolder, venv, algo_kwargs, normalize, verbose: int, trust: bool):
+def _build_model(run: RunFolder, venv, algo_kwargs, normalize, verbose: int, trust: bool,
+                 init_from: str | Path | None = None):  # fmt: skip
     """(model, training env, resumed-from timesteps or None)."""
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -255,10 +251,14 @@ def _build_model(run: RunFolder, venv, algo_kwargs, normalize, verbose: int, tru
         return restored
     if run.resumed:
         print(f"swimenv-train: no checkpoint in {run.run_dir}, starting over", file=sys.stderr)
-    if normalize is not None:
-        venv = VecNormalize(venv, **normalize)
     cls = algo_class(run.algo)
     tb = str(run.run_dir / "tb")
+    if init_from is not None:
+        model, venv = init_model(cls, init_from, venv, normalize, algo_kwargs, tb, run.seed,
+                                 verbose, trust)  # fmt: skip
+        return model, venv, None
+    if normalize is not None:
+        venv = VecNormalize(venv, **normalize)
     model = cls(
         env=venv, seed=run.seed, device="cpu", tensorboard_log=tb, verbose=verbose, **algo_kwargs
     )
@@ -324,6 +324,9 @@ def train(
     torch_threads: int | None = None,
     verbose: int | None = None,
     trust: bool = False,
+    init_from: str | Path | None = None,
+    vec_env: str | None = None,
+    scheduler: str | None = None,
 ) -> TrainResult:
     """Train ``algo`` on ``env_id`` and write the run folder (see the module docstring).
 
@@ -335,7 +338,10 @@ def train(
     settings are reused (settings given here replace them, and are stored), and training
     continues from the newest complete checkpoint (an incomplete newer one is skipped
     with a message) up to ``n_timesteps``, continuing ``evaluations.npz`` and
-    ``monitor.csv``. Loading its pickles warns unless ``trust``. The phases: prepare the
+    ``monitor.csv``. Loading its pickles warns unless ``trust``. ``init_from`` names a run
+    folder whose policy and VecNormalize statistics start this run (fine-tuning, e.g. on
+    the BEM: :func:`training.vec_envs.init_model`); ``vec_env`` and ``scheduler`` choose
+    how BEM swimmers run (:func:`training.vec_envs.make_env`). The phases: prepare the
     run folder, split the hyperparameters, build the envs and the model (from the
     checkpoint when resuming), the callbacks, learn, save.
     """
@@ -344,7 +350,10 @@ def train(
     given = {k: v for k, v in dict(
         eval_freq=eval_freq, n_eval_episodes=n_eval_episodes, save_freq=save_freq,
         torch_threads=torch_threads, progress_bar=progress_bar, verbose=verbose,
+        vec_env=vec_env, scheduler=scheduler,
     ).items() if v is not None}  # fmt: skip
+    if init_from is not None and resume is not None:
+        raise ValueError("give --init-from (a new run) or --resume (the same run), not both")
     run, opts = _prepare_run(algo, env_id, env_kwargs, hyperparams, n_timesteps, runs_root,
                              seed, resume, conf_file, given)  # fmt: skip
     torch.set_num_threads(max(1, int(opts["torch_threads"])))
@@ -352,9 +361,11 @@ def train(
     total = settings["n_timesteps"]
     if total <= 0:
         raise ValueError("n_timesteps must be positive (YAML entry or -n)")
-    venv, eval_env = _build_envs(run, settings, opts["n_eval_episodes"])
+    venv, eval_env = _build_envs(run, settings, opts)
+    if init_from is not None:
+        update_settings(run, {"init_from": str(init_from)})
     model, venv, resumed_from = _build_model(run, venv, algo_kwargs, settings["normalize"],
-                                             opts["verbose"], trust)  # fmt: skip
+                                             opts["verbose"], trust, init_from)  # fmt: skip
     done = resumed_from or 0
     callbacks = _callbacks(run, eval_env, settings["n_envs"], opts["eval_freq"],
                            opts["n_eval_episodes"], opts["save_freq"], resumed_from)  # fmt: skip
@@ -363,72 +374,14 @@ def train(
     model_path, norm_path = save_model_files(model, run.run_dir, settings["normalize"] is not None)
     write_summary(run, model.num_timesteps, wall, cpu, resumed_from, torch.get_num_threads())
     venv.close()
-    eval_env.close()
+    if eval_env is not None:
+        eval_env.close()
     return TrainResult(
         run.run_dir, model_path, norm_path, int(model.num_timesteps), wall, run.config, cpu
     )
 
 
 # ------------------------------------------------------------------------------ CLI
-def add_train_arguments(parser: argparse.ArgumentParser) -> None:
-    """The training options (shared by ``swimenv-train`` and ``swimenv train``)."""
-    parser.add_argument("--algo", default="ppo", choices=ALGOS, help="SB3 algorithm")
-    parser.add_argument("--env", default=swimenv.ENV_ID, help="env id")
-    parser.add_argument(
-        "--env-kwargs", nargs="+", metavar="KEY:VALUE", help="env keywords (override YAML)"
-    )
-    parser.add_argument(
-        "--hyperparams", nargs="+", metavar="KEY:VALUE", help="override YAML hyperparameters"
-    )
-    parser.add_argument(
-        "-n", "--n-timesteps", type=int, default=None, help="budget (default: the YAML's)"
-    )
-    parser.add_argument(
-        "--conf-file", default=None, help="YAML file (default: hyperparams/<algo>.yml)"
-    )
-    parser.add_argument("--runs", default="runs", help="root of the run folders")
-    parser.add_argument("--seed", type=int, default=0, help="random seed")
-    again = "; with --resume: the run's stored value"
-    parser.add_argument(
-        "--eval-freq", type=int, default=None, help=f"env steps; 0: off (default: 100000{again})"
-    )
-    parser.add_argument(
-        "--eval-episodes",
-        type=int,
-        default=None,
-        help=f"episodes per evaluation (default: 8{again})",
-    )
-    parser.add_argument(
-        "--save-freq",
-        type=int,
-        default=None,
-        help=f"checkpoint every N env steps; 0: off (default: 100000{again})",
-    )
-    parser.add_argument(
-        "--resume",
-        default=None,
-        metavar="RUN_DIR",
-        help="continue a run from its newest complete checkpoint, with the "
-        "settings stored in its config.yml",
-    )
-    parser.add_argument(
-        "--trust",
-        action="store_true",
-        help="the run folder's pickles are yours: --resume without the warning",
-    )
-    parser.add_argument(
-        "--torch-threads",
-        "--threads",
-        dest="torch_threads",
-        type=int,
-        default=None,
-        help=f"torch threads (default: 1{again})",
-    )
-    parser.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
-    parser.add_argument("-v", "--verbose", type=int, default=None,
-                        help=f"SB3 verbosity (default: 0{again})")  # fmt: skip
-
-
 def _run(args: argparse.Namespace) -> int:
     result = train(
         algo=args.algo,
@@ -447,6 +400,9 @@ def _run(args: argparse.Namespace) -> int:
         torch_threads=args.torch_threads,
         verbose=args.verbose,
         trust=args.trust,
+        init_from=args.init_from,
+        vec_env=args.vec_env,
+        scheduler=args.scheduler,
     )
     print(
         f"trained {result.timesteps} steps in {result.wall_time:.1f} s: {result.model_path}"

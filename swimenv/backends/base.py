@@ -43,12 +43,16 @@ class CompiledCycle(NamedTuple):
     ``model`` and ``tabs`` are :meth:`solver.surrogate.SurrogateModel.packed`; ``speed`` is
     the backend's own state vector and ``batch`` its result buffer, both written in place
     by the kernel; :meth:`Backend.outcome` then reads the failures from ``batch``.
+    ``memory`` is the wake-memory coefficients (:mod:`solver.wake_memory`; empty for the
+    quasi-steady dynamics) and ``wake`` the (n, 2) wake state the kernel advances.
     """
 
     model: np.ndarray
     tabs: np.ndarray
     speed: np.ndarray
     batch: CycleBatch
+    memory: np.ndarray
+    wake: np.ndarray
 
 
 class Backend(ABC):

@@ -1,4 +1,5 @@
-"""Scaling-law backend: cycle-averaged dynamics of :class:`solver.surrogate.SurrogateModel`."""
+"""Scaling-law backend: cycle-averaged dynamics of :class:`solver.surrogate.SurrogateModel`,
+optionally with the BEM's wake memory (:mod:`solver.wake_memory`)."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import numpy as np
 
 from solver.cycle_result import CycleBatch
 from solver.surrogate import FAIL_NONFINITE, FAILURE_REASONS, SurrogateModel
+from solver.wake_memory import WakeMemory, fresh_wake, run_cycles_memory_into
 from swimenv.backends.base import Backend, CompiledCycle, CycleOutcome
 
 __all__ = ["SurrogateBackend"]
@@ -22,11 +24,21 @@ class SurrogateBackend(Backend):
     returned :class:`~solver.cycle_result.CycleBatch` is a buffer reused by the next call:
     copy what you keep. The cycle is also offered compiled (:meth:`compiled_cycle`), for
     the env's one-kernel step.
+
+    ``memory`` (a :class:`solver.wake_memory.WakeMemory`) adds the thrust and power
+    transient after gait changes that the BEM's wake carries (``dynamics="wake_lag"`` of
+    the env); None (default) is the quasi-steady law. The wake state (``self.wake``, one
+    row per swimmer) starts fresh at every reset, like a new BEM swimmer's wake.
     """
 
-    def __init__(self, model: SurrogateModel, n_envs: int = 1) -> None:
+    def __init__(
+        self, model: SurrogateModel, n_envs: int = 1, memory: WakeMemory | None = None
+    ) -> None:
         super().__init__(n_envs)
         self.model = model
+        self.memory = memory
+        self._mem = np.zeros(0) if memory is None else memory.as_array()
+        self.wake = fresh_wake(self.n_envs)
         self._batch = CycleBatch.empty(self.n_envs, model.n_sub + 1)
         self._ok = CycleOutcome(cycle=self._batch, failure=[None] * self.n_envs)
 
@@ -35,13 +47,23 @@ class SurrogateBackend(Backend):
         speed = np.broadcast_to(np.asarray(speed, dtype=float), (self.n_envs,))
         if mask is None:
             self.speed[:] = speed
+            self.wake[:] = fresh_wake(self.n_envs)
         else:
             self.speed[mask] = speed[mask]
+            self.wake[mask] = fresh_wake(1)
 
     def run_cycle(self, frequency: np.ndarray, amplitude: np.ndarray) -> CycleOutcome:
         """One cycle of the cycle-averaged ODE for every swimmer."""
         batch = self._batch
-        if self.model.run_cycles_into(self.speed, frequency, amplitude, batch) == 0:
+        if self.memory is None:
+            bad = self.model.run_cycles_into(self.speed, frequency, amplitude, batch)
+        else:
+            model, tabs = self.model.packed()
+            u0 = np.ascontiguousarray(self.speed, dtype=np.float64)
+            f = np.ascontiguousarray(frequency, dtype=np.float64).reshape(-1)
+            a = np.ascontiguousarray(amplitude, dtype=np.float64).reshape(-1)
+            bad = run_cycles_memory_into(model, tabs, self._mem, self.wake, u0, f, a, batch)
+        if bad == 0:
             self.speed[:] = batch.values[:, 0]
             return self._ok
         outcome = self.outcome()
@@ -52,7 +74,7 @@ class SurrogateBackend(Backend):
     def compiled_cycle(self) -> CompiledCycle:
         """The packed model, this backend's speeds and its batch buffer (see base class)."""
         model, tabs = self.model.packed()
-        return CompiledCycle(model, tabs, self.speed, self._batch)
+        return CompiledCycle(model, tabs, self.speed, self._batch, self._mem, self.wake)
 
     def outcome(self) -> CycleOutcome:
         """Failures of the batch's last cycle: a swimmer fails when a value is not finite;

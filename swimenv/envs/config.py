@@ -14,10 +14,20 @@ from typing import Any
 from solver import validate
 from solver.scaling import ScalingCoefficients, get_coefficients
 
-__all__ = ["BACKENDS", "BEM_DEFAULTS", "BEM_MASS_RATIO_MIN", "SwimmerConfig", "make_config"]
+__all__ = [
+    "BACKENDS",
+    "BEM_DEFAULTS",
+    "BEM_MASS_RATIO_MIN",
+    "DYNAMICS",
+    "SwimmerConfig",
+    "make_config",
+]
 
 #: Physics backends, by the name ``gym.make(..., backend=name)`` takes.
 BACKENDS = ("surrogate", "bem")
+#: Surrogate dynamics: the quasi-steady scaling laws, or with the BEM's wake memory
+#: (the thrust and power transient after a gait change, :mod:`solver.wake_memory`).
+DYNAMICS = ("quasi_steady", "wake_lag")
 # validated ranges of the keywords: (low, high] unless noted; the largest values are far
 # beyond the scaling laws' data (AR 1-8, Li 0.05-0.15 in Ayancik et al.) but finite
 AR_RANGE = (1.0, 1000.0)  # closed: AR = 1 is a square wing
@@ -71,6 +81,7 @@ class SwimmerConfig:
     chord: float = 0.1
     density: float = 1000.0
     coefficients: str | ScalingCoefficients = "numerical"
+    dynamics: str = "quasi_steady"
     frequency_range: tuple[float, float] = (0.5, 2.5)
     amplitude_range: tuple[float, float] = (0.2, 0.6)
     target_speed: float | None = None
@@ -108,6 +119,12 @@ class SwimmerConfig:
         except ValueError as exc:
             raise ValueError(f"coefficients: {exc}") from None
         fix(self, "coeffs", coeffs)
+        validate.one_of("dynamics", self.dynamics, DYNAMICS)
+        if self.backend == "bem" and self.dynamics != "quasi_steady":
+            raise ValueError(
+                f"dynamics={self.dynamics!r} is a surrogate option: the BEM carries its own "
+                "wake; drop dynamics with backend='bem'"
+            )
         fix(
             self,
             "frequency_range",

@@ -29,9 +29,11 @@ import solver.nondim
 import solver.scaling
 import solver.surrogate
 import solver.surrogate_ode
+import solver.wake_memory
 from solver.nondim import body_drag_nb, thrust_scale_nb
 from solver.numba_cache import depend_on
 from solver.surrogate import PARALLEL_MIN_BATCH, one_cycle_packed
+from solver.wake_memory import one_cycle_memory
 
 __all__ = [
     "ACTION_DTYPES",
@@ -261,8 +263,19 @@ def _gaits(actions, kp, n):
     return gaits
 
 
+@nb.njit(cache=True, inline="always")
+def _cycle(i, speed, gaits, model, tabs, mem, wake, values, trace):
+    """Row ``i``'s cycle: quasi-steady (``mem`` empty) or with wake memory."""
+    if mem.size == 0:
+        one_cycle_packed(i, speed[i], gaits[i, 2], gaits[i, 3], model, tabs, values, trace)
+    else:
+        one_cycle_memory(
+            i, speed[i], gaits[i, 2], gaits[i, 3], model, tabs, mem, wake, values, trace
+        )
+
+
 @nb.njit(cache=True)
-def _fused_serial(actions, speed, target, kp, ttab, tabs, values, trace, obs, info):
+def _fused_serial(actions, speed, target, kp, ttab, tabs, mem, wake, values, trace, obs, info):
     if not _finite_actions(actions):
         return -1
     n = speed.size
@@ -270,13 +283,13 @@ def _fused_serial(actions, speed, target, kp, ttab, tabs, values, trace, obs, in
     model = kp[N_TASK_PARAMS:]
     bad = 0
     for i in range(n):
-        one_cycle_packed(i, speed[i], gaits[i, 2], gaits[i, 3], model, tabs, values, trace)
+        _cycle(i, speed, gaits, model, tabs, mem, wake, values, trace)
         bad += _finish_row(i, speed, target, kp, ttab, gaits, values, obs, info)
     return bad
 
 
 @nb.njit(cache=True, parallel=True)
-def _fused_parallel(actions, speed, target, kp, ttab, tabs, values, trace, obs, info):
+def _fused_parallel(actions, speed, target, kp, ttab, tabs, mem, wake, values, trace, obs, info):
     # only the cycles run threaded: gaits and outputs are the serial kernel's code, so the
     # two kernels agree bit for bit (the vector env switches between them with the load)
     if not _finite_actions(actions):
@@ -285,7 +298,7 @@ def _fused_parallel(actions, speed, target, kp, ttab, tabs, values, trace, obs, 
     gaits = _gaits(actions, kp, n)
     model = kp[N_TASK_PARAMS:]
     for i in nb.prange(n):
-        one_cycle_packed(i, speed[i], gaits[i, 2], gaits[i, 3], model, tabs, values, trace)
+        _cycle(i, speed, gaits, model, tabs, mem, wake, values, trace)
     bad = 0
     for i in range(n):
         bad += _finish_row(i, speed, target, kp, ttab, gaits, values, obs, info)
@@ -296,11 +309,13 @@ def fused_kernel(n_envs: int) -> Any:
     """The compiled whole-step kernel for a batch of ``n_envs`` (threaded from
     ``PARALLEL_MIN_BATCH`` swimmers on, like the surrogate's own batch kernel).
 
-    Call it as ``kernel(actions, speed, target, kp, ttab, tabs, values, trace, obs, info)``:
+    Call it as ``kernel(actions, speed, target, kp, ttab, tabs, mem, wake, values, trace,
+    obs, info)``:
     ``actions`` is the flat (2 n,) action vector (any float dtype, unclipped), ``speed`` the
     backend's speeds (updated in place where the cycle is finite), ``target`` the targets,
     ``kp`` the task parameters followed by the surrogate's packed model, ``ttab``
-    the cruise tables, ``tabs`` the surrogate's (2, n) phi2 and gamma tables; ``values`` and
+    the cruise tables, ``tabs`` the surrogate's (2, n) phi2 and gamma tables, ``mem`` and
+    ``wake`` its wake-memory coefficients (empty: quasi-steady) and state; ``values`` and
     ``trace`` receive the cycle (CycleBatch buffers), ``obs`` and ``info`` the outputs. It
     returns -1 (nothing done) if an action is NaN/inf, else the number of swimmers whose
     cycle is not finite.
@@ -310,7 +325,7 @@ def fused_kernel(n_envs: int) -> Any:
 
 def model_args(task: Any, compiled: Any, target: np.ndarray) -> tuple:
     """The fused kernel's arguments after ``actions`` and before ``obs, info``:
-    ``(speed, target, kp, ttab, tabs, values, trace)`` of ``task`` (a SwimmerTask), the
+    ``(speed, target, kp, ttab, tabs, mem, wake, values, trace)`` of ``task`` (a SwimmerTask), the
     surrogate backend's ``compiled`` cycle and the env's ``target`` buffer."""
     return (
         compiled.speed,
@@ -318,6 +333,8 @@ def model_args(task: Any, compiled: Any, target: np.ndarray) -> tuple:
         np.concatenate([task.params, compiled.model]),
         task.tables,
         compiled.tabs,
+        compiled.memory,
+        compiled.wake,
         compiled.batch.values,
         compiled.batch.speed_trace,
     )
@@ -383,4 +400,11 @@ class KernelChooser:
 
 
 # the fused kernels inline the surrogate (and through it the laws): recompile on their change
-depend_on(globals(), solver.surrogate, solver.surrogate_ode, solver.scaling, solver.nondim)
+depend_on(
+    globals(),
+    solver.surrogate,
+    solver.surrogate_ode,
+    solver.scaling,
+    solver.nondim,
+    solver.wake_memory,
+)

@@ -138,7 +138,12 @@ def make_backend(config: SwimmerConfig, n_envs: int = 1) -> Backend:
             coeffs=config.coeffs,
             n_sub=config.n_substeps,
         )
-        return SurrogateBackend(model, n_envs)
+        memory = None
+        if config.dynamics == "wake_lag":
+            from solver.wake_memory import load_wake_memory
+
+            memory = load_wake_memory(config.aspect_ratio)  # ValueError outside its data
+        return SurrogateBackend(model, n_envs, memory=memory)
     raise ValueError(f"unknown backend {config.backend!r}")  # unreachable: config validates
 
 
@@ -260,6 +265,8 @@ class PitchingSwimmerEnv(gym.Env):
     | chord                | 0.1            | c [m], (0, 100]                                    |
     | density              | 1000.0         | rho [kg/m^3], (0, 1e5]                             |
     | coefficients         | "numerical"    | scaling-law set: name, JSON path, or object        |
+    | dynamics             | "quasi_steady" | surrogate: "quasi_steady" laws, or "wake_lag": the |
+    |                      |                | BEM's transient after gait changes (AR 1-10 data)  |
     | frequency_range      | (0.5, 2.5)     | f bounds [Hz], 0 < low <= high                     |
     | amplitude_range      | (0.2, 0.6)     | A* bounds, 0 < low <= high <= 2 (BEM: <= 1.9)      |
     | target_speed         | None           | fixed target [m/s] (reachable)                     |
