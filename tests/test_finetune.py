@@ -95,10 +95,31 @@ def test_learn_bem_end_to_end(tmp_path):
 
     summary = run_learn_bem(out_dir=tmp_path / "out", runs_root=tmp_path / "runs",
                             surrogate_timesteps=1024, finetune_timesteps=16, n_bem_envs=1,
-                            n_targets=1, cycles=4, settle=2, tracking_changes=1,
+                            n_targets=2, cycles=4, settle=2, tracking=True,
                             progress=False, hyperparams={"n_envs": 16})  # fmt: skip
     assert list(summary["policies"]) == list(POLICIES)
     for p in summary["policies"].values():
         assert np.isfinite(p["max_abs_speed_error"]) and "tracking" in p
     assert (tmp_path / "out" / "learn.json").exists()
     assert (tmp_path / "out" / "learn_gaits.png").exists()
+
+
+def test_set_target_speed_changes_the_target_from_the_next_cycle():
+    import gymnasium as gym
+    from gymnasium.error import ResetNeeded
+
+    import swimenv
+
+    env = gym.make(swimenv.ENV_ID, target_speed=0.2, initial_speed=0.2)
+    with pytest.raises(ResetNeeded):
+        env.unwrapped.set_target_speed(0.3)
+    obs, _ = env.reset(seed=0)
+    new = env.unwrapped.set_target_speed(0.3)
+    decoded = env.unwrapped.task.decode_observation(new)
+    assert decoded["target_speed"] == pytest.approx(0.3, rel=1e-6)
+    assert decoded["speed"] == pytest.approx(env.unwrapped.task.decode_observation(obs)["speed"])
+    _, _, _, _, info = env.step(np.zeros(2))
+    assert info["target_speed"] == 0.3
+    for bad in (0.0, -1.0, float("nan"), "0.3"):
+        with pytest.raises(ValueError):
+            env.unwrapped.set_target_speed(bad)

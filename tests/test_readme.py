@@ -104,11 +104,26 @@ def _figures() -> list[tuple[str, str]]:
         ("compare speed", span([-r["law_numerical_speed_error"] for r in grid])),
         ("compare power", span([-r["law_numerical_power_error"] for r in grid])),
         *[(f"BEM preset row {i}", row) for i, row in enumerate(_preset_rows())],
+        *[(f"learn --backend bem row {i}", row) for i, row in enumerate(_learn_bem_rows())],
+        ("wake memory speed", span(_sequence_rms("speed"))),
+        ("wake memory power", span(_sequence_rms("power"))),
         (
             "BEM env speed",
             f"runs {_json('bem_speed.json')['env']['threads_1']['cycles_per_s']:.1f}",
         ),
     ]
+
+
+def _learn_bem_rows() -> list[str]:
+    from training.learn_bem_report import readme_rows
+
+    return readme_rows(_json("learn_bem/learn.json"))
+
+
+def _sequence_rms(quantity: str) -> list[float]:
+    """The bem+memory surrogate's RMS error on the compare sequences, per AR."""
+    blocks = _json("compare.json")["aspect_ratios"].values()
+    return [b["sequence_rms_error"]["bem+memory"][quantity] for b in blocks]
 
 
 def _preset_rows() -> list[str]:

@@ -231,7 +231,7 @@ def _main(args) -> int:
             seed=args.seed, surrogate_timesteps=args.timesteps,
             finetune_timesteps=args.finetune_timesteps, n_bem_envs=args.n_bem_envs,
             vec_env=args.vec_env, scheduler=args.scheduler,
-            cycles=args.cycles, tracking_changes=min(args.tracking_changes, 2),
+            cycles=args.cycles, tracking=args.tracking_changes > 0,
             n_targets=args.n_targets or 3,
             progress=not args.no_progress_bar, hyperparams=hp,
         )  # fmt: skip

@@ -16,8 +16,8 @@ Per policy and target (:func:`training.transfer.run_transfer`: the BEM's best ga
 one cruise per A* and the time-scale invariance): the settled speed error, the power gap
 to the BEM's best gait (and at equal speed), and the settled gait's standard deviation in
 f and A* over the last ``settle`` cycles (a period-2 oscillation shows there). The tracking
-schedule (``target_changes`` seeded switches, the same for every policy) gives per
-segment the settled speed error and the gap to the BEM's best gait at that target.
+schedule (the middle target, then the highest, then the lowest, ``cycles`` cycles each, in
+one episode) gives per segment the settled speed error and the gap to the BEM's best gait.
 Goals (issue 11): settled |speed error| <= 1 %, power gap <= 2 % at every target, no
 period-2 oscillation, all training within 30 min wall on 2 cores.
 
@@ -99,42 +99,54 @@ def _evaluate(name: str, run_dir: Path, out: Path, task: dict[str, Any], eval_kw
     return {"per_target": rows, "cruise_table": summary.get("fidelity", []), "label": label}
 
 
-def _tracking(run_dir: Path, task: dict[str, Any], table: list, changes: int, cycles: int,
-              settle: int, seed: int) -> dict[str, Any]:  # fmt: skip
-    """One seeded tracking episode on the BEM: per target segment the settled speed error
-    and the power gap to the BEM's best gait at that target."""
+def _tracking(run_dir: Path, task: dict[str, Any], table: list, schedule: list[float],
+              cycles: int, settle: int, seed: int) -> dict[str, Any]:  # fmt: skip
+    """One tracking episode on the BEM: the targets of ``schedule`` in turn, ``cycles``
+    cycles each (:meth:`PitchingSwimmerEnv.set_target_speed`), from U_0 = the first; per
+    segment the settled speed error, the power gap to the BEM's best gait at that target
+    and the settled gait's std."""
     import gymnasium as gym
 
     import swimenv
-    from training.common.episode import TRACE_KEYS, run_episode
     from training.transfer.policy import load_policy
     from training.transfer.search import best_gait
 
     agent, _ = load_policy(run_dir, trusted=True)
-    env = gym.make(swimenv.ENV_ID, backend="bem", target_changes=changes, target_horizon=cycles,
-                   max_episode_steps=cycles, **task)  # fmt: skip
-    ep = run_episode(env, agent, seed=seed, cycles=cycles, keys=TRACE_KEYS)
-    env.close()
-    tr = {k: np.asarray(v) for k, v in ep.traces.items()}
-    target = tr["target_speed"]
-    edges = [0, *list(np.flatnonzero(np.diff(target)) + 1), len(target)]
-    segments = []
-    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
-        s = slice(max(lo, hi - settle), hi)
-        u_t = float(target[lo])
+    env = gym.make(swimenv.ENV_ID, backend="bem", target_speed=schedule[0],
+                   initial_speed=schedule[0], **task)  # fmt: skip
+    obs, _ = env.reset(seed=seed)
+    keys = ("speed", "target_speed", "power", "frequency", "amplitude")
+    rows: dict[str, list[float]] = {k: [] for k in keys}
+    segments, failure = [], None
+    for u_t in schedule:
+        obs = env.unwrapped.set_target_speed(u_t)
+        for _ in range(cycles):
+            action, _ = agent.predict(obs, deterministic=True)
+            obs, _, terminated, _, info = env.step(action)
+            for k in keys:
+                rows[k].append(float(info[k]))
+            if terminated:
+                failure = info.get("failure")
+                break
+        if failure:
+            break
+        s = slice(-settle, None)
         best = best_gait(table, u_t, task["frequency_range"]) if table else None
-        p = float(np.mean(tr["power"][s]))
+        p = float(np.mean(rows["power"][s]))
         segments.append({
-            "target": u_t, "cycles": hi - lo,
-            "speed_error": float(np.mean(tr["speed"][s])) / u_t - 1.0,
+            "target": u_t, "cycles": cycles,
+            "speed_error": float(np.mean(rows["speed"][s])) / u_t - 1.0,
             "power_gap": p / best["power"] - 1.0 if best else None,
-            "settled_std": {k: float(np.std(tr[k][s])) for k in ("frequency", "amplitude")},
+            "settled_std": {k: float(np.std(rows[k][s])) for k in ("frequency", "amplitude")},
         })  # fmt: skip
+    env.close()
+    speed, target = np.array(rows["speed"]), np.array(rows["target_speed"])
     return {
+        "schedule": list(schedule),
         "segments": segments,
-        "tracking_error": float(np.mean(np.abs(tr["speed"] / target - 1.0))),
-        "failure": ep.failure,
-        "traces": {k: v.tolist() for k, v in tr.items()},
+        "tracking_error": float(np.mean(np.abs(speed / target - 1.0))),
+        "failure": failure,
+        "traces": rows,
     }
 
 
@@ -164,7 +176,7 @@ def run_learn_bem(
     n_targets: int = 3,
     cycles: int = 30,
     settle: int = 10,
-    tracking_changes: int = 2,
+    tracking: bool = True,
     progress: bool = True,
     hyperparams: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
@@ -205,15 +217,16 @@ def run_learn_bem(
         ev.update(_verdict(ev["per_target"]))
         policies[name] = ev
     table = _cruise_rows(policies["numerical"]["cruise_table"])
-    if tracking_changes > 0:
+    if tracking:
         from swimenv.envs.config import SwimmerConfig
 
         kw = {**base, "frequency_range": SwimmerConfig().frequency_range}
+        targets = sorted(r["target"] for r in policies["numerical"]["per_target"])
+        schedule = [targets[len(targets) // 2], targets[-1], targets[0]]  # up, then down
         for name in POLICIES:
             policies[name]["tracking"] = _tracking(
-                trained[name].run_dir, kw, table, tracking_changes,
-                cycles * (tracking_changes + 1), settle, seed + 1000,
-            )  # fmt: skip
+                trained[name].run_dir, kw, table, schedule, cycles, settle, seed + 1000
+            )
     train_wall = sum(p["train_wall_time_s"] for p in policies.values())
     summary = {
         "task": {**task, "backend": "bem"},

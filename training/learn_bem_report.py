@@ -10,7 +10,7 @@ import numpy as np
 from training.common.io import atomic_savefig
 from training.common.tables import add_row, new_table, print_tables, styled
 
-__all__ = ["learn_bem_table", "plot_gaits", "plot_traces", "print_learn_bem"]
+__all__ = ["learn_bem_table", "plot_gaits", "plot_traces", "print_learn_bem", "readme_rows"]
 
 
 def learn_bem_table(summary: dict[str, Any]) -> Any:
@@ -128,3 +128,18 @@ def plot_gaits(summary: dict[str, Any], table: list[dict[str, Any]], path: Path)
     atomic_savefig(fig, path, dpi=110)
     plt.close(fig)
     return path
+
+
+def readme_rows(summary: dict[str, Any]) -> list[str]:
+    """The README's table rows (policy, target, settled speed error, power gap, gap at equal
+    speed, settled gait std), one per policy and target, from ``learn.json``."""
+    rows = []
+    for name, p in summary["policies"].items():
+        for r in p["per_target"]:
+            std = r["settled_std"]
+            rows.append(
+                f"| {name} | {r['target']:.3f} | {100 * r['speed_error']:+.2f} % | "
+                f"{100 * r['power_gap']:+.2f} % | {100 * r['power_gap_equal_speed']:+.2f} % | "
+                f"{std['frequency']:.1e} / {std['amplitude']:.1e} |"
+            )
+    return rows

@@ -10,6 +10,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
+from solver import validate
 from solver.surrogate import SurrogateModel
 from swimenv.backends.base import Backend
 from swimenv.backends.bem import BEMBackend
@@ -352,6 +353,7 @@ class PitchingSwimmerEnv(gym.Env):
         self._ready = True
         zero = np.zeros(1)
         obs = self.task.observation(speed, self._target, zero, zero, np.zeros((1, 2)))
+        self._obs[:] = obs  # the last observation, which set_target_speed edits
         self._history = []
         info = info_dict(self.task.reset_info(speed, self._target)[0].tolist())
         if self.render_mode == "human":
@@ -397,6 +399,21 @@ class PitchingSwimmerEnv(gym.Env):
         if self.render_mode is not None:
             self._record(info, self._trace)
         return self._obs_row.copy(), values[-1], False, False, info
+
+    def set_target_speed(self, speed: float) -> np.ndarray:
+        """Change the target speed [m/s] from the next cycle on, for a schedule of your own
+        (``target_changes`` draws random ones); returns the last observation with the new
+        target in it, to act on. ValueError unless ``speed`` is a positive real number;
+        :class:`gymnasium.error.ResetNeeded` before the first reset."""
+        if not self._ready:
+            raise ResetNeeded("call reset() before set_target_speed()")
+        self._target[:] = validate.positive("target speed", speed)
+        row = self.task.observation(
+            np.zeros(1), self._target, np.zeros(1), np.zeros(1), np.zeros((1, 2))
+        )[0]
+        j = OBS_NAMES.index("target_speed")
+        self._obs_row[j] = row[j]
+        return self._obs_row.copy()
 
     def _step_generic(self, action):
         """A step through the backend's ``run_cycle`` (backends without a compiled cycle)."""
