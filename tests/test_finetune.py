@@ -72,6 +72,8 @@ def test_bad_training_env_choices(surrogate_run, tmp_path):
 
     with pytest.raises(ValueError, match="vec_env must be one of"):
         make_env("swimenv/PitchingSwimmer-v0", 2, {"backend": "bem"}, vec_env="ray")
+    with pytest.raises(ValueError, match="ppo_bem.yml"):
+        make_env("swimenv/PitchingSwimmer-v0", 64, {"backend": "bem"})
     with pytest.raises(ValueError, match="surrogate is batched"):
         make_env("swimenv/PitchingSwimmer-v0", 2, {}, vec_env="subproc")
     with pytest.raises(ValueError, match="not both"):

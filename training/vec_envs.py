@@ -19,6 +19,7 @@ run's algorithm hyperparameters (learning rate, rollout length, ...).
 from __future__ import annotations
 
 import functools
+import os
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +27,9 @@ import swimenv
 
 __all__ = ["VEC_ENVS", "init_model", "make_env"]
 
+#: More BEM processes than this per core only queue (each runs one numba thread flat out),
+#: and the surrogate's n_envs (64 in ppo.yml) as BEM processes would swamp the machine.
+BEM_PROCESSES_PER_CORE = 2
 #: How BEM swimmers are vectorised (``--vec-env``); "auto" is "subproc" for the BEM.
 VEC_ENVS = ("auto", "subproc", "dummy", "dask")
 
@@ -68,6 +72,14 @@ def make_env(
         return venv
     if bem:
         from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+        limit = BEM_PROCESSES_PER_CORE * (os.cpu_count() or 1)
+        if vec_env != "dummy" and n_envs > limit:
+            raise ValueError(
+                f"n_envs={n_envs} BEM swimmers would be {n_envs} processes on "
+                f"{os.cpu_count()} cores: use --conf-file training/hyperparams/ppo_bem.yml "
+                "(n_envs 2), --hyperparams n_envs:N, or --vec-env dask for a cluster"
+            )
 
         fns = [functools.partial(_single, env_id, horizon, kwargs) for _ in range(n_envs)]
         if vec_env == "dummy" or n_envs == 1:
