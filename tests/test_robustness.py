@@ -337,16 +337,17 @@ def test_target_horizon_is_bounded():
 
 @pytest.mark.parametrize("key", sorted(BEM_DEFAULTS))
 def test_bem_keywords_refused_on_the_surrogate(key):
-    value = BEM_DEFAULTS[key]
-    if value is None:  # steps_per_cycle: None is the resolution's own (rl: 20)
-        value = 20
+    default = BEM_DEFAULTS[key]
+    # steps_per_cycle None is the resolution's own (rl: 20); no rod by default
+    expected = {"steps_per_cycle": 20}.get(key, default)
+    value = 0.02 if default is None else default
     with pytest.raises(ValueError, match=rf"{key} apply to backend='bem' only, got {key}="):
         gym.make(ENV_ID, **{key: value})
     with pytest.raises(ValueError, match="backend='bem' only"):
         PitchingSwimmerVectorEnv(num_envs=2, **{key: value})
-    # the BEM defaults: the rl preset at its own 20 steps per cycle, one thread
+    # the BEM defaults: the rl preset at its own 20 steps per cycle, one thread, no rod
     config = gym.make(ENV_ID, backend="bem").unwrapped.config
-    assert getattr(config, key) == value
+    assert getattr(config, key) == expected
 
 
 def test_unknown_keyword_suggests_the_close_one():

@@ -75,6 +75,11 @@ class CycleStats:
     C_T_net: float
     lift: float
     wake_panels: int
+    friction_drag: float = 0.0
+    rod_drag: float = 0.0
+    separation_upper: float = float("nan")
+    separation_lower: float = float("nan")
+    separated_fraction: float = 0.0
 
     def to_dict(self) -> dict:
         """Plain-dict view (for JSON result files)."""
@@ -174,7 +179,21 @@ def cycle_stats(
         C_T_net=net_thrust_coefficient(thrust, drag, rho, s_p, um),
         lift=lift,
         wake_panels=swimmer.wake.n_panels,
+        **_viscous_means(records),
     )
+
+
+def _viscous_means(records: list[dict]) -> dict[str, float]:
+    """Cycle means of the drag model's step entries (those present)."""
+    out = {}
+    for key in ("friction_drag", "rod_drag", "separated_fraction"):
+        if key in records[0]:
+            out[key] = float(np.mean([r[key] for r in records]))
+    for key in ("separation_upper", "separation_lower"):
+        values = np.array([r.get(key, np.nan) for r in records])
+        if np.isfinite(values).any():
+            out[key] = float(np.nanmean(values))
+    return out
 
 
 def _newton_jump(st: CycleStats, previous: CycleStats, lighthill: float) -> float:

@@ -24,7 +24,7 @@ if TYPE_CHECKING:
     from solver.panel.state import SwimmerState
     from solver.panel.stepper import Swimmer
 
-__all__ = ["VTKSeries", "swimmer_mesh", "write_swimmer_vtk"]
+__all__ = ["VTKOutput", "VTKSeries", "swimmer_mesh", "write_swimmer_vtk"]
 
 
 def _state(source: Swimmer | SwimmerState) -> SwimmerState:
@@ -125,3 +125,31 @@ class VTKSeries:
         tmp = self.pvd_path.with_suffix(".pvd.tmp")
         tmp.write_text("\n".join(lines) + "\n")
         os.replace(tmp, self.pvd_path)
+
+
+class VTKOutput:
+    """The Swimmer's VTK methods (a mixin: it needs ``state()``, ``add_step_callback`` and
+    ``remove_step_callback``, and sets ``_vtk_callback``)."""
+
+    _vtk_callback: VTKSeries | None = None
+
+    def write_vtk(self, path: str | os.PathLike) -> None:
+        """Write the body (mu, Cp, velocity) and wake (mu) of the current state to VTK."""
+        write_swimmer_vtk(self.state(), path)
+
+    def start_vtk_series(
+        self, directory: str | os.PathLike, every: int = 1, prefix: str = "swimmer"
+    ) -> None:
+        """Write a VTK file every ``every`` steps into ``directory`` plus a ParaView .pvd.
+
+        A step callback (:class:`solver.panel.io.VTKSeries`); replaces a running series.
+        """
+        self.stop_vtk_series()
+        self._vtk_callback = VTKSeries(directory, every=every, prefix=prefix)
+        self.add_step_callback(self._vtk_callback)
+
+    def stop_vtk_series(self) -> None:
+        """Stop writing the per-step series (the .pvd stays valid)."""
+        if self._vtk_callback is not None:
+            self.remove_step_callback(self._vtk_callback)
+            self._vtk_callback = None

@@ -18,22 +18,24 @@ output: step callbacks (:mod:`solver.panel.io`) reading the public :meth:`Swimme
 from __future__ import annotations
 
 import dataclasses
-import os
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from solver import validate
-from solver.nondim import body_drag, mass_from_ratio
+from solver.boundary_layer import NU_WATER
+from solver.nondim import mass_from_ratio
 from solver.panel import cycles
 from solver.panel.body import BodySystem, default_kutta, kutta_operator, matvec
 from solver.panel.geometry import naca00_half_thickness, wing_mesh
+from solver.panel.io import VTKOutput
 from solver.panel.kinematics import PitchSchedule, bdf2_derivative, rotation_z
 from solver.panel.numerics import Numerics
 from solver.panel.state import SwimmerState
 from solver.panel.steady import steady_wake
 from solver.panel.velocity import body_velocity
+from solver.panel.viscous import ViscousModel, viscous_loads
 from solver.panel.wake import Wake, doublet_potential, vortex_velocity
 
 __all__ = ["KUTTA_CYCLE_TOL", "RUNAWAY_FACTOR", "SimulationError", "StepCallback", "Swimmer"]
@@ -87,9 +89,10 @@ class _Loads(NamedTuple):
     drag: float
     dp: np.ndarray
     q: np.ndarray
+    extra: dict  # the drag model's step entries (friction, rod, separation)
 
 
-class Swimmer:
+class Swimmer(VTKOutput):
     """Unsteady 3D BEM of a rigid NACA 00xx rectangular wing pitching about its leading edge.
 
     Problem: ``aspect_ratio`` AR, ``lighthill`` Li (virtual-body drag
@@ -100,7 +103,9 @@ class Swimmer:
     ``solver.cruise.start_speed``); ``mode="fixed_velocity"`` holds U = ``speed``. The
     swimmer moves in -x; thrust is the pressure force on -x; power is the rate of work of
     the pressure on the fluid by the pitching motion, sum_k (p_k - p_inf) A_k n_k .
-    (omega x r_k).
+    (omega x r_k). ``drag_model`` "virtual_body" (that D, default), "skin_friction" (the
+    wing's boundary layer, kinematic ``viscosity``) or "both", plus a rod of
+    ``rod_diameter`` x ``rod_length`` when given (:mod:`solver.panel.viscous`).
 
     Numerics: a :class:`Numerics` (``numerics=``) and/or its fields as keywords
     (``Swimmer(2.0, 0.1, resolution="coarse", steps_per_cycle=30)``); keywords override
@@ -121,6 +126,10 @@ class Swimmer:
         initial_speed: float | None = None,
         density: float = 1000.0,
         thickness: float = 0.12,
+        drag_model: str = "virtual_body",
+        viscosity: float = NU_WATER,
+        rod_diameter: float | None = None,
+        rod_length: float | None = None,
         numerics: Numerics | None = None,
         **numerics_kwargs: Any,
     ) -> None:
@@ -134,6 +143,7 @@ class Swimmer:
             raise ValueError("fixed_velocity mode needs a positive speed")
         speed = validate.optional(validate.positive, "speed", speed)
         initial_speed = validate.optional(validate.positive, "initial_speed", initial_speed)
+        self.viscous = ViscousModel(drag_model, viscosity, rod_diameter, rod_length)
         base = Numerics() if numerics is None else numerics
         self.numerics = dataclasses.replace(base, **numerics_kwargs) if numerics_kwargs else base
         self.wake_params = self.numerics.wake_params(self.chord)
@@ -305,10 +315,11 @@ class Swimmer:
         thrust = -float(force[0])
         lift = float(force[1])
         power = pose.rate * float(fa @ np.einsum("pk,pk->p", mesh.normals, self._omega_cross_r))
-        drag = body_drag(self.density, self.lighthill, self.s_p, U)
-        if not (np.isfinite(thrust) and np.isfinite(power)):
+        drag, viscous_power, extra = viscous_loads(self, pose, q, U)
+        power += viscous_power
+        if not (np.isfinite(thrust) and np.isfinite(power) and np.isfinite(drag)):
             raise SimulationError("non-finite forces", n)
-        return _Loads(thrust, lift, power, drag, dp, q)
+        return _Loads(thrust, lift, power, drag, dp, q, extra)
 
     def _rollup(self, pose: _Pose, sigma: np.ndarray, mu: np.ndarray, n: int) -> np.ndarray:
         """Roll-up phase: velocity (n_free * (n_span + 1), 3) of the free wake vertex rows.
@@ -353,6 +364,7 @@ class Swimmer:
             "drag": loads.drag,
             "power": loads.power,
             "lift": loads.lift,
+            **loads.extra,
         }
         self.U, self.x, self.t = u_new, x_new, t_new
         self.step_index += 1
@@ -470,28 +482,3 @@ class Swimmer:
         if self.wake is None:
             return bound, np.zeros_like(bound)
         return bound, self.wake.circulation()
-
-    def write_vtk(self, path: str | os.PathLike) -> None:
-        """Write the body (mu, Cp, velocity) and wake (mu) of the current state to VTK."""
-        from solver.panel.io import write_swimmer_vtk
-
-        write_swimmer_vtk(self.state(), path)
-
-    def start_vtk_series(
-        self, directory: str | os.PathLike, every: int = 1, prefix: str = "swimmer"
-    ) -> None:
-        """Write a VTK file every ``every`` steps into ``directory`` plus a ParaView .pvd.
-
-        A step callback (:class:`solver.panel.io.VTKSeries`); replaces a running series.
-        """
-        from solver.panel.io import VTKSeries
-
-        self.stop_vtk_series()
-        self._vtk_callback = VTKSeries(directory, every=every, prefix=prefix)
-        self.add_step_callback(self._vtk_callback)
-
-    def stop_vtk_series(self) -> None:
-        """Stop writing the per-step series (the .pvd stays valid)."""
-        if self._vtk_callback is not None:
-            self.remove_step_callback(self._vtk_callback)
-            self._vtk_callback = None

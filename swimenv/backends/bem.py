@@ -18,7 +18,13 @@ from solver import validate
 from solver.cycle_result import CycleBatch
 from swimenv.backends.base import Backend, CycleOutcome
 
-__all__ = ["BEMBackend"]
+__all__ = ["BEMBackend", "VISCOUS_INFO"]
+
+#: The drag model's cycle means added to the env's info with a viscous ``drag_model``
+#: (:class:`solver.panel.cycles.CycleStats` fields; NaN at reset and after a failure).
+VISCOUS_INFO = (
+    "friction_drag", "rod_drag", "separation_upper", "separation_lower", "separated_fraction",
+)  # fmt: skip
 
 
 class BEMBackend(Backend):
@@ -59,6 +65,8 @@ class BEMBackend(Backend):
         self.steps_per_cycle = int(50 if steps is None else steps)
         self.swimmer = None
         self._dead: str | None = None
+        viscous = self.swimmer_kwargs.get("drag_model", "virtual_body") != "virtual_body"
+        self._viscous = dict.fromkeys(VISCOUS_INFO, float("nan")) if viscous else {}
         self._batch = CycleBatch.empty(1, self.steps_per_cycle + 1)
 
     def reset(self, speed: np.ndarray, mask: np.ndarray | None = None) -> None:
@@ -72,6 +80,12 @@ class BEMBackend(Backend):
         self.swimmer = make_swimmer(mode="self_propelled", initial_speed=u0, **self.swimmer_kwargs)
         self.speed[:] = u0
         self._dead = None
+        self._viscous = dict.fromkeys(self._viscous, float("nan"))
+
+    def extra_info(self) -> dict[str, float]:
+        """The drag model's entries of the last cycle (:data:`VISCOUS_INFO`; empty for the
+        virtual body), NaN before the first cycle."""
+        return dict(self._viscous)
 
     def run_cycle(self, frequency: np.ndarray, amplitude: np.ndarray) -> CycleOutcome:
         """One pitching period of the BEM at gait (f, A*)."""
@@ -94,6 +108,7 @@ class BEMBackend(Backend):
         finally:
             numba.set_num_threads(previous)
         u_end = float(self.swimmer.U)
+        self._viscous = {k: float(getattr(stats, k)) for k in self._viscous}
         batch.values[0] = (
             u_end,
             stats.speed,

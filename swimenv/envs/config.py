@@ -50,7 +50,15 @@ TARGET_HORIZON_MAX = 10_000
 #: of a surrogate env: passing one with backend="surrogate" is a ValueError).
 #: ``steps_per_cycle`` None resolves to the resolution's own (:func:`solver.bem.default_steps`:
 #: rl 20, its only validated value; coarse 30; paper 50).
-BEM_DEFAULTS = {"resolution": "rl", "steps_per_cycle": None, "bem_threads": 1}
+BEM_DEFAULTS = {
+    "resolution": "rl",
+    "steps_per_cycle": None,
+    "bem_threads": 1,
+    "drag_model": "virtual_body",
+    "viscosity": 1.0e-6,  # m^2/s, water at 20 C (solver.boundary_layer.NU_WATER)
+    "rod_diameter": None,
+    "rod_length": None,
+}
 #: The BEM integrates the swimming speed explicitly (U^{n+1} = U^n + F_x dt / M), and the
 #: fluid's added mass acts on a light body like a negative mass: below this m* the speed
 #: oscillation grows within the first cycle and reverses the swimmer (measured: m* = 0.01
@@ -96,6 +104,10 @@ class SwimmerConfig:
     resolution: Any = None
     steps_per_cycle: int | None = None
     bem_threads: int | None = None
+    drag_model: str | None = None
+    viscosity: float | None = None
+    rod_diameter: float | None = None
+    rod_length: float | None = None
     coeffs: ScalingCoefficients = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -196,10 +208,14 @@ class SwimmerConfig:
         else:
             given = [key for key in BEM_DEFAULTS if getattr(self, key) is not None]
             if given:
+                hint = ""
+                if any(k in given for k in ("drag_model", "viscosity", "rod_diameter")):
+                    hint = (" (the surrogate has no boundary layer: its drag is the virtual "
+                            "body's, D = 1/2 rho Li S_p U^2)")  # fmt: skip
                 raise ValueError(
                     f"{', '.join(given)} apply to backend='bem' only, got "
                     + ", ".join(f"{key}={getattr(self, key)!r}" for key in given)
-                    + f" with backend={self.backend!r}"
+                    + f" with backend={self.backend!r}{hint}"
                 )
 
     def _validate_bem(self) -> None:
@@ -236,6 +252,9 @@ class SwimmerConfig:
             raise ValueError(f"resolution: {msg}") from None
         validate.integer("steps_per_cycle (for the BEM)", self.steps_per_cycle, lo=MIN_BEM_STEPS)
         validate.integer("bem_threads", self.bem_threads, lo=1)
+        from solver.panel.viscous import ViscousModel
+
+        ViscousModel(self.drag_model, self.viscosity, self.rod_diameter, self.rod_length)
         if self.initial_speed is not None and self.initial_speed <= 0:
             raise ValueError("initial_speed must be > 0 with backend='bem' (no start from rest)")
         if self.initial_speed is None and self.initial_speed_ratio[0] <= 0:

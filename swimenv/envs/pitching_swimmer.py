@@ -128,6 +128,10 @@ def make_backend(config: SwimmerConfig, n_envs: int = 1) -> Backend:
             resolution=config.resolution,
             steps_per_cycle=config.steps_per_cycle,
             bem_threads=config.bem_threads,
+            drag_model=config.drag_model,
+            viscosity=config.viscosity,
+            rod_diameter=config.rod_diameter,
+            rod_length=config.rod_length,
         )
     if config.backend == "surrogate":
         model = SurrogateModel(
@@ -288,10 +292,16 @@ class PitchingSwimmerEnv(gym.Env):
     |                      |                | resolution's own (rl 20, only; coarse 30; paper 50)|
     | bem_threads          | 1              | numba threads of the BEM kernels (keep 1 on busy   |
     |                      |                | cores; use async vector envs for parallelism)      |
+    | drag_model           | "virtual_body" | BEM drag: "virtual_body" (Li), "skin_friction" (the|
+    |                      |                | wing's boundary layer) or "both"                   |
+    | viscosity            | 1.0e-6         | nu [m^2/s] of the boundary layer and the rod       |
+    | rod_diameter,        | None           | an actuating rod's d and immersed L [m] (together):|
+    | rod_length           |                | adds 1/2 rho C_d(Re_d) d L U^2                     |
 
-    The last three apply to ``backend="bem"`` only (the defaults shown are the BEM's;
-    passing one with the surrogate is a ValueError). Numbers must be real numbers (not
-    ``"1.5"`` or ``True``); an unknown keyword is a ValueError that lists the valid ones.
+    The BEM rows (resolution .. rod_length) apply to ``backend="bem"`` only (the defaults
+    shown are the BEM's; passing one with the surrogate is a ValueError). Numbers must be
+    real numbers (not ``"1.5"`` or ``True``); an unknown keyword is a ValueError that
+    lists the valid ones.
     The BEM limits: m* < 0.1 makes the explicit speed update unstable (the added mass
     reverses the swimmer in its first cycle) and A* -> 2 is a 90 deg pitch
     (``swimenv.envs.config.BEM_MASS_RATIO_MIN``, ``BEM_AMPLITUDE_MAX``).
@@ -356,6 +366,7 @@ class PitchingSwimmerEnv(gym.Env):
         self._obs[:] = obs  # the last observation, which set_target_speed edits
         self._history = []
         info = info_dict(self.task.reset_info(speed, self._target)[0].tolist())
+        info.update(self._extra_info())
         if self.render_mode == "human":
             self.render()
         return obs[0], info
@@ -432,12 +443,19 @@ class PitchingSwimmerEnv(gym.Env):
         if not outcome.ok:
             return self._failed(outcome.failure[0])
         info = info_dict(self._info_row.tolist())
+        info.update(self._extra_info())
         if self.render_mode is not None:
             self._record(info, outcome.cycle.speed_trace)
         return self._obs_row.copy(), float(self._info_row[-1]), False, False, info
 
+    def _extra_info(self) -> dict[str, float]:
+        """The BEM drag model's info entries (friction, rod, separation), if any."""
+        extra = getattr(self.backend, "extra_info", None)
+        return extra() if extra is not None else {}
+
     def _failed(self, failure: str):
         info = info_dict(self._info_row.tolist(), failure)
+        info.update(dict.fromkeys(self._extra_info(), float("nan")))
         obs = np.nan_to_num(self._obs_row, nan=0.0, posinf=0.0, neginf=0.0)
         # a failure scores as a 100 % speed error
         return obs, -self.config.speed_weight, True, False, info
