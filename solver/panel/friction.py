@@ -27,9 +27,14 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import NamedTuple
 
+import numba as nb
 import numpy as np
 
-__all__ = ["FrictionLoads", "friction_loads", "strip_loops"]
+import solver.boundary_layer_nb
+from solver.boundary_layer_nb import march_surface
+from solver.numba_cache import depend_on
+
+__all__ = ["FrictionLoads", "friction_loads", "friction_loads_nb", "strip_loops"]
 
 
 class FrictionLoads(NamedTuple):
@@ -121,3 +126,101 @@ def friction_loads(
             force += f.sum(axis=0)
             work -= rate * float(np.einsum("pk,pk->", f, omega_cross_r[panels]))
     return FrictionLoads(force, work, sep_up, sep_lo, x_stag)
+
+
+@nb.njit(cache=True)
+def _surface_nb(s_loop, qs, idx, s0, nu, trip, chord, cf_out):
+    """Compiled :func:`_surface`: Cf at the panels ``idx`` into ``cf_out``; returns the
+    separation arc length / chord (NaN if attached)."""
+    n = idx.size
+    s = np.zeros(n + 1)
+    u = np.zeros(n + 1)
+    for i in range(n):
+        s[i + 1] = abs(s_loop[idx[i]] - s0)
+        u[i + 1] = abs(qs[idx[i]])
+    cf, theta, h = np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1)
+    state, _, s_sep = march_surface(s, u, nu, trip, cf, theta, h)
+    for i in range(n):
+        cf_out[i] = cf[i + 1]
+    return s_sep / chord if state == 2 else np.nan
+
+
+@nb.njit(cache=True)
+def _strips_nb(centroids, t1, areas, q_b, omega_cross_r, rate, loops, density, nu, chord,
+               trip, force, sep_up, sep_lo, x_stag):  # fmt: skip
+    n_span, n_loop = loops.shape
+    n_chord = n_loop // 2
+    work = 0.0
+    qs = np.empty(n_loop)
+    s_loop = np.empty(n_loop)
+    for j in range(n_span):
+        p = loops[j]
+        for i in range(n_loop):
+            qs[i] = (
+                q_b[p[i], 0] * t1[p[i], 0] + q_b[p[i], 1] * t1[p[i], 1] + q_b[p[i], 2] * t1[p[i], 2]
+            )
+        s_loop[0] = 0.0
+        for i in range(1, n_loop):
+            d = centroids[p[i]] - centroids[p[i - 1]]
+            s_loop[i] = s_loop[i - 1] + np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        # the sign change - to + nearest the leading edge (else the leading-edge pair)
+        k, best = n_chord - 1, np.inf
+        for i in range(n_loop - 1):
+            if qs[i] < 0.0 <= qs[i + 1] and abs(i - (n_chord - 0.5)) < best:
+                k, best = i, abs(i - (n_chord - 0.5))
+        frac = -qs[k] / (qs[k + 1] - qs[k]) if qs[k + 1] != qs[k] else 0.5
+        frac = min(max(frac, 0.0), 1.0)
+        s0 = s_loop[k] + frac * (s_loop[k + 1] - s_loop[k])
+        ck, ck1 = centroids[p[k]], centroids[p[k + 1]]
+        x_stag[j] = (ck[0] + frac * (ck1[0] - ck[0])) / chord
+        for side in range(2):
+            if side == 0:
+                idx = np.arange(k + 1, n_loop)
+            else:
+                idx = np.arange(k, -1, -1)
+            cf = np.empty(idx.size)
+            sep = _surface_nb(s_loop, qs, idx, s0, nu, trip, chord, cf)
+            if side == 0:
+                sep_up[j] = sep
+            else:
+                sep_lo[j] = sep
+            for i in range(idx.size):
+                pid = p[idx[i]]
+                q = q_b[pid]
+                speed = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2])
+                if speed <= 0.0 or cf[i] == 0.0:
+                    continue
+                scale = 0.5 * density * qs[idx[i]] ** 2 * cf[i] * areas[pid] / speed
+                for c in range(3):
+                    force[c] += scale * q[c]
+                    work -= rate * scale * q[c] * omega_cross_r[pid, c]
+    return work
+
+
+def friction_loads_nb(
+    centroids: np.ndarray,
+    t1: np.ndarray,
+    areas: np.ndarray,
+    q_b: np.ndarray,
+    omega_cross_r: np.ndarray,
+    rate: float,
+    loops: np.ndarray,
+    density: float,
+    nu: float,
+    chord: float,
+    trip: float = np.inf,
+) -> FrictionLoads:
+    """:func:`friction_loads` with the compiled march, as one numba call for all strips
+    (the Python loop cost ~100 us per strip, 75 % of an rl-preset step)."""
+    n_span = loops.shape[0]
+    force = np.zeros(3)
+    sep_up, sep_lo, x_stag = (np.full(n_span, np.nan) for _ in range(3))
+    work = _strips_nb(np.ascontiguousarray(centroids), np.ascontiguousarray(t1), areas,
+                      np.ascontiguousarray(q_b), omega_cross_r, float(rate), loops,
+                      float(density), float(nu), float(chord), float(trip), force, sep_up,
+                      sep_lo, x_stag)  # fmt: skip
+    return FrictionLoads(force, work, sep_up, sep_lo, x_stag)
+
+
+# the kernels inline the boundary-layer march: recompile when it changes
+depend_on(globals(), solver.boundary_layer_nb)

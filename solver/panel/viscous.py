@@ -28,7 +28,7 @@ import numpy as np
 from solver import validate
 from solver.boundary_layer import NU_WATER
 from solver.nondim import body_drag
-from solver.panel.friction import FrictionLoads, friction_loads, strip_loops
+from solver.panel.friction import FrictionLoads, friction_loads_nb, strip_loops
 
 __all__ = ["DRAG_MODELS", "ViscousModel", "cylinder_drag_coefficient", "viscous_loads"]
 
@@ -82,8 +82,8 @@ class ViscousModel:
 
 
 def _march_scipy(s, u_e, nu, trip, cf, theta, h):
-    """The scipy boundary layer behind the kernel interface (used when the compiled one
-    is not available)."""
+    """The scipy boundary layer behind the kernel's interface (the reference the compiled
+    :func:`solver.boundary_layer_nb.march_surface` is tested against)."""
     from solver.boundary_layer import solve_surface
 
     bl = solve_surface(s, u_e, nu, trip=None if math.isinf(trip) else trip)
@@ -92,14 +92,6 @@ def _march_scipy(s, u_e, nu, trip, cf, theta, h):
     s_tr = np.nan if bl.s_transition is None else bl.s_transition
     s_sep = np.nan if bl.s_separation is None else bl.s_separation
     return state, s_tr, s_sep
-
-
-def _march() -> Any:
-    try:
-        from solver.boundary_layer_nb import march_surface
-    except ImportError:  # the compiled twin not built in this checkout
-        return _march_scipy
-    return march_surface
 
 
 def viscous_loads(swimmer: Any, pose: Any, q_b: np.ndarray, speed: float) -> tuple:
@@ -120,9 +112,9 @@ def viscous_loads(swimmer: Any, pose: Any, q_b: np.ndarray, speed: float) -> tup
         if getattr(swimmer, "_strip_loops", None) is None:
             res = mesh.info["resolution"]
             swimmer._strip_loops = strip_loops(res.n_chord, res.n_span)
-        fl: FrictionLoads = friction_loads(
+        fl: FrictionLoads = friction_loads_nb(
             mesh.centroids, mesh.frames[:, 0], mesh.areas, q_b, swimmer._omega_cross_r,
-            pose.rate, swimmer._strip_loops, rho, model.viscosity, swimmer.chord, _march(),
+            pose.rate, swimmer._strip_loops, rho, model.viscosity, swimmer.chord,
         )  # fmt: skip
         friction = float((pose.rot @ fl.force_b)[0])
         power = fl.power
