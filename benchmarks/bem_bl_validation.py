@@ -14,7 +14,8 @@ ROD_LENGTH (stated below; the seed does not give its rod), each case swum to cru
 (|C_T,net| <= TOL within MAX_CYCLES). One JSON per case under
 ``benchmarks/results/bl_validation/cases/`` (atomic; a rerun skips finished cases), then
 ``summary`` writes ``bl_validation.json`` and ``bl_validation.png`` (speed and power
-against f, one line per amplitude, like the seed's figure 12).
+against f, one line per amplitude, like the seed's figure; ``bl_validation_<resolution>``
+for another resolution than ``rl``).
 """
 
 from __future__ import annotations
@@ -108,8 +109,9 @@ def summary(resolution: str) -> dict[str, Any]:
         "fluid": {"density": DENSITY, "viscosity": 1.0e-6}, "mass_ratio": MASS_RATIO,
         "cases": rows,
     }  # fmt: skip
-    atomic_write_json(OUT / "bl_validation.json", result)
-    _plot(rows, OUT / "bl_validation.png")
+    name = "bl_validation" if resolution == "rl" else f"bl_validation_{resolution}"
+    atomic_write_json(OUT / f"{name}.json", result)
+    _plot(rows, OUT / f"{name}.png", resolution)
     print(f"{'rod':>4} {'A*':>6} {'f':>4} {'U [m/s]':>8} {'P [mW]':>8} {'Re':>7} {'sep up':>6} "
           f"{'conv':>5}")  # fmt: skip
     for r in rows:
@@ -119,7 +121,7 @@ def summary(resolution: str) -> dict[str, Any]:
     return result
 
 
-def _plot(rows: list[dict[str, Any]], path: Path) -> None:
+def _plot(rows: list[dict[str, Any]], path: Path, resolution: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -138,7 +140,7 @@ def _plot(rows: list[dict[str, Any]], path: Path) -> None:
     ax_u.set(xlabel="f [Hz]", ylabel="U [m/s]", title="swimming speed")
     ax_p.set(xlabel="f [Hz]", ylabel="P [mW]", title="power", yscale="log")
     ax_u.legend(fontsize=7)
-    fig.suptitle("AR 2 wing on its own skin friction (BEM + boundary layer)")
+    fig.suptitle(f"AR 2 wing on its own skin friction (BEM {resolution} + boundary layer)")
     fig.tight_layout()
     atomic_savefig(fig, path, dpi=110)
     plt.close(fig)
@@ -179,6 +181,7 @@ def step_cost(repeats: int = 5, cycles: int = 8) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``run`` (then ``summary``), ``summary`` or ``timing``."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("what", choices=("run", "summary", "timing"))
     p.add_argument("--resolution", default="rl", help="BEM numerics (the seed: paper, 50 steps)")

@@ -106,12 +106,23 @@ def _figures() -> list[tuple[str, str]]:
         *[(f"BEM preset row {i}", row) for i, row in enumerate(_preset_rows())],
         *[(f"learn --backend bem row {i}", row) for i, row in enumerate(_learn_bem_rows())],
         ("wake memory speed", span(_sequence_rms("speed"))),
+        (
+            "boundary layer step cost",
+            f"adds {100 * _json('bl_validation/step_cost.json')['boundary_layer_cost']:.1f} %",
+        ),
+        ("boundary layer validation speeds", _bl_speeds()),
         ("wake memory power", span(_sequence_rms("power"))),
         (
             "BEM env speed",
             f"runs {_json('bem_speed.json')['env']['threads_1']['cycles_per_s']:.1f}",
         ),
     ]
+
+
+def _bl_speeds() -> str:
+    rows = [r for r in _json("bl_validation/bl_validation.json")["cases"] if not r["rod"]]
+    lo, hi = min(r["speed"] for r in rows), max(r["speed"] for r in rows)
+    return f"U {lo:.2f}-{hi:.2f} m/s on the wing's friction alone"
 
 
 def _learn_bem_rows() -> list[str]:

@@ -45,7 +45,16 @@ __all__ = [
 
 #: CycleStats fields extrapolated with the speed's order (speeds, and the forces, which at
 #: cruise are the drag of that speed) and with the power's; the rest are recomputed.
-_SPEED_FIELDS = ("speed", "speed_min", "speed_max", "thrust", "drag", "lift")
+_SPEED_FIELDS = (
+    "speed",
+    "speed_min",
+    "speed_max",
+    "thrust",
+    "drag",
+    "lift",
+    "friction_drag",
+    "rod_drag",
+)  # fmt: skip (the drag model's parts with the drag; separation points: the fine level's)
 _POWER_FIELDS = ("power",)
 
 
