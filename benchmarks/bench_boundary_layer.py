@@ -22,8 +22,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from solver.bem import Resolution, steady_wing, surface_velocity
-from solver.boundary_layer import solve_surface
+from solver.boundary_layer import naca0012_edge_velocity, solve_surface
 from solver.boundary_layer_nb import march_surface, solve_surface_nb
 from training.common.io import atomic_write_json
 
@@ -34,16 +33,8 @@ SURFACES_PER_STEP, STEPS_PER_CYCLE = 16, 35
 
 
 def naca0012_upper(nc: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """x, s, U_e (m, m, m/s; chord 0.1 m, 1 m/s) of the upper surface from the stagnation
-    point to x/c = 0.99: the panel centroids of a 2D NACA 0012 at 0 deg, ``nc`` a side."""
-    r = steady_wing(1000.0, 0.0, Resolution(nc, 6, 2, "cosine"), chord=CHORD, speed=1.0)
-    v = surface_velocity(r.mesh, r.mu, np.array([1.0, 0.0, 0.0]))
-    idx = np.arange(3 * 2 * nc + nc, 4 * 2 * nc)  # upper surface of strip 3, LE to TE
-    pts = np.vstack([[0.0, 0.0], r.mesh.centroids[idx, :2]])
-    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]
-    u = np.r_[0.0, np.linalg.norm(v[idx], axis=1)]
-    keep = pts[:, 0] <= 0.99 * CHORD
-    return pts[keep, 0], s[keep], u[keep]
+    """x, s, U_e of the 2D NACA 0012 at 0 deg, ``nc`` panels a side (c = 0.1 m, 1 m/s)."""
+    return naca0012_edge_velocity(nc, chord=CHORD)
 
 
 def median_us(fun, calls: int) -> float:

@@ -8,11 +8,13 @@ import pytest
 from solver.boundary_layer import (
     SEPARATED,
     friction_force,
+    naca0012_edge_velocity,
     solve_surface,
     squire_young,
     thwaites_correlations,
     wall_shear,
 )
+from solver.boundary_layer_nb import solve_surface_nb
 
 NU = 1.0e-6
 
@@ -98,22 +100,10 @@ NEURALFOIL_0012 = {
 @pytest.fixture(scope="module")
 def naca0012_edge():
     # Edge velocity of the 2D NACA 0012 at zero incidence from the project's steady panel
-    # solver (AR 1000, mid-span strip, 64 cosine-spaced panels a side). It matches Abbott &
-    # von Doenhoff's tabulated v/V (1.188 at x/c 0.1, 1.108 at 0.5, 0.978 at 0.9) to 0.5 %.
-    # The stations stop at x/c = 0.99: the inviscid closed trailing edge is a stagnation
-    # point the viscous flow never sees (Squire-Young extrapolates from there; cutting at
-    # 0.95..0.995 changes Cd by < 3 %).
-    from solver.bem import Resolution, steady_wing, surface_velocity
-
-    c, nc = 0.1, 64
-    r = steady_wing(1000.0, 0.0, Resolution(nc, 6, 2, "cosine"), chord=c, speed=1.0)
-    v = surface_velocity(r.mesh, r.mu, np.array([1.0, 0.0, 0.0]))
-    idx = np.arange(3 * 2 * nc + nc, 4 * 2 * nc)  # upper surface of strip 3, LE to TE
-    pts = np.vstack([[0.0, 0.0], r.mesh.centroids[idx, :2]])
-    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]
-    u = np.r_[0.0, np.linalg.norm(v[idx], axis=1)]
-    keep = pts[:, 0] <= 0.99 * c
-    return c, pts[keep, 0], s[keep], u[keep]
+    # solver, 64 cosine-spaced panels a side (see naca0012_edge_velocity). Cutting the
+    # stations at x/c 0.95..0.995 changes the Squire-Young Cd by < 3 %.
+    c = 0.1
+    return (c, *naca0012_edge_velocity(64, chord=c))
 
 
 def test_naca0012_profile_drag(naca0012_edge):
@@ -178,11 +168,16 @@ def test_stagnation_point_start():
     assert np.allclose(bl.H, h[0])
 
 
+#: Both boundary-layer solvers refuse the same bad input.
+SOLVERS = [solve_surface, solve_surface_nb]
+
+
+@pytest.mark.parametrize("solve", SOLVERS)
 @pytest.mark.parametrize("nu", [-1e-6, 0.0, np.nan, np.inf, "water"])
-def test_bad_viscosity(nu):
+def test_bad_viscosity(nu, solve):
     s = np.linspace(0.0, 1.0, 5)
     with pytest.raises(ValueError):
-        solve_surface(s, np.ones_like(s), nu)
+        solve(s, np.ones_like(s), nu)
 
 
 @pytest.mark.parametrize(
@@ -197,9 +192,10 @@ def test_bad_viscosity(nu):
         ([-0.1, 0.1, 0.2, 0.3], [1.0, 1.0, 1.0, 1.0]),  # negative arc length
     ],
 )
-def test_bad_arrays(s, u):
+@pytest.mark.parametrize("solve", SOLVERS)
+def test_bad_arrays(s, u, solve):
     with pytest.raises(ValueError):
-        solve_surface(np.array(s), np.array(u), NU)
+        solve(np.array(s), np.array(u), NU)
 
 
 def test_bad_options():

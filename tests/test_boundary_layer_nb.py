@@ -104,20 +104,10 @@ def test_turbulent_flat_plate(coarse):
 
 
 def _naca0012_upper(nc: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """x, s, U_e of the upper surface, stagnation point to x/c = 0.99 (c = 0.1 m, 1 m/s):
-    the 2D NACA 0012 at 0 deg from the steady panel solver, as tests/test_boundary_layer.py
-    builds it, with ``nc`` panels a side (its centroids are the stations)."""
-    from solver.bem import Resolution, steady_wing, surface_velocity
+    """x, s, U_e of the 2D NACA 0012 at 0 deg, ``nc`` panels a side (c = 0.1 m, 1 m/s)."""
+    from solver.boundary_layer import naca0012_edge_velocity
 
-    c = 0.1
-    r = steady_wing(1000.0, 0.0, Resolution(nc, 6, 2, "cosine"), chord=c, speed=1.0)
-    v = surface_velocity(r.mesh, r.mu, np.array([1.0, 0.0, 0.0]))
-    idx = np.arange(3 * 2 * nc + nc, 4 * 2 * nc)  # upper surface of strip 3, LE to TE
-    pts = np.vstack([[0.0, 0.0], r.mesh.centroids[idx, :2]])
-    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]
-    u = np.r_[0.0, np.linalg.norm(v[idx], axis=1)]
-    keep = pts[:, 0] <= 0.99 * c
-    return pts[keep, 0], s[keep], u[keep]
+    return naca0012_edge_velocity(nc)
 
 
 @pytest.fixture(scope="module")
@@ -202,29 +192,13 @@ def test_start_variants():
     assert np.isclose(nb.theta[0], np.sqrt(0.075 * NU / 10.0)) and np.all(np.isfinite(nb.theta))
 
 
-@pytest.mark.parametrize("nu", [-1e-6, 0.0, np.nan, np.inf, "water"])
-def test_bad_viscosity(nu):
-    s = np.linspace(0.0, 1.0, 5)
-    with pytest.raises(ValueError):
-        solve_surface_nb(s, np.ones_like(s), nu)
+# the bad-viscosity and bad-array cases run on both solvers in tests/test_boundary_layer.py
 
 
-@pytest.mark.parametrize(
-    "s, u",
-    [
-        ([0.0, 0.2, 0.1, 0.3], [1.0, 1.0, 1.0, 1.0]),  # non-monotone s
-        ([0.0, 0.1, 0.1, 0.3], [1.0, 1.0, 1.0, 1.0]),  # repeated s
-        ([0.0, 0.1, 0.2, 0.3], [1.0, np.nan, 1.0, 1.0]),  # NaN
-        ([0.0, 0.1], [1.0, 1.0]),  # too short
-        ([0.0, 0.1, 0.2], [1.0, 1.0]),  # length mismatch
-        ([0.0, 0.1, 0.2, 0.3], [1.0, -1.0, 1.0, 1.0]),  # reversed flow
-        ([0.0, 0.1, 0.2, 0.3], [-1.0, 1.0, 1.0, 1.0]),  # negative first speed
-        ([-0.1, 0.1, 0.2, 0.3], [1.0, 1.0, 1.0, 1.0]),  # negative arc length
-    ],
-)
-def test_bad_arrays(s, u):
+def test_bad_first_speed():
+    """A negative edge speed at the first station (the stagnation point's own): refused."""
     with pytest.raises(ValueError):
-        solve_surface_nb(np.array(s), np.array(u), NU)
+        solve_surface_nb(np.array([0.0, 0.1, 0.2, 0.3]), np.array([-1.0, 1.0, 1.0, 1.0]), NU)
 
 
 def test_bad_options():

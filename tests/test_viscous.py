@@ -114,20 +114,3 @@ def test_env_drag_model_info_keys():
     plain = gym.make(swimenv.ENV_ID, backend="bem", **CHEAP)
     _, info = plain.reset(seed=0)
     assert "friction_drag" not in info
-
-
-def test_compiled_strip_loop_equals_the_python_one():
-    """friction_loads_nb (all strips in one numba call) against the readable loop."""
-    from solver.boundary_layer_nb import march_surface
-    from solver.panel.friction import friction_loads, friction_loads_nb
-
-    sw = Swimmer(2.0, 0.1, initial_speed=0.2, drag_model="skin_friction", **CHEAP)
-    sw.run_cycle(1.5, 0.45)
-    m, res = sw.mesh, sw.mesh.info["resolution"]
-    args = (m.centroids, m.frames[:, 0], m.areas, sw.velocity, sw._omega_cross_r, 1.3,
-            strip_loops(res.n_chord, res.n_span), RHO, NU, CHORD)  # fmt: skip
-    a, b = friction_loads(*args, march_surface), friction_loads_nb(*args)
-    np.testing.assert_allclose(b.force_b[:2], a.force_b[:2], rtol=1e-12)
-    assert b.power == pytest.approx(a.power, rel=1e-12)
-    np.testing.assert_array_equal(np.isnan(a.separation_upper), np.isnan(b.separation_upper))
-    np.testing.assert_allclose(b.stagnation_x, a.stagnation_x, rtol=1e-14)

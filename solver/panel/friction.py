@@ -24,7 +24,6 @@ is zero (the march's rule); the separation points per strip and surface are repo
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import NamedTuple
 
 import numba as nb
@@ -34,7 +33,7 @@ import solver.boundary_layer_nb
 from solver.boundary_layer_nb import march_surface
 from solver.numba_cache import depend_on
 
-__all__ = ["FrictionLoads", "friction_loads", "friction_loads_nb", "strip_loops"]
+__all__ = ["FrictionLoads", "friction_loads_nb", "strip_loops"]
 
 
 class FrictionLoads(NamedTuple):
@@ -56,76 +55,15 @@ def strip_loops(n_chord: int, n_span: int) -> np.ndarray:
     return np.arange(n_span * 2 * n_chord).reshape(n_span, 2 * n_chord)
 
 
+@nb.njit(cache=True)
 def _stagnation(qs: np.ndarray, n_chord: int) -> int:
-    """Index k of the loop with qs[k] < 0 <= qs[k + 1] nearest the leading edge."""
-    cross = np.flatnonzero((qs[:-1] < 0.0) & (qs[1:] >= 0.0))
-    if cross.size == 0:  # no crossing (e.g. at rest): the leading-edge pair
-        return n_chord - 1
-    return int(cross[np.argmin(np.abs(cross - (n_chord - 0.5)))])
-
-
-def _surface(s_loop, qs, idx, s0, nu, trip, march, chord):
-    """Cf at the panels ``idx`` of one surface (stations from the stagnation point at arc
-    length ``s0``), and the separation arc length / chord (NaN if attached)."""
-    s = np.abs(s_loop[idx] - s0)
-    u = np.abs(qs[idx])
-    n = idx.size
-    cf, theta, h = np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1)
-    state, _, s_sep = march(np.concatenate([[0.0], s]), np.concatenate([[0.0], u]), nu, trip,
-                            cf, theta, h)  # fmt: skip
-    return cf[1:], (s_sep / chord if state == 2 else np.nan)
-
-
-def friction_loads(
-    centroids: np.ndarray,
-    t1: np.ndarray,
-    areas: np.ndarray,
-    q_b: np.ndarray,
-    omega_cross_r: np.ndarray,
-    rate: float,
-    loops: np.ndarray,
-    density: float,
-    nu: float,
-    chord: float,
-    march: Callable,
-    trip: float = np.inf,
-) -> FrictionLoads:
-    """Friction force and power on the wing from the boundary layer of every strip.
-
-    ``centroids``, ``t1`` (loop tangents), ``areas`` of the mesh panels (body frame), ``q_b``
-    the surface velocity relative to the body (body frame) of this step, ``omega_cross_r``
-    per unit pitch rate and the pitch ``rate`` [rad/s]; ``loops`` from :func:`strip_loops`;
-    ``march`` the boundary-layer kernel ``march(s, u_e, nu, trip, cf, theta, h) -> (state,
-    s_transition, s_separation)`` (:mod:`solver.boundary_layer_nb`).
-    """
-    n_span, n_loop = loops.shape
-    n_chord = n_loop // 2
-    force = np.zeros(3)
-    work = 0.0
-    sep_up, sep_lo, x_stag = (np.full(n_span, np.nan) for _ in range(3))
-    for j in range(n_span):
-        p = loops[j]
-        qs = np.einsum("pk,pk->p", q_b[p], t1[p])
-        c = centroids[p]
-        s_loop = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(c, axis=0), axis=1))])
-        k = _stagnation(qs, n_chord)
-        frac = -qs[k] / (qs[k + 1] - qs[k]) if qs[k + 1] != qs[k] else 0.5
-        frac = min(max(frac, 0.0), 1.0)
-        s0 = s_loop[k] + frac * (s_loop[k + 1] - s_loop[k])
-        x_stag[j] = (c[k, 0] + frac * (c[k + 1, 0] - c[k, 0])) / chord
-        upper, lower = np.arange(k + 1, n_loop), np.arange(k, -1, -1)
-        cf_u, sep_up[j] = _surface(s_loop, qs, upper, s0, nu, trip, march, chord)
-        cf_l, sep_lo[j] = _surface(s_loop, qs, lower, s0, nu, trip, march, chord)
-        for idx, cf in ((upper, cf_u), (lower, cf_l)):
-            panels = p[idx]
-            q = q_b[panels]
-            speed = np.linalg.norm(q, axis=1)
-            tau = 0.5 * density * np.abs(qs[idx]) ** 2 * cf
-            direction = q / np.where(speed > 0.0, speed, 1.0)[:, None]
-            f = (tau * areas[panels])[:, None] * direction  # on the body, along the flow
-            force += f.sum(axis=0)
-            work -= rate * float(np.einsum("pk,pk->", f, omega_cross_r[panels]))
-    return FrictionLoads(force, work, sep_up, sep_lo, x_stag)
+    """Index k of the loop with qs[k] < 0 <= qs[k + 1] nearest the leading edge (the
+    leading-edge pair when there is none, e.g. at rest)."""
+    k, best = n_chord - 1, np.inf
+    for i in range(qs.size - 1):
+        if qs[i] < 0.0 <= qs[i + 1] and abs(i - (n_chord - 0.5)) < best:
+            k, best = i, abs(i - (n_chord - 0.5))
+    return k
 
 
 @nb.njit(cache=True)
@@ -163,11 +101,7 @@ def _strips_nb(centroids, t1, areas, q_b, omega_cross_r, rate, loops, density, n
         for i in range(1, n_loop):
             d = centroids[p[i]] - centroids[p[i - 1]]
             s_loop[i] = s_loop[i - 1] + np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-        # the sign change - to + nearest the leading edge (else the leading-edge pair)
-        k, best = n_chord - 1, np.inf
-        for i in range(n_loop - 1):
-            if qs[i] < 0.0 <= qs[i + 1] and abs(i - (n_chord - 0.5)) < best:
-                k, best = i, abs(i - (n_chord - 0.5))
+        k = _stagnation(qs, n_chord)
         frac = -qs[k] / (qs[k + 1] - qs[k]) if qs[k + 1] != qs[k] else 0.5
         frac = min(max(frac, 0.0), 1.0)
         s0 = s_loop[k] + frac * (s_loop[k + 1] - s_loop[k])
@@ -210,8 +144,15 @@ def friction_loads_nb(
     chord: float,
     trip: float = np.inf,
 ) -> FrictionLoads:
-    """:func:`friction_loads` with the compiled march, as one numba call for all strips
-    (the Python loop cost ~100 us per strip, 75 % of an rl-preset step)."""
+    """Friction force and power on the wing from the boundary layer of every strip, all
+    strips in one numba call (a Python loop over them cost ~100 us per strip, 75 % of an
+    rl-preset step).
+
+    ``centroids``, ``t1`` (loop tangents), ``areas`` of the mesh panels (body frame), ``q_b``
+    the surface velocity relative to the body (body frame) of this step, ``omega_cross_r``
+    per unit pitch rate and the pitch ``rate`` [rad/s]; ``loops`` from :func:`strip_loops`;
+    ``trip`` a forced transition arc length (inf: Michel's criterion).
+    """
     n_span = loops.shape[0]
     force = np.zeros(3)
     sep_up, sep_lo, x_stag = (np.full(n_span, np.nan) for _ in range(3))
