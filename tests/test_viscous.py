@@ -11,7 +11,6 @@ from solver.bem import Swimmer
 from solver.boundary_layer import solve_surface
 from solver.panel.friction import _stagnation, strip_loops
 from solver.panel.viscous import ViscousModel, cylinder_drag_coefficient
-from solver.panel.viscous import _march_scipy as march_scipy
 
 CHORD, RHO, NU = 0.1, 1000.0, 1.0e-6
 #: A cheap mesh for the friction checks (the coarse preset, few steps).
@@ -92,15 +91,6 @@ def test_pitching_wing_reports_separation_and_friction_power():
     assert 0.0 <= st.separated_fraction <= 1.0
     if st.separated_fraction > 0:
         assert 0.0 < st.separation_upper < 1.2 and 0.0 < st.separation_lower < 1.2
-
-
-def test_scipy_march_matches_its_own_solver_through_the_kernel_interface():
-    s = np.linspace(0.0, 0.1, 30)
-    u = np.full_like(s, 1.0)
-    cf, theta, h = (np.zeros_like(s) for _ in range(3))
-    state, _, s_sep = march_scipy(s, u, NU, np.inf, cf, theta, h)
-    np.testing.assert_allclose(cf, solve_surface(s, u, NU).Cf)
-    assert state in (0, 1) and np.isnan(s_sep)
 
 
 def test_env_drag_model_info_keys():

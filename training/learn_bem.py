@@ -108,29 +108,23 @@ def _tracking(run_dir: Path, task: dict[str, Any], table: list, schedule: list[f
     import gymnasium as gym
 
     import swimenv
+    from training.common.episode import run_episode
     from training.transfer.policy import load_policy
     from training.transfer.search import best_gait
 
     agent, _ = load_policy(run_dir, trusted=True)
     env = gym.make(swimenv.ENV_ID, backend="bem", target_speed=schedule[0],
                    initial_speed=schedule[0], **task)  # fmt: skip
-    obs, _ = env.reset(seed=seed)
     keys = ("speed", "target_speed", "power", "frequency", "amplitude")
-    rows: dict[str, list[float]] = {k: [] for k in keys}
-    segments, failure = [], None
-    for u_t in schedule:
-        obs = env.unwrapped.set_target_speed(u_t)
-        for _ in range(cycles):
-            action, _ = agent.predict(obs, deterministic=True)
-            obs, _, terminated, _, info = env.step(action)
-            for k in keys:
-                rows[k].append(float(info[k]))
-            if terminated:
-                failure = info.get("failure")
-                break
-        if failure:
-            break
-        s = slice(-settle, None)
+    ep = run_episode(env, agent, seed=seed, cycles=cycles * len(schedule), keys=keys,
+                     targets={n * cycles: u for n, u in enumerate(schedule)})  # fmt: skip
+    env.close()
+    rows = {k: v.tolist() for k, v in ep.traces.items()}
+    segments = []
+    for n, u_t in enumerate(schedule):
+        if len(rows["speed"]) < (n + 1) * cycles:
+            break  # the episode ended on a failure in this segment
+        s = slice((n + 1) * cycles - settle, (n + 1) * cycles)
         best = best_gait(table, u_t, task["frequency_range"]) if table else None
         p = float(np.mean(rows["power"][s]))
         segments.append({
@@ -139,13 +133,12 @@ def _tracking(run_dir: Path, task: dict[str, Any], table: list, schedule: list[f
             "power_gap": p / best["power"] - 1.0 if best else None,
             "settled_std": {k: float(np.std(rows[k][s])) for k in ("frequency", "amplitude")},
         })  # fmt: skip
-    env.close()
     speed, target = np.array(rows["speed"]), np.array(rows["target_speed"])
     return {
         "schedule": list(schedule),
         "segments": segments,
         "tracking_error": float(np.mean(np.abs(speed / target - 1.0))),
-        "failure": failure,
+        "failure": ep.failure,
         "traces": rows,
     }
 

@@ -22,6 +22,8 @@ if TYPE_CHECKING:
     from solver.panel.stepper import Swimmer
 
 __all__ = [
+    "CRUISE_MAX_CYCLES",
+    "CRUISE_TOL",
     "MAX_SPEED_JUMP",
     "SECANT_MIN_SPEED_CHANGE",
     "SECANT_SLOPE_BOUNDS",
@@ -43,6 +45,9 @@ SECANT_MIN_SPEED_CHANGE = 1e-4
 #: Largest speed jump between two cycles, as a fraction of U: far from cruise a full Newton
 #: step can overshoot (into a negative speed, or a runaway the next cycle cannot recover).
 MAX_SPEED_JUMP = 0.2
+#: Cruise criterion |C_T,net| <= CRUISE_TOL (the paper's) and the cycle limit of
+#: run_to_cruise: the defaults of every swimmer's run_to_cruise.
+CRUISE_TOL, CRUISE_MAX_CYCLES = 1e-5, 60
 
 
 @dataclass(frozen=True)
@@ -213,8 +218,8 @@ def run_to_cruise(
     swimmer: Swimmer,
     frequency: float,
     amplitude: float,
-    tol: float = 1e-5,
-    max_cycles: int = 60,
+    tol: float = CRUISE_TOL,
+    max_cycles: int = CRUISE_MAX_CYCLES,
     accelerate: bool = True,
     progress: bool = True,
 ) -> CruiseResult:

@@ -243,8 +243,8 @@ class ExtrapolatedSwimmer:
         self,
         frequency: float,
         amplitude: float,
-        tol: float = 1e-5,
-        max_cycles: int = 60,
+        tol: float = cycles.CRUISE_TOL,
+        max_cycles: int = cycles.CRUISE_MAX_CYCLES,
         accelerate: bool = True,
         progress: bool = True,
     ) -> CruiseResult:

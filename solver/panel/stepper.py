@@ -28,6 +28,7 @@ from solver.boundary_layer import NU_WATER
 from solver.nondim import mass_from_ratio
 from solver.panel import cycles
 from solver.panel.body import BodySystem, default_kutta, kutta_operator, matvec
+from solver.panel.friction import strip_loops
 from solver.panel.geometry import naca00_half_thickness, wing_mesh
 from solver.panel.io import VTKOutput
 from solver.panel.kinematics import PitchSchedule, bdf2_derivative, rotation_z
@@ -164,6 +165,8 @@ class Swimmer(VTKOutput):
         self.s_p = self.span * self.chord
         self.mass = mass_from_ratio(self.mass_ratio, self.density, self.s_p, self.chord)
         self._te_b = self.mesh.vertices[self.mesh.te_vertices]
+        res = self.mesh.info["resolution"]
+        self.strip_loops = strip_loops(res.n_chord, res.n_span)  # for the boundary layer
         cen = self.mesh.centroids
         # omega x r per unit pitch rate (omega along +z)
         self._omega_cross_r = np.column_stack([-cen[:, 1], cen[:, 0], np.zeros(cen.shape[0])])
@@ -432,8 +435,8 @@ class Swimmer(VTKOutput):
         self,
         frequency: float,
         amplitude: float,
-        tol: float = 1e-5,
-        max_cycles: int = 60,
+        tol: float = cycles.CRUISE_TOL,
+        max_cycles: int = cycles.CRUISE_MAX_CYCLES,
         accelerate: bool = True,
         progress: bool = True,
     ) -> cycles.CruiseResult:

@@ -19,7 +19,6 @@ crisis, which no smooth fit captures).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -28,7 +27,7 @@ import numpy as np
 from solver import validate
 from solver.boundary_layer import NU_WATER
 from solver.nondim import body_drag
-from solver.panel.friction import FrictionLoads, friction_loads_nb, strip_loops
+from solver.panel.friction import FrictionLoads, friction_loads_nb
 
 __all__ = ["DRAG_MODELS", "ViscousModel", "cylinder_drag_coefficient", "viscous_loads"]
 
@@ -81,19 +80,6 @@ class ViscousModel:
         return 0.5 * density * cd * self.rod_diameter * self.rod_length * speed * speed
 
 
-def _march_scipy(s, u_e, nu, trip, cf, theta, h):
-    """The scipy boundary layer behind the kernel's interface (the reference the compiled
-    :func:`solver.boundary_layer_nb.march_surface` is tested against)."""
-    from solver.boundary_layer import solve_surface
-
-    bl = solve_surface(s, u_e, nu, trip=None if math.isinf(trip) else trip)
-    cf[:], theta[:], h[:] = bl.Cf, bl.theta, bl.H
-    state = 2 if bl.s_separation is not None else int(bl.s_transition is not None)
-    s_tr = np.nan if bl.s_transition is None else bl.s_transition
-    s_sep = np.nan if bl.s_separation is None else bl.s_separation
-    return state, s_tr, s_sep
-
-
 def viscous_loads(swimmer: Any, pose: Any, q_b: np.ndarray, speed: float) -> tuple:
     """(drag [N], extra power [W], step record entries) of ``swimmer``'s drag model at
     this step: the virtual body and/or the friction on the wing (along +x, opposing the
@@ -109,12 +95,9 @@ def viscous_loads(swimmer: Any, pose: Any, q_b: np.ndarray, speed: float) -> tup
     rec: dict[str, Any] = {}
     if model.friction:
         mesh = swimmer.mesh
-        if getattr(swimmer, "_strip_loops", None) is None:
-            res = mesh.info["resolution"]
-            swimmer._strip_loops = strip_loops(res.n_chord, res.n_span)
         fl: FrictionLoads = friction_loads_nb(
             mesh.centroids, mesh.frames[:, 0], mesh.areas, q_b, swimmer._omega_cross_r,
-            pose.rate, swimmer._strip_loops, rho, model.viscosity, swimmer.chord,
+            pose.rate, swimmer.strip_loops, rho, model.viscosity, swimmer.chord,
         )  # fmt: skip
         friction = float((pose.rot @ fl.force_b)[0])
         power = fl.power

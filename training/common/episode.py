@@ -7,7 +7,7 @@ terminated episode), and may call back after each cycle (e.g. for a progress bar
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -51,13 +51,16 @@ def run_episode(
     cycles: int | None = None,
     keys: Sequence[str] | None = TRACE_KEYS,
     on_cycle: Callable[[dict[str, Any]], None] | None = None,
+    targets: Mapping[int, float] | None = None,
 ) -> Episode:
     """Run ``agent`` (anything with SB3's ``predict(obs, deterministic=)``) in ``env``
     from ``env.reset(seed=seed)`` until the episode ends or ``cycles`` cycles are swum.
 
     The actions are deterministic. ``keys`` are the info keys recorded per cycle (None:
     every float-valued key of the first cycle's info); ``on_cycle(info)`` runs after
-    each cycle. Returns the :class:`Episode`.
+    each cycle; ``targets`` maps a cycle index to the target speed [m/s] set before it
+    (``PitchingSwimmerEnv.set_target_speed``: a schedule of your own). Returns the
+    :class:`Episode`.
     """
     obs, _ = env.reset(seed=seed)
     rows: list[dict[str, Any]] = []
@@ -65,6 +68,8 @@ def run_episode(
     terminated = truncated = False
     info: dict[str, Any] = {}
     while cycles is None or len(rows) < cycles:
+        if targets and len(rows) in targets:
+            obs = env.unwrapped.set_target_speed(targets[len(rows)])
         action, _ = agent.predict(obs, deterministic=True)
         obs, reward, terminated, truncated, info = env.step(action)
         rows.append(info)
