@@ -30,6 +30,7 @@ __all__ = [
     "CruiseResult",
     "CycleStats",
     "cycle_stats",
+    "derived_coefficients",
     "run_cycle",
     "run_to_cruise",
 ]
@@ -163,8 +164,6 @@ def cycle_stats(
     power = float(np.mean([r["power"] for r in records]))
     lift = float(np.mean([r["lift"] for r in records]))
     um = float(u.mean())
-    amp = a * swimmer.chord
-    rho, s_p = swimmer.density, swimmer.s_p
     return CycleStats(
         cycle=swimmer.cycle_index,
         frequency=f,
@@ -176,16 +175,28 @@ def cycle_stats(
         thrust=thrust,
         drag=drag,
         power=power,
-        efficiency=thrust * um / power if power != 0 else float("nan"),
-        k=f * swimmer.chord / um,
-        St=f * amp / um,
-        C_T=thrust / thrust_scale(rho, s_p, f, amp),
-        C_P=power / power_scale(rho, s_p, f, amp, um),
-        C_T_net=net_thrust_coefficient(thrust, drag, rho, s_p, um),
         lift=lift,
         wake_panels=swimmer.wake.n_panels,
+        **derived_coefficients(swimmer, f, a, um, thrust, drag, power),
         **_viscous_means(records),
     )
+
+
+def derived_coefficients(
+    swimmer: Swimmer, f: float, a: float, u: float, thrust: float, drag: float, power: float
+) -> dict[str, float]:
+    """The CycleStats fields derived from the dimensional means: efficiency T U / P, k, St,
+    C_T, C_P and C_T,net (S_p, rho and c of ``swimmer``; :mod:`solver.nondim` scales)."""
+    amp = a * swimmer.chord
+    rho, s_p = swimmer.density, swimmer.s_p
+    return {
+        "efficiency": thrust * u / power if power != 0 else float("nan"),
+        "k": f * swimmer.chord / u,
+        "St": f * amp / u,
+        "C_T": thrust / thrust_scale(rho, s_p, f, amp),
+        "C_P": power / power_scale(rho, s_p, f, amp, u),
+        "C_T_net": net_thrust_coefficient(thrust, drag, rho, s_p, u),
+    }
 
 
 def _viscous_means(records: list[dict]) -> dict[str, float]:

@@ -298,20 +298,12 @@ _SHARED = frozenset(
 
 def _with_derived(values: dict[str, Any], swimmer: Swimmer) -> CycleStats:
     """CycleStats from extrapolated dimensional means, the coefficients recomputed."""
-    from solver.nondim import net_thrust_coefficient, power_scale, thrust_scale
-
-    f, u = values["frequency"], values["speed"]
-    amp = values["amplitude"] * swimmer.chord
-    rho, s_p = swimmer.density, swimmer.s_p
-    t, p, d = values["thrust"], values["power"], values["drag"]
     values.update(
-        efficiency=t * u / p if p != 0 else float("nan"),
-        k=f * swimmer.chord / u,
-        St=f * amp / u,
-        C_T=t / thrust_scale(rho, s_p, f, amp),
-        C_P=p / power_scale(rho, s_p, f, amp, u),
-        C_T_net=net_thrust_coefficient(t, d, rho, s_p, u),
-    )
+        cycles.derived_coefficients(
+            swimmer, values["frequency"], values["amplitude"], values["speed"],
+            values["thrust"], values["drag"], values["power"],
+        )
+    )  # fmt: skip
     return CycleStats(**values)
 
 
