@@ -114,11 +114,44 @@ class FixedGaitAgent(_Agent):
 
 
 class RandomAgent(_Agent):
-    """Uniformly random gaits in the action box (seeded)."""
+    """Uniformly random gaits in the action box, reproducible from the env's seed.
+
+    The generator restarts whenever the env it follows is reset with a seed, from the pair
+    (``seed``, the env's seed): three episodes after ``env.reset(seed=1)`` play the same
+    actions and give the same return, and ``seed`` picks another stream for the same env
+    seed. It follows the env it was made with (when given an env, not a config) and any env
+    handed to :meth:`on_reset`, which the project's episode runner calls after each reset.
+    An env reset without a seed continues the stream (a new episode, new actions).
+    """
 
     def __init__(self, env_or_config: Any, seed: int | None = None) -> None:
         super().__init__(env_or_config)
+        if seed is not None and (isinstance(seed, bool) or int(seed) != seed or seed < 0):
+            raise ValueError(f"seed must be a non-negative integer or None, got {seed!r}")
+        self.seed = None if seed is None else int(seed)
         self.rng = np.random.default_rng(seed)
+        self._env: Any = None
+        self._generator: Any = None
+        if not isinstance(env_or_config, SwimmerConfig):
+            self.on_reset(env_or_config)
+
+    def on_reset(self, env: Any) -> None:
+        """Follow ``env``: from now on a seeded reset of it restarts this agent's stream."""
+        self._env = getattr(env, "unwrapped", env)
+        self._sync()
+
+    def _sync(self) -> None:
+        # A seeded reset gives the env a new Generator object (gymnasium.Env.reset): that is
+        # the moment to restart, from the env's seed; reading the private attribute avoids
+        # the property's side effect of seeding an env that was never reset.
+        generator = getattr(self._env, "_np_random", None)
+        if generator is None or generator is self._generator:
+            return
+        self._generator = generator
+        env_seed = getattr(self._env, "_np_random_seed", None)
+        if isinstance(env_seed, int) and env_seed >= 0:
+            self.rng = np.random.default_rng([self.seed or 0, env_seed])
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
+        self._sync()
         return self.rng.uniform(-1.0, 1.0, 2).astype(np.float32)

@@ -60,9 +60,12 @@ def run_episode(
     every float-valued key of the first cycle's info); ``on_cycle(info)`` runs after
     each cycle; ``targets`` maps a cycle index to the target speed [m/s] set before it
     (``PitchingSwimmerEnv.set_target_speed``: a schedule of your own). Returns the
-    :class:`Episode`.
+    :class:`Episode`. An agent with an ``on_reset(env)`` method is told of the reset
+    (:class:`agents.RandomAgent` then follows the env's seed).
     """
     obs, _ = env.reset(seed=seed)
+    if callable(getattr(agent, "on_reset", None)):
+        agent.on_reset(env)  # e.g. RandomAgent restarts its stream from the env's seed
     rows: list[dict[str, Any]] = []
     rewards: list[float] = []
     terminated = truncated = False
