@@ -62,3 +62,83 @@ def test_random_agent_unseeded_reset_continues_the_stream():
     obs, _ = env.reset()
     a2 = agent.predict(obs)[0]
     assert not np.array_equal(a1, a2)
+
+
+# ------------------------------------------------------------------ tables in a terminal
+def _plain_cells(table) -> list[str]:
+    from rich.text import Text
+
+    return [
+        Text.from_markup(str(cell)).plain for col in table.columns for cell in col.cells if cell
+    ]
+
+
+def _assert_fits_whole(table, width: int) -> None:
+    from training.common.tables import render_text
+
+    text = render_text(table, width)
+    lines = text.splitlines()
+    assert max(len(line) for line in lines) <= width
+    assert "\u2026" not in text  # no ellipsis: nothing cut
+    for cell in _plain_cells(table):
+        assert any(cell in line for line in lines), f"cell {cell!r} not whole at {width}"
+
+
+def _captured_tables(monkeypatch, module) -> list:
+    seen: list = []
+    monkeypatch.setattr(module, "print_tables", lambda tables, *a, **k: seen.extend(tables))
+    return seen
+
+
+def test_no_forced_width_tables_follow_columns(monkeypatch):
+    from training.common.tables import console
+
+    monkeypatch.setenv("COLUMNS", "80")
+    assert console(140).width == 80  # the user's COLUMNS wins over a report's preference
+    monkeypatch.delenv("COLUMNS")
+    assert console(140).width == 140  # piped (not a terminal): the report's width
+
+
+@pytest.mark.parametrize("width", [80, 150])
+def test_demo_and_evaluate_tables_fit_the_terminal_and_keep_every_cell(
+    monkeypatch, tmp_path, width
+):
+    import training.demo as demo
+    import training.evaluate as evaluate
+
+    seen = _captured_tables(monkeypatch, demo)
+    demo.run_demo(out_dir=tmp_path, cycles=12)
+    ev = evaluate.evaluate_targets({}, {}, targets=[0.2, 0.3], cycles=4, settle=2)
+    seen += evaluate.report_tables(ev)
+    assert len(seen) == 2
+    for table in seen:
+        _assert_fits_whole(table, width)
+
+
+@pytest.mark.parametrize("width", [80, 150])
+def test_transfer_tables_fit_and_keep_every_cell(monkeypatch, capsys, width):
+    import json
+    from pathlib import Path
+
+    import training.transfer.report as report
+
+    summary = json.loads(
+        (Path(__file__).parents[1] / "benchmarks/results/transfer.json").read_text()
+    )
+    seen = _captured_tables(monkeypatch, report)
+    report.print_transfer(summary)
+    assert len(seen) == 2
+    for table in seen:
+        _assert_fits_whole(table, width)
+
+
+def test_split_parts_repeat_the_row_name_and_say_which_part():
+    from training.common.tables import add_row, fit, new_table, render_text
+
+    t = new_table("wide", [f"column number {i}" for i in range(12)])
+    add_row(t, "row-name", *[f"{i:.6f}" for i in range(11)])
+    parts = fit(t, 80)
+    assert len(parts) > 1
+    text = render_text(t, 80)
+    assert text.count("row-name") == len(parts)
+    assert f"(part {len(parts)} of {len(parts)})" in text

@@ -8,10 +8,20 @@ with :func:`styled` (for deliberate markup such as a green PASS).
 from __future__ import annotations
 
 import io
+import os
 from collections.abc import Iterable, Sequence
 from typing import Any
 
-__all__ = ["Styled", "add_row", "console", "new_table", "print_tables", "render_text", "styled"]
+__all__ = [
+    "Styled",
+    "add_row",
+    "console",
+    "fit",
+    "new_table",
+    "print_tables",
+    "render_text",
+    "styled",
+]
 
 
 class Styled(str):
@@ -37,13 +47,18 @@ def new_table(
     """A ``rich.table.Table`` with the escaped ``title`` and ``columns``.
 
     Rows go in with ``table.add_row(*cells(...))`` or :func:`add_row`; the columns are
-    right-justified (the first one left-justified with ``first_left``).
+    right-justified (the first one left-justified with ``first_left``). A cell that cannot
+    fit folds onto the next line (never an ellipsis: no text is lost).
     """
     from rich.table import Table
 
     table = Table(title=_cell(title))
     for i, col in enumerate(columns):
-        table.add_column(_cell(col), justify="left" if (first_left and i == 0) else justify)
+        table.add_column(
+            _cell(col),
+            justify="left" if (first_left and i == 0) else justify,
+            overflow="fold",
+        )
     return table
 
 
@@ -52,24 +67,85 @@ def add_row(table: Any, *cells: Any, end_section: bool = False) -> None:
     table.add_row(*(_cell(c) for c in cells), end_section=end_section)
 
 
-def console(min_width: int = 120, file: Any = None) -> Any:
-    """A ``rich.console.Console`` at least ``min_width`` columns wide."""
+def console(width: int | None = None, file: Any = None) -> Any:
+    """A ``rich.console.Console`` as wide as the terminal; where the output is not a
+    terminal (a pipe or a file), ``width`` columns (None: rich's default, ``COLUMNS`` or 80).
+    """
     from rich.console import Console
 
-    return Console(width=max(Console().width, min_width), file=file)
+    out = Console(file=file)
+    if width is not None and not out.is_terminal and "COLUMNS" not in os.environ:
+        out = Console(file=file, width=width)
+    return out
 
 
-def print_tables(tables: Iterable[Any], min_width: int = 120) -> None:
-    """Print ``tables`` to the terminal on one console at least ``min_width`` wide."""
-    out = console(min_width)
+def _natural_width(out: Any, table: Any) -> int:
+    from rich.measure import Measurement
+
+    return Measurement.get(out, out.options.update(width=10_000), table).maximum
+
+
+def _part(table: Any, columns: list[int], title: str | None) -> Any:
+    from rich.table import Table
+
+    part = Table(title=title, title_justify=table.title_justify)
+    for i in columns:
+        c = table.columns[i]
+        part.add_column(c.header, justify=c.justify, overflow=c.overflow, no_wrap=c.no_wrap)
+    cells = [list(table.columns[i].cells) for i in columns]
+    for r, row in enumerate(table.rows):
+        part.add_row(*(col[r] for col in cells), end_section=row.end_section)
+    return part
+
+
+def fit(table: Any, width: int, out: Any = None) -> list[Any]:
+    """``table`` as one or more tables that each fit ``width`` columns.
+
+    A table wider than ``width`` is split into parts by columns, each repeating the first
+    column (the row's name) and titled "(part k of m)", so that a row of a wide
+    report stays one line per part in a narrow terminal instead of every cell wrapping
+    into the next; a column too wide even alone folds its text (no cell is cut).
+    """
+    from rich.console import Console
+
+    out = out or Console(file=io.StringIO(), width=width)
+    n = len(table.columns)
+    if n <= 2 or _natural_width(out, table) <= width:
+        return [table]
+    groups: list[list[int]] = []
+    group = [0]
+    for i in range(1, n):
+        if len(group) > 1 and _natural_width(out, _part(table, group + [i], None)) > width:
+            groups.append(group)
+            group = [0]
+        group.append(i)
+    groups.append(group)
+    if len(groups) == 1:
+        return [table]
+    title = str(table.title or "")
+    parts = []
+    for k, g in enumerate(groups, 1):
+        span = f"(part {k} of {len(groups)})"
+        parts.append(_part(table, g, f"{title} {span}" if title else span))
+    return parts
+
+
+def print_tables(tables: Iterable[Any], pipe_width: int | None = None, file: Any = None) -> None:
+    """Print ``tables`` so that they fit the terminal (:func:`fit`); where the output is not
+    a terminal, ``pipe_width`` columns (e.g. a log keeps a report's natural width)."""
+    out = console(pipe_width, file)
     for t in tables:
-        out.print(t)
+        for part in fit(t, out.width, out):
+            out.print(part)
 
 
 def render_text(table: Any, width: int = 200) -> str:
-    """The plain text a table prints as (for tests and logs), ``width`` columns wide."""
+    """The plain text a table prints as in a terminal ``width`` columns wide (split by
+    :func:`fit` as :func:`print_tables` does), for tests and logs."""
     from rich.console import Console
 
     buf = io.StringIO()
-    Console(file=buf, width=width, color_system=None, legacy_windows=False).print(table)
+    out = Console(file=buf, width=width, color_system=None, legacy_windows=False)
+    for part in fit(table, width, out):
+        out.print(part)
     return buf.getvalue()

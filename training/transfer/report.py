@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from training.common.io import atomic_savefig
-from training.common.tables import add_row, console, new_table
+from training.common.tables import add_row, new_table, print_tables
 from training.transfer.search import interpolants
 from training.transfer.study import law_cruise
 
@@ -21,7 +21,6 @@ __all__ = ["plot_transfer", "print_transfer"]
 
 def print_transfer(summary: dict[str, Any]) -> None:
     """Print the per-target and the per-amplitude tables of a :func:`run_transfer` summary."""
-    out = console(140)
     t = new_table(
         "Surrogate-trained policy on the BEM vs the BEM's own best gait",
         ("U_t [m/s]", "U/U_t-1", "policy f, A*", "P policy [mW]", "BEM best f, A*",
@@ -50,7 +49,6 @@ def print_transfer(summary: dict[str, Any]) -> None:
             f"{r['law_optimum_power_error']:+.1%}",
             "-" if r["law_amplitude_cost"] is None else f"{r['law_amplitude_cost']:+.1%}",
         )
-    out.print(t)
     f = new_table(
         "Scaling law vs BEM per amplitude (cruise at fixed A*; errors = BEM/law - 1)",
         ("A*", "k BEM", "k law", "eta BEM", "eta law", "U err (same gait)",
@@ -73,10 +71,10 @@ def print_transfer(summary: dict[str, Any]) -> None:
             if r["resettle_speed_drift"] is None
             else f"{r['resettle_speed_drift']:+.2%}, {r['resettle_power_constant_drift']:+.2%}",
         )
-    out.print(f)
+    print_tables([t, f], 140)
     c = summary["invariance_check"]
     if c:
-        out.print(
+        print(
             f"invariance check at A* = {c['amplitude']:g}: f {c['frequencies'][0]:g} -> "
             f"{c['frequencies'][1]:g} Hz, speed ratio / frequency ratio - 1 = "
             f"{c['speed_ratio_error']:+.2e}, power ratio / frequency ratio^3 - 1 = "
