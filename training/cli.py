@@ -15,6 +15,8 @@ import sys
 
 import yaml
 
+from training.common.io import OUTPUT_ERRNOS, OutputPathError
+
 #: Modules that provide subcommands, in the order ``--help`` lists them.
 SUBCOMMANDS = [
     "training.demo",
@@ -47,6 +49,7 @@ EXPECTED_ERRORS: tuple[type[BaseException], ...] = (
     NotADirectoryError,
     IsADirectoryError,
     PermissionError,
+    OutputPathError,  # an output path that cannot take the results (one line already)
     KeyError,
     yaml.YAMLError,
     json.JSONDecodeError,
@@ -67,11 +70,18 @@ def error_line(exc: BaseException) -> str:
 
 def run_command(prog: str, func, args: argparse.Namespace) -> int:
     """``func(args)`` as an exit code; an expected failure (:data:`EXPECTED_ERRORS`: bad
-    arguments, missing files, bad config/JSON/YAML) becomes one line ``<prog>: error: ...``
-    on stderr and exit status 2. Anything else is a bug and keeps its traceback."""
+    arguments, missing files, bad config/JSON/YAML, an output path that cannot be written,
+    and any OSError of a full, read-only or size-limited destination) becomes one line
+    ``<prog>: error: ...`` on stderr and exit status 2. Anything else is a bug and keeps
+    its traceback."""
     try:
         return int(func(args) or 0)
     except EXPECTED_ERRORS as exc:
+        print(f"{prog}: error: {error_line(exc)}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a full or read-only disk met while writing: not a bug
+        if exc.errno not in OUTPUT_ERRNOS:
+            raise
         print(f"{prog}: error: {error_line(exc)}", file=sys.stderr)
         return 2
 

@@ -22,9 +22,12 @@ import swimenv
 from agents.learned import ALGOS
 
 __all__ = [
+    "ALGO_KEYS",
     "ALLOWED_NAMES",
     "HYPERPARAMS_DIR",
     "RUN_KEYS",
+    "check_hyperparams",
+    "hyperparam_item",
     "load_hyperparams",
     "parse_data_expr",
     "parse_key_values",
@@ -34,6 +37,73 @@ __all__ = [
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 #: Keys of a hyperparameter entry that configure the run rather than the algorithm.
 RUN_KEYS = ("n_envs", "n_timesteps", "normalize", "env_kwargs", "noise_type", "noise_std")
+
+#: The SB3 keywords a hyperparameter entry may set, per algorithm (the constructors'
+#: arguments less those the training sets itself: env, seed, device, verbosity, logging,
+#: buffer classes, action noise, which ``noise_type``/``noise_std`` build).
+_COMMON = (
+    "policy",
+    "learning_rate",
+    "batch_size",
+    "gamma",
+    "use_sde",
+    "sde_sample_freq",
+    "stats_window_size",
+    "policy_kwargs",
+)
+_OFF_POLICY = (
+    "buffer_size",
+    "learning_starts",
+    "tau",
+    "train_freq",
+    "gradient_steps",
+    "replay_buffer_kwargs",
+    "optimize_memory_usage",
+    "n_steps",
+)
+ALGO_KEYS: dict[str, tuple[str, ...]] = {
+    "ppo": (*_COMMON, "n_steps", "n_epochs", "gae_lambda", "clip_range", "clip_range_vf",
+            "normalize_advantage", "ent_coef", "vf_coef", "max_grad_norm",
+            "rollout_buffer_kwargs", "target_kl"),
+    "sac": (*_COMMON, *_OFF_POLICY, "ent_coef", "target_update_interval", "target_entropy",
+            "use_sde_at_warmup"),
+    "td3": (*_COMMON[:4], "stats_window_size", "policy_kwargs", *_OFF_POLICY, "policy_delay",
+            "target_policy_noise", "target_noise_clip"),
+}  # fmt: skip
+_INF = float("inf")
+#: Allowed values of the numeric keys: (kind, low, high, low open); ints are closed ranges.
+_RANGES: dict[str, tuple[str, float, float, bool]] = {
+    "gamma": ("float", 0.0, 1.0, True),
+    "gae_lambda": ("float", 0.0, 1.0, False),
+    "learning_rate": ("float", 0.0, 1.0, True),
+    "clip_range": ("float", 0.0, 1.0, True),
+    "clip_range_vf": ("float", 0.0, _INF, True),
+    "ent_coef": ("float", 0.0, 1e3, False),
+    "vf_coef": ("float", 0.0, 1e3, False),
+    "max_grad_norm": ("float", 0.0, _INF, True),
+    "target_kl": ("float", 0.0, _INF, True),
+    "tau": ("float", 0.0, 1.0, True),
+    "target_policy_noise": ("float", 0.0, 1e3, False),
+    "target_noise_clip": ("float", 0.0, 1e3, False),
+    "noise_std": ("float", 0.0, 1e3, False),
+    "n_steps": ("int", 1, 10**7, False),
+    "batch_size": ("int", 1, 10**7, False),
+    "n_epochs": ("int", 1, 10**4, False),
+    "buffer_size": ("int", 1, 10**9, False),
+    "learning_starts": ("int", 0, 10**10, False),
+    "gradient_steps": ("int", -1, 10**4, False),
+    "policy_delay": ("int", 1, 10**4, False),
+    "train_freq": ("int", 1, 10**7, False),
+    "sde_sample_freq": ("int", -1, 10**7, False),
+    "stats_window_size": ("int", 1, 10**7, False),
+    "target_update_interval": ("int", 1, 10**7, False),
+    "n_envs": ("int", 1, 4096, False),
+    "n_timesteps": ("int", 1, 10**10, False),
+}
+_BOOLS = ("use_sde", "normalize_advantage", "optimize_memory_usage", "use_sde_at_warmup")
+#: Keys whose value may also be a ``lin_<x>`` schedule string, or ``auto[_<x>]`` (SAC).
+_SCHEDULES = ("learning_rate", "clip_range", "clip_range_vf")
+_AUTO = ("ent_coef", "target_entropy")
 
 _ACTIVATIONS = ("ReLU", "Tanh", "ELU", "LeakyReLU", "SELU", "SiLU", "GELU", "Sigmoid",
                 "Softplus", "Mish", "Identity")  # fmt: skip
@@ -76,6 +146,107 @@ def parse_key_values(items: list[str] | None) -> dict[str, Any]:
             raise ValueError(f"expected key:value, got {item!r}")
         out[key] = yaml.safe_load(value) if value else None
     return out
+
+
+def _number(key: str, value: Any) -> float:
+    if isinstance(value, bool):
+        raise ValueError(f"hyperparameter {key}: expected a number, got {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"hyperparameter {key}: expected a number, got {value!r}") from None
+
+
+def _check_value(key: str, value: Any) -> None:
+    """ValueError naming ``key`` and its allowed values unless ``value`` is one."""
+    if key in _BOOLS:
+        if not isinstance(value, bool):
+            raise ValueError(f"hyperparameter {key}: expected true or false, got {value!r}")
+        return
+    if key in _AUTO and isinstance(value, str) and re.fullmatch(r"auto(_[0-9.eE+-]+)?", value):
+        return
+    if key == "target_entropy":
+        _number(key, value)
+        return
+    if key in _SCHEDULES and isinstance(value, str) and value.startswith("lin_"):
+        value = _schedule_start(value)
+    if key in ("clip_range_vf", "target_kl") and value is None:
+        return
+    if key == "train_freq":  # n, or [n, "step" | "episode"]
+        pair = isinstance(value, list | tuple) and len(value) == 2
+        freq, unit = value if pair else (value, "step")
+        if unit not in ("step", "episode") or isinstance(freq, bool) or not isinstance(freq, int):
+            raise ValueError(
+                "hyperparameter train_freq: expected an integer >= 1 or [n, 'step' | "
+                f"'episode'], got {value!r}"
+            )
+        value = freq
+    if key == "noise_type":
+        if value is not None and value not in ("normal", "ornstein-uhlenbeck"):
+            raise ValueError(f"hyperparameter noise_type: expected 'normal' or "
+                             f"'ornstein-uhlenbeck', got {value!r}")  # fmt: skip
+        return
+    if key not in _RANGES:
+        return
+    kind, lo, hi, lo_open = _RANGES[key]
+    if kind == "int" and isinstance(value, str) and key != "n_timesteps":  # SB3 needs a number
+        raise ValueError(f"hyperparameter {key}: expected an integer, got {value!r}")
+    number = _number(key, value)
+    if kind == "int":
+        ok = number == number and number.is_integer() and lo <= number <= hi
+        if key == "gradient_steps":
+            ok = ok and number != 0
+        what = f"an integer in [{int(lo)}, {int(hi)}]" + " other than 0" * (key == "gradient_steps")
+    else:
+        ok = (lo < number if lo_open else lo <= number) and number <= hi
+        what = f"a number in {'(' if lo_open else '['}{lo:g}, {hi:g}]"
+    if not ok:
+        raise ValueError(f"hyperparameter {key} must be {what}, got {value!r}")
+
+
+def check_hyperparams(hyperparams: dict[str, Any], algo: str | None = None) -> None:
+    """ValueError unless every key of ``hyperparams`` is one ``algo`` takes (any of
+    :data:`ALGO_KEYS` when None, or a run key :data:`RUN_KEYS`), listing the valid keys,
+    and every value lies in its allowed range (e.g. ``gamma`` in (0, 1], ``n_steps`` and
+    ``batch_size`` integers >= 1), naming the key and the range."""
+    if algo is not None and algo.lower() not in ALGO_KEYS:
+        raise ValueError(f"algo must be one of {tuple(ALGO_KEYS)}, got {algo!r}")
+    if algo is None:
+        valid = {k for keys in ALGO_KEYS.values() for k in keys}
+    else:
+        valid = set(ALGO_KEYS[algo.lower()])
+    valid |= set(RUN_KEYS)
+    for key, value in hyperparams.items():
+        if key not in valid:
+            for_algo = f" for {algo}" if algo is not None else ""
+            raise ValueError(f"unknown hyperparameter {key!r}{for_algo}; valid keys: "
+                             f"{', '.join(sorted(valid))}")  # fmt: skip
+        _check_value(key, value)
+
+
+def hyperparam_item(text: str) -> str:
+    """An argparse ``type`` for one ``--hyperparams KEY:VALUE``: the text unchanged when
+    the key is a known hyperparameter and the value in its range (:func:`check_hyperparams`,
+    any algorithm), else a parse error naming the valid keys or the range."""
+    import argparse
+
+    try:
+        check_hyperparams(parse_key_values([text]))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
+def key_value_item(text: str) -> str:
+    """An argparse ``type`` for one ``KEY:VALUE`` (``--env-kwargs``): the text unchanged
+    when it has that form, else a parse error."""
+    import argparse
+
+    try:
+        parse_key_values([text])
+    except (ValueError, yaml.YAMLError) as exc:
+        raise argparse.ArgumentTypeError(" ".join(str(exc).split())) from None
+    return text
 
 
 def _dotted(node: ast.AST) -> str | None:
@@ -152,26 +323,35 @@ def parse_data_expr(text: str, key: str = "value") -> Any:
     return _data(tree.body, key, text)
 
 
+def _schedule_start(value: str) -> float:
+    match = re.fullmatch(r"lin_([-+0-9.eE]+)", value)
+    try:
+        if match:
+            return float(match.group(1))
+    except ValueError:
+        pass
+    raise ValueError(f"unknown schedule {value!r} (use lin_<initial value>)")
+
+
 def _schedule(value: Any) -> Any:
     if isinstance(value, str):
-        match = re.fullmatch(r"lin_([-+0-9.eE]+)", value)
-        if not match:
-            raise ValueError(f"unknown schedule {value!r} (use lin_<initial value>)")
-        start = float(match.group(1))
+        start = _schedule_start(value)
         return lambda progress_remaining: progress_remaining * start
     return value
 
 
 def split_hyperparams(
-    hyperparams: dict[str, Any], n_actions: int = 2
+    hyperparams: dict[str, Any], n_actions: int = 2, algo: str | None = None
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Split a zoo entry into (algorithm keywords, run settings).
 
-    Run settings: ``n_envs`` (default 1), ``n_timesteps``, ``normalize`` (VecNormalize
-    keywords or ``{}`` when off: ``None``), ``env_kwargs``. Algorithm keywords get their
-    ``policy_kwargs`` strings parsed (:func:`parse_data_expr`), ``lin_`` schedules and
-    action noise built.
+    The entry is checked first (:func:`check_hyperparams`: known keys, of ``algo`` when
+    given, and values in range). Run settings: ``n_envs`` (default 1), ``n_timesteps``,
+    ``normalize`` (VecNormalize keywords or ``{}`` when off: ``None``), ``env_kwargs``.
+    Algorithm keywords get their ``policy_kwargs`` strings parsed (:func:`parse_data_expr`),
+    ``lin_`` schedules and action noise built.
     """
+    check_hyperparams(hyperparams, algo)
     hp = copy.deepcopy(hyperparams)
     run = {
         "n_envs": int(hp.pop("n_envs", 1)),

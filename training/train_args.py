@@ -6,7 +6,13 @@ import argparse
 
 import swimenv
 from agents.learned import ALGOS
+from training.common.cli import MAX_TIMESTEPS, int_arg, seed_arg, threads_arg
+from training.common.cli import timesteps_arg as _budget
+from training.hyperparameters import hyperparam_item, key_value_item
 from training.vec_envs import VEC_ENVS
+
+#: A frequency in env steps: 0 (off) up to the largest budget.
+_frequency = int_arg(0, MAX_TIMESTEPS, "0 turns it off")
 
 __all__ = ["add_train_arguments"]
 
@@ -16,32 +22,38 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--algo", default="ppo", choices=tuple(ALGOS), help="SB3 algorithm")
     parser.add_argument("--env", default=swimenv.ENV_ID, help="env id")
     parser.add_argument(
-        "--env-kwargs", nargs="+", metavar="KEY:VALUE", help="env keywords (override YAML)"
-    )
+        "--env-kwargs", nargs="+", metavar="KEY:VALUE", type=key_value_item,
+        help="env keywords (override YAML)",
+    )  # fmt: skip
     parser.add_argument(
-        "--hyperparams", nargs="+", metavar="KEY:VALUE", help="override YAML hyperparameters"
-    )
+        "--hyperparams", nargs="+", metavar="KEY:VALUE", type=hyperparam_item,
+        help="override YAML hyperparameters (known keys only, values in range)",
+    )  # fmt: skip
     parser.add_argument(
-        "-n", "--n-timesteps", type=int, default=None, help="budget (default: the YAML's)"
-    )
+        "-n", "--n-timesteps", type=_budget, default=None,
+        help=f"budget, 1 to {MAX_TIMESTEPS:.0e} env steps (default: the YAML's)",
+    )  # fmt: skip
     parser.add_argument(
         "--conf-file", default=None, help="YAML file (default: hyperparams/<algo>.yml)"
     )
     parser.add_argument("--runs", default="runs", help="root of the run folders")
-    parser.add_argument("--seed", type=int, default=0, help="random seed")
+    parser.add_argument("--seed", type=seed_arg, default=0, help="random seed (0 to 2^32-1)")
     again = "; with --resume: the run's stored value"
     parser.add_argument(
-        "--eval-freq", type=int, default=None, help=f"env steps; 0: off (default: 100000{again})"
+        "--eval-freq",
+        type=_frequency,
+        default=None,
+        help=f"env steps; 0: off (default: 100000{again})",
     )
     parser.add_argument(
         "--eval-episodes",
-        type=int,
+        type=int_arg(1, 10_000),
         default=None,
         help=f"episodes per evaluation (default: 8{again})",
     )
     parser.add_argument(
         "--save-freq",
-        type=int,
+        type=_frequency,
         default=None,
         help=f"checkpoint every N env steps; 0: off (default: 100000{again})",
     )
@@ -61,9 +73,9 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
         "--torch-threads",
         "--threads",
         dest="torch_threads",
-        type=int,
+        type=threads_arg,
         default=None,
-        help=f"torch threads (default: 1{again})",
+        help=f"torch threads, 1 to this machine's cores (default: 1{again})",
     )
     parser.add_argument(
         "--init-from",
@@ -83,5 +95,5 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
         "--scheduler", default=None, help="dask scheduler ADDRESS for --vec-env dask"
     )
     parser.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
-    parser.add_argument("-v", "--verbose", type=int, default=None,
+    parser.add_argument("-v", "--verbose", type=int_arg(0, 2), default=None,
                         help=f"SB3 verbosity (default: 0{again})")  # fmt: skip

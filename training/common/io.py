@@ -10,8 +10,10 @@ of :func:`tempfile.mkstemp`.
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
+import socket
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -20,6 +22,8 @@ from typing import IO, Any
 import numpy as np
 
 __all__ = [
+    "OutputPathError",
+    "OutputLockedError",
     "atomic_path",
     "atomic_savefig",
     "atomic_savez",
@@ -28,8 +32,40 @@ __all__ = [
     "atomic_write_text",
     "file_mode",
     "jsonable",
+    "output_lock",
+    "prepare_output_dir",
     "read_json",
 ]
+
+#: The errors of a destination that cannot take a file: read-only or full file system,
+#: ``ulimit -f``, quota, permissions, a file or a loop where a folder is needed.
+OUTPUT_ERRNOS = frozenset(
+    getattr(errno, name)
+    for name in ("ENOSPC", "EFBIG", "EROFS", "EDQUOT", "EACCES", "EPERM", "EISDIR", "ENOTDIR",
+                 "ELOOP", "ENAMETOOLONG", "EEXIST", "ENOENT")
+    if hasattr(errno, name)
+)  # fmt: skip
+#: Bytes the writability probe of :func:`prepare_output_dir` writes (and removes): enough
+#: that a full file system or a tiny ``ulimit -f`` shows before any computation.
+PROBE_BYTES = 4096
+
+
+class OutputPathError(OSError):
+    """A result cannot be written where it was asked: the message is one line naming the
+    path and the cause (the command line prints it as ``<prog>: error: <message>``)."""
+
+    def __str__(self) -> str:
+        if self.strerror:
+            return str(self.strerror)
+        return str(self.args[0]) if self.args else "cannot write the output"
+
+
+class OutputLockedError(OutputPathError):
+    """An output folder is in use by another live process (see :func:`output_lock`)."""
+
+
+def _cause(exc: OSError) -> str:
+    return exc.strerror or str(exc) or type(exc).__name__
 
 
 def file_mode() -> int:
@@ -58,8 +94,11 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     path gets that from the umask itself).
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise _output_error(exc, path) from None
     try:
         os.fchmod(fd, file_mode())
     finally:
@@ -67,9 +106,20 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     try:
         yield Path(tmp)
         os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise _output_error(exc, path) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _output_error(exc: OSError, path: Path) -> OSError:
+    """``exc`` as a one-line :class:`OutputPathError` naming ``path`` when it is a
+    destination's fault (:data:`OUTPUT_ERRNOS`), else unchanged."""
+    if isinstance(exc, OutputPathError) or exc.errno not in OUTPUT_ERRNOS:
+        return exc
+    return OutputPathError(exc.errno, f"cannot write {path}: {_cause(exc)}")
 
 
 def _write(path: str | Path, mode: str, writer: Callable[[IO], None]) -> Path:
@@ -135,6 +185,101 @@ def jsonable(obj: Any) -> Any:
     if isinstance(obj, float) and not np.isfinite(obj):
         return None
     return obj
+
+
+def prepare_output_dir(path: str | Path, overwrite: bool = True) -> Path:
+    """Check and create the output folder ``path`` before any computation; returns it.
+
+    Raises :class:`OutputPathError` (one line naming the path and the cause) when ``path``
+    is a file, a symbolic link to nothing, cannot be created (a file in the way, a
+    read-only file system, no permission) or cannot take a file: a probe of
+    :data:`PROBE_BYTES` bytes is written and removed, so a full file system or a small
+    ``ulimit -f`` shows here, not after the work. ``overwrite`` True uses an existing
+    folder as it is (its files are replaced one by one, atomically); False keeps a
+    non-empty one and returns the first free numbered sibling ``<name>_2``, ``<name>_3``...
+    """
+    path = Path(path)
+    if not overwrite and path.is_dir() and any(path.iterdir()):
+        n = 2
+        while (path.parent / f"{path.name}_{n}").exists():
+            n += 1
+        path = path.parent / f"{path.name}_{n}"
+    if path.is_symlink() and not path.exists():
+        raise OutputPathError(f"{path}: is a symbolic link to {os.readlink(path)}, which "
+                              "does not exist: give a folder")  # fmt: skip
+    if path.exists() and not path.is_dir():
+        raise OutputPathError(f"{path}: is a file, not a folder: give a folder for the output")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        why = f"cannot create the folder {path}: {_cause(exc)}"
+        raise OutputPathError(exc.errno, why) from None
+    try:
+        with tempfile.TemporaryFile(dir=path, prefix=".probe.") as fh:
+            fh.write(b"\0" * PROBE_BYTES)
+            fh.flush()
+            os.fsync(fh.fileno())
+    except OSError as exc:
+        raise OutputPathError(exc.errno, f"cannot write in {path}: {_cause(exc)}") from None
+    return path
+
+
+def _holder(lock: Path) -> tuple[int | None, str]:
+    """(pid, host) written in ``lock`` by its holder; (None, "") when unreadable."""
+    try:
+        pid, _, host = lock.read_text().strip().partition(" ")
+        return int(pid), host
+    except (OSError, ValueError):
+        return None, ""
+
+
+@contextlib.contextmanager
+def output_lock(folder: str | Path, what: str = "this output folder") -> Iterator[Path]:
+    """Hold ``<folder>/.swimenv.lock`` while writing into ``folder``; yields the folder.
+
+    A second writer (another process, or a second ``with`` in this one) gets
+    :class:`OutputLockedError` at once, naming the folder and the holder's pid. The lock
+    is an exclusive ``flock`` on the file, released by the kernel when its holder exits,
+    so the lock of a killed process (a dead pid in the file) is taken over without a
+    word. The file holds ``<pid> <host>`` for the message and is removed on release.
+    """
+    import fcntl
+
+    folder = prepare_output_dir(folder)
+    lock = folder / ".swimenv.lock"
+    while True:
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, file_mode())
+        except OSError as exc:
+            raise OutputPathError(exc.errno, f"cannot lock {folder}: {_cause(exc)}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            pid, host = _holder(lock)
+            who = f"process {pid}" if pid is not None else "another process"
+            if host and host != socket.gethostname():
+                who += f" on {host}"
+            raise OutputLockedError(
+                f"{folder} is in use by {who} ({what}): wait for it to finish or give "
+                "another folder"
+            ) from None
+        # the holder before us may have removed the file after we opened it: lock anew
+        try:
+            same = os.fstat(fd).st_ino == os.stat(lock, follow_symlinks=False).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()} {socket.gethostname()}\n".encode())
+        yield folder
+    finally:
+        with contextlib.suppress(OSError):
+            lock.unlink()
+        os.close(fd)
 
 
 def read_json(path: str | Path) -> Any | None:
