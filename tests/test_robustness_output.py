@@ -142,3 +142,47 @@ def test_split_parts_repeat_the_row_name_and_say_which_part():
     text = render_text(t, 80)
     assert text.count("row-name") == len(parts)
     assert f"(part {len(parts)} of {len(parts)})" in text
+
+
+# ------------------------------------------------------------------ evaluate: progress, folders
+def _evaluate(tmp_path, *extra) -> int:
+    from training.cli import main
+
+    argv = ["evaluate", "--random", "--targets", "0.2", "--cycles", "6", "--settle", "2",
+            "--tracking-changes", "1", "--tracking-episodes", "1",
+            "--out", str(tmp_path / "evaluation"), *extra]  # fmt: skip
+    return main(argv)
+
+
+def test_evaluate_keeps_an_earlier_evaluation_and_says_where_it_wrote(tmp_path, capsys):
+    import json
+
+    assert _evaluate(tmp_path) == 0
+    first = (tmp_path / "evaluation" / "evaluation.json").read_bytes()
+    capsys.readouterr()
+    assert _evaluate(tmp_path, "--seed", "3") == 0
+    out = capsys.readouterr().out
+    second = tmp_path / "evaluation_2"
+    assert (tmp_path / "evaluation" / "evaluation.json").read_bytes() == first  # kept
+    assert json.loads((second / "evaluation.json").read_text())["out_dir"] == str(second)
+    assert f"writing to {second}" in out and f"wrote {second}/" in out
+    assert _evaluate(tmp_path, "--seed", "4", "--overwrite") == 0
+    assert (tmp_path / "evaluation" / "evaluation.json").read_bytes() != first
+    assert not (tmp_path / "evaluation_3").exists()
+
+
+def test_evaluate_shows_episode_and_cycle_progress(tmp_path, capsys):
+    assert _evaluate(tmp_path) == 0
+    err = capsys.readouterr().err
+    # a bar over the episodes (2 agents x 1 target, then 2 tracking episodes) and one per
+    # episode over its cycles, labelled with the agent and the target
+    assert "evaluate (targets)" in err and "2/2" in err
+    assert "evaluate (tracking)" in err
+    assert "random U_t=0.2 m/s" in err and "cycle" in err
+
+
+def test_evaluate_progress_is_silent_when_asked(tmp_path, capsys):
+    from training.evaluate import evaluate_targets
+
+    evaluate_targets({}, {}, targets=[0.2], cycles=3, settle=1)
+    assert capsys.readouterr().err == ""

@@ -33,7 +33,7 @@ from agents import ScalingOptimalAgent
 from training.common.cli import add_subcommand
 from training.common.episode import TRACE_KEYS
 from training.common.episode import run_episode as _run_episode
-from training.common.io import atomic_savez, atomic_write_json, jsonable
+from training.common.io import atomic_savez, atomic_write_json, jsonable, prepare_output_dir
 from training.common.metrics import (
     REFERENCE,
     law_error,
@@ -65,16 +65,47 @@ __all__ = [
 UNITS = {"speed": "m/s", "power": "W", "frequency": "Hz", "energy": "J", "distance": "m"}
 
 
-def run_episode(env: gym.Env, agent: Any, seed: int, cycles: int | None = None) -> dict:
+def run_episode(
+    env: gym.Env, agent: Any, seed: int, cycles: int | None = None, on_cycle=None
+) -> dict:
     """One episode of ``agent`` from ``env.reset(seed=seed)``: per-cycle arrays of the info
     keys in :data:`TRACE_KEYS` plus ``reward`` (and ``failure`` when the episode ended on
-    one); stops at the episode end or ``cycles`` (see
-    :func:`training.common.episode.run_episode`)."""
-    ep = _run_episode(env, agent, seed, cycles)
+    one); stops at the episode end or ``cycles``; ``on_cycle(info)`` runs after each cycle
+    (see :func:`training.common.episode.run_episode`)."""
+    ep = _run_episode(env, agent, seed, cycles, on_cycle=on_cycle)
     out: dict[str, Any] = {**ep.traces, "reward": ep.rewards}
     if ep.failure is not None:
         out["failure"] = ep.failure
     return out
+
+
+class _Progress:
+    """Progress of an evaluation: a bar over its episodes and, inside it, one over the
+    cycles of the episode being swum (with its speed), so that a BEM evaluation of minutes
+    shows where it is. Disabled: no output at all."""
+
+    def __init__(self, enabled: bool, episodes: int, desc: str) -> None:
+        from tqdm.auto import tqdm
+
+        self._tqdm, self.enabled = tqdm, bool(enabled)
+        self.outer = tqdm(total=episodes, desc=desc, unit="episode", disable=not enabled)
+
+    def episode(self, env, agent, seed: int, cycles: int, label: str) -> dict:
+        """Run one episode (:func:`run_episode`) under a cycle bar labelled ``label``."""
+        with self._tqdm(total=cycles, desc=label, unit="cycle", leave=False,
+                        disable=not self.enabled) as bar:  # fmt: skip
+
+            def tick(info: dict[str, Any]) -> None:
+                bar.update(1)
+                bar.set_postfix(U=f"{info['speed']:.4g}", refresh=False)
+
+            tr = run_episode(env, agent, seed, cycles, on_cycle=tick)
+        self.outer.update(1)
+        return tr
+
+    def close(self) -> None:
+        """Close the episode bar."""
+        self.outer.close()
 
 
 @dataclass
@@ -105,9 +136,11 @@ def evaluate_targets(
     cycles: int = 200,
     settle: int = 50,
     seed: int = 0,
+    progress: bool = False,
 ) -> Evaluation:
     """Run every agent on each target speed; per target the settled speed error and power
     gap against :class:`ScalingOptimalAgent` (added as ``"scaling-optimal"`` if absent).
+    ``progress`` shows a bar over the episodes and one over the current episode's cycles.
 
     ``targets`` [m/s] default to ``n_targets`` evenly spaced over the env's default target
     range. Per agent and target: settled speed U (mean of the last ``settle`` cycles),
@@ -131,6 +164,7 @@ def evaluate_targets(
     traces: dict[str, list[dict]] = {name: [] for name in agents}
     rows: dict[str, list[dict]] = {name: [] for name in agents}
     gaits = []
+    bars = _Progress(progress, len(targets) * len(agents), "evaluate (targets)")
     for j, target in enumerate(targets):
         env = gym.make(swimenv.ENV_ID, target_speed=float(target), **kwargs)
         if isinstance(reference, ScalingOptimalAgent):
@@ -138,7 +172,7 @@ def evaluate_targets(
             gaits.append({**g.__dict__, "St": float(g.St)})
         settled = {}
         for name, agent in agents.items():
-            tr = run_episode(env, agent, seed + j, cycles)
+            tr = bars.episode(env, agent, seed + j, cycles, f"{name} U_t={target:.3g} m/s")
             traces[name].append(tr)
             last = slice(-settle, None)
             settled[name] = {
@@ -171,6 +205,8 @@ def evaluate_targets(
                     "failure": s["failure"],
                 }
             )
+        env.close()
+    bars.close()
     summary = {}
     for name, per in rows.items():
         summary[name] = {
@@ -194,6 +230,7 @@ def evaluate_tracking(
     episodes: int = 5,
     cycles: int = 200,
     seed: int = 1000,
+    progress: bool = False,
 ) -> dict[str, Any]:
     """Tracking variant: the target changes ``target_changes`` times per episode (env keyword
     ``target_changes``); every agent swims the same seeded schedules.
@@ -201,6 +238,7 @@ def evaluate_tracking(
     Per agent: mean tracking error |U/U_t - 1| over all cycles, the energy E = sum P/f [J],
     the distance sum U/f [m], the cost of transport E/distance, and the ratios to
     ``"scaling-optimal"`` (added if absent), plus the law check along the trajectory.
+    ``progress`` shows a bar over the episodes and one over the current episode's cycles.
     """
     kwargs = dict(env_kwargs or {})
     for key in ("target_speed", "target_changes"):
@@ -209,10 +247,11 @@ def evaluate_tracking(
     agents = _with_reference(agents, env)
     out: dict[str, Any] = {"target_changes": int(target_changes), "episodes": int(episodes)}
     per_agent: dict[str, dict[str, Any]] = {}
+    bars = _Progress(progress, episodes * len(agents), "evaluate (tracking)")
     for name, agent in agents.items():
         err, energy, dist, law_u, law_p = [], [], [], [], []
         for ep in range(episodes):
-            tr = run_episode(env, agent, seed + ep, cycles)
+            tr = bars.episode(env, agent, seed + ep, cycles, f"{name} episode {ep + 1}")
             err.append(np.mean(np.abs(speed_error(tr["speed"], tr["target_speed"]))))
             energy.append(np.sum(tr["power"] / tr["frequency"]))
             dist.append(np.sum(tr["speed"] / tr["frequency"]))
@@ -226,6 +265,8 @@ def evaluate_tracking(
             "mean_abs_law_speed_error": float(np.mean(law_u)),
             "mean_abs_law_power_error": float(np.mean(law_p)),
         }
+    bars.close()
+    env.close()
     ref = per_agent[REFERENCE]
     for stats in per_agent.values():
         stats["tracking_error_ratio"] = stats["tracking_error"] / ref["tracking_error"]
@@ -320,19 +361,32 @@ def run_evaluation(
     seed: int = 0,
     show: bool = True,
     agent_runs: Mapping[str, str | Path] | None = None,
+    overwrite: bool = True,
+    progress: bool | None = None,
 ) -> dict[str, Any]:
     """Targets and tracking evaluation, table, ``evaluation.json`` and the PNGs in
-    ``out_dir`` (learning curve when ``run_dir`` is given); returns the JSON dict.
-    ``tracking_changes=0`` skips the tracking variant; ``agent_runs`` (agent name -> run
-    folder or model file) is recorded as ``runs``."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    ev = evaluate_targets(agents, env_kwargs, targets, n_targets, cycles, settle, seed)
+    ``out_dir`` (learning curve when ``run_dir`` is given); returns the JSON dict, whose
+    ``out_dir`` is the folder written. ``tracking_changes=0`` skips the tracking variant;
+    ``agent_runs`` (agent name -> run folder or model file) is recorded as ``runs``.
+
+    The folder is checked before any episode (:func:`training.common.io.prepare_output_dir`):
+    ``overwrite`` False keeps an existing non-empty ``out_dir`` and writes to the first free
+    ``<out_dir>_2``, ``<out_dir>_3``, ... instead. ``progress`` (default: ``show``) shows
+    bars over the episodes and the cycles."""
+    requested = Path(out_dir)
+    out = prepare_output_dir(requested, overwrite=overwrite)
+    if show and out != requested:
+        print(f"{requested} holds earlier results (kept): writing to {out} (--overwrite replaces)")
+    progress = show if progress is None else progress
+    ev = evaluate_targets(
+        agents, env_kwargs, targets, n_targets, cycles, settle, seed, progress=progress
+    )
     tracking = None
     if tracking_changes > 0:
         tracking = evaluate_tracking(
-            agents, env_kwargs, tracking_changes, tracking_episodes, cycles, seed + 1000
-        )
+            agents, env_kwargs, tracking_changes, tracking_episodes, cycles, seed + 1000,
+            progress=progress,
+        )  # fmt: skip
     if show:
         print_report(ev, tracking)
     figures = {
@@ -356,6 +410,7 @@ def run_evaluation(
         "figures": figures,
         "run_dir": None if run_dir is None else str(run_dir),
         "runs": {name: str(p) for name, p in (agent_runs or {}).items()},
+        "out_dir": str(out),
     }
     result = jsonable(result)
     atomic_write_json(out / "evaluation.json", result)
@@ -369,7 +424,9 @@ def run_evaluation(
         },
     )
     if show:
-        print(f"wrote {out / 'evaluation.json'} and {', '.join(figures.values())}")
+        print(
+            f"wrote {out}/: evaluation.json, traces.npz, {', '.join(map(_name, figures.values()))}"
+        )
     return result
 
 
@@ -401,7 +458,14 @@ def register(subparsers) -> None:
                    help="add a fixed-gait agent (f [Hz], A*)")  # fmt: skip
     p.add_argument("--random", action="store_true", help="add the random agent")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode")
-    p.add_argument("--out", default="evaluation", help="output folder")
+    p.add_argument(
+        "--out",
+        default="evaluation",
+        help="output folder; one that holds results is kept and the next free "
+        "numbered one (evaluation_2, ...) is written instead, unless --overwrite",
+    )
+    p.add_argument("--overwrite", action="store_true",
+                   help="write into --out even if it holds an earlier evaluation")  # fmt: skip
     p.set_defaults(func=_main)
 
 
@@ -439,8 +503,13 @@ def _main(args) -> int:
         tracking_episodes=args.tracking_episodes,
         seed=args.seed,
         agent_runs=runs,
+        overwrite=args.overwrite,
     )
     return 0
+
+
+def _name(path: str) -> str:
+    return Path(path).name
 
 
 def _unique(name: str, taken: Mapping[str, Any]) -> str:
