@@ -13,6 +13,10 @@
   counting from the first session's start, a torn last line from a kill dropped).
   ``monitor.csv`` is an append-only log flushed row by row, not rewritten atomically: a
   kill can tear at most its last line, which the next resume removes.
+
+Every file is written inside the run folder only: each destination goes through
+:func:`training.run_folder.check_inside` (no symbolic link on the way, resolved under the
+folder) before it is opened.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from training.common.io import atomic_path
+from training.run_folder import check_inside
 
 __all__ = ["AtomicCheckpoint", "ContinuedEval", "monitor", "save_checkpoint"]
 
@@ -33,16 +38,23 @@ def save_checkpoint(model: Any, folder: Path, steps: int, replay: bool) -> Path:
     """Write checkpoint ``steps`` of ``model`` to ``folder``: ``rl_model_vecnormalize_<n>_
     steps.pkl`` (when normalised), ``rl_model_replay_buffer_<n>_steps.pkl`` (``replay``, if
     the model has a buffer), then ``rl_model_<n>_steps.zip`` last, each atomically; returns
-    the zip's path (its presence marks the pair complete)."""
+    the zip's path (its presence marks the pair complete). ``folder`` is the run folder's
+    ``checkpoints/``: every file is checked to stay inside the run folder (its parent)."""
+    folder = Path(folder)
+    check_inside(folder.parent, folder)
     folder.mkdir(parents=True, exist_ok=True)
+
+    def inside(name: str) -> Path:
+        return check_inside(folder.parent, folder / name)
+
     norm = model.get_vec_normalize_env()
     if norm is not None:
-        with atomic_path(folder / f"rl_model_vecnormalize_{steps}_steps.pkl") as tmp:
+        with atomic_path(inside(f"rl_model_vecnormalize_{steps}_steps.pkl")) as tmp:
             norm.save(str(tmp))
     if replay and getattr(model, "replay_buffer", None) is not None:
-        with atomic_path(folder / f"rl_model_replay_buffer_{steps}_steps.pkl") as tmp:
+        with atomic_path(inside(f"rl_model_replay_buffer_{steps}_steps.pkl")) as tmp:
             model.save_replay_buffer(tmp)
-    zip_path = folder / f"rl_model_{steps}_steps.zip"
+    zip_path = inside(f"rl_model_{steps}_steps.zip")
     with atomic_path(zip_path) as tmp:
         model.save(tmp)
     return zip_path
@@ -116,17 +128,22 @@ class ContinuedEval(_eval_base()):
             if old["results"]:
                 self.best_mean_reward = max(float(np.mean(r)) for r in old["results"])
 
+    def _inside(self, name: str) -> Path:
+        return check_inside(self.run_dir, self.run_dir / name)
+
     def _on_step(self) -> bool:
         n, best = len(self.evaluations_timesteps), self.best_mean_reward
+        if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+            self._inside(Path(self.log_path).name + ".npz")  # np.savez follows links
         go_on = super()._on_step()
         if len(self.evaluations_timesteps) > n:
-            os.replace(self.log_path + ".npz", self.run_dir / "evaluations.npz")
+            os.replace(self.log_path + ".npz", self._inside("evaluations.npz"))
             if self.best_mean_reward > best:
                 norm = self.model.get_vec_normalize_env()
                 if norm is not None:
-                    with atomic_path(self.run_dir / "best_vecnormalize.pkl") as tmp:
+                    with atomic_path(self._inside("best_vecnormalize.pkl")) as tmp:
                         norm.save(str(tmp))
-                with atomic_path(self.run_dir / "best_model.zip") as tmp:
+                with atomic_path(self._inside("best_model.zip")) as tmp:
                     self.model.save(tmp)
         return go_on
 
@@ -157,6 +174,7 @@ def monitor(venv: Any, path: Path, resumed: bool) -> Any:
     from stable_baselines3.common.monitor import ResultsWriter
     from stable_baselines3.common.vec_env import VecMonitor
 
+    check_inside(Path(path).parent, path)  # the run folder's own file, not a link
     t_start = _continue_csv(path) if resumed else None
     if t_start is None:
         return VecMonitor(venv, str(path))

@@ -4,12 +4,20 @@ A new run gets the next free ``<env>_<n>`` (created atomically, so two trainings
 share one) and its resolved configuration as ``config.yml``; ``--resume`` reads that
 file back. The newest checkpoint, the final model files and ``train.json`` (timesteps,
 wall and CPU time) are found and written here.
+
+A run folder handed over by someone else is input, not code: ``--resume`` accepts from its
+``config.yml`` only the project's own env ids (:func:`check_env_id`: Gymnasium would import
+the module an id names before a colon), refuses a folder holding a symbolic link anywhere
+(:func:`refuse_symlinks`: a ``monitor.csv`` or ``checkpoints/`` pointing elsewhere would be
+appended to or overwritten), and every file written here goes through
+:func:`check_inside`, which resolves the destination and refuses one outside the folder.
 """
 
 from __future__ import annotations
 
 import os
 import re
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -21,12 +29,19 @@ from training.common.io import atomic_path, atomic_write_json, atomic_write_text
 from training.hyperparameters import load_hyperparams, split_hyperparams
 
 __all__ = [
+    "PROJECT_ENV_PREFIX",
     "RunFolder",
+    "check_env_id",
+    "check_inside",
+    "discard_run",
+    "refuse_symlinks",
     "latest_checkpoint",
     "new_run",
     "checkpoints",
     "next_run_dir",
+    "project_env_ids",
     "read_config",
+    "resolve_entry",
     "resume_run",
     "save_model_files",
     "update_settings",
@@ -52,6 +67,79 @@ class RunFolder:
         """The CLI settings stored in ``config.yml`` (``eval_freq``, ``save_freq``, ...;
         empty for a run folder written before they were stored)."""
         return dict(self.config.get("settings") or {})
+
+
+#: The namespace of the project's registered env ids: the only ids a run folder may name.
+PROJECT_ENV_PREFIX = "swimenv/"
+
+
+def project_env_ids() -> list[str]:
+    """The env ids the project registers with Gymnasium (``swimenv/...``), sorted."""
+    import gymnasium
+
+    return sorted(k for k in gymnasium.registry if k.startswith(PROJECT_ENV_PREFIX))
+
+
+def check_env_id(env_id: Any, source: str | Path) -> str:
+    """``env_id`` if it is one of the project's registered ids, else ValueError naming
+    ``source`` (the file it came from) and the accepted ids. Checked before Gymnasium sees
+    the id: ``gym.make("module:Env-v0")`` imports ``module``, so an id from a file someone
+    else wrote would choose code to run."""
+    known = project_env_ids()
+    if not isinstance(env_id, str) or env_id not in known:
+        raise ValueError(
+            f"{source}: env_id {env_id!r} is not one of the project's registered env ids "
+            f"{known}: a run folder may name only those"
+        )
+    return env_id
+
+
+def refuse_symlinks(run_dir: str | Path) -> None:
+    """ValueError naming the first symbolic link found inside ``run_dir`` (at any depth:
+    ``monitor.csv``, ``tb/``, ``checkpoints/``, model files, ``config.yml``, ...). A resumed
+    run appends to and replaces its folder's files, and a link would carry those writes
+    (or reads of pickles) to wherever it points; the folder itself may be reached through
+    a link of the user's own."""
+    root = Path(run_dir)
+    for parent, dirs, files in os.walk(root, followlinks=False):
+        for name in sorted(dirs) + sorted(files):
+            entry = Path(parent) / name
+            if entry.is_symlink():
+                raise ValueError(
+                    f"{entry}: a symbolic link inside the run folder (to "
+                    f"{os.readlink(entry)!r}): refused; a run folder must hold its own "
+                    "files (copy the target in, or start a new run)"
+                )
+
+
+def check_inside(run_dir: str | Path, path: str | Path) -> Path:
+    """``path`` if writing it stays inside ``run_dir``: neither it nor a folder between
+    it and ``run_dir`` is a symbolic link, and its resolved location lies under the
+    resolved ``run_dir``; else ValueError naming the entry. Every writer of a run folder
+    calls this before it writes."""
+    root, path = Path(run_dir), Path(path)
+    try:
+        relative = path.relative_to(root)
+    except ValueError:
+        relative = None
+    if relative is not None:  # no link anywhere between the folder and the file
+        entry = root
+        for part in relative.parts:
+            entry = entry / part
+            if entry.is_symlink():
+                raise ValueError(f"{entry}: a symbolic link inside the run folder: refused")
+    real_root = root.resolve()
+    if not path.resolve().is_relative_to(real_root):
+        raise ValueError(f"{path}: outside the run folder {root}: refused")
+    return path
+
+
+def discard_run(run: RunFolder) -> None:
+    """Remove the folder of a new run whose setup failed before it trained (an empty
+    numbered folder would otherwise be left behind by every failing attempt). A resumed
+    run's folder is never removed."""
+    if not run.resumed and run.run_dir.is_dir() and not run.run_dir.is_symlink():
+        shutil.rmtree(run.run_dir, ignore_errors=True)
 
 
 def next_run_dir(root: Path, algo: str, env_id: str) -> Path:
@@ -84,18 +172,35 @@ def new_run(
     run's other settings (``settings``: evaluation and checkpoint frequencies, threads,
     ...), which ``--resume`` reuses."""
     algo = algo.lower()
-    entry = load_hyperparams(algo, env_id, conf_file)
-    entry.update(hyperparams or {})
-    entry["env_kwargs"] = {**(entry.get("env_kwargs") or {}), **(env_kwargs or {})}
-    if n_timesteps is not None:
-        entry["n_timesteps"] = int(n_timesteps)
-    split_hyperparams(entry)  # a bad entry is a ValueError before any folder is made
+    entry = resolve_entry(algo, env_id, env_kwargs, hyperparams, n_timesteps, conf_file)
     run_dir = next_run_dir(Path(runs_root), algo, env_id)
     config = {"algo": algo, "env_id": env_id, "seed": int(seed), "hyperparams": entry}
     if settings:
         config["settings"] = dict(settings)
-    atomic_write_text(run_dir / "config.yml", yaml.safe_dump(config, sort_keys=False))
+    atomic_write_text(
+        check_inside(run_dir, run_dir / "config.yml"), yaml.safe_dump(config, sort_keys=False)
+    )
     return RunFolder(run_dir, algo, env_id, int(seed), entry, config)
+
+
+def resolve_entry(
+    algo: str,
+    env_id: str,
+    env_kwargs: dict[str, Any] | None,
+    hyperparams: dict[str, Any] | None,
+    n_timesteps: int | None,
+    conf_file: str | Path | None,
+) -> dict[str, Any]:
+    """The hyperparameter entry of a new run: the YAML entry of ``algo`` for ``env_id``
+    updated by ``hyperparams``, ``env_kwargs`` (key by key) and ``n_timesteps``, checked
+    (a bad entry is a ValueError before any folder is made)."""
+    entry = load_hyperparams(algo.lower(), env_id, conf_file)
+    entry.update(hyperparams or {})
+    entry["env_kwargs"] = {**(entry.get("env_kwargs") or {}), **(env_kwargs or {})}
+    if n_timesteps is not None:
+        entry["n_timesteps"] = int(n_timesteps)
+    split_hyperparams(entry)
+    return entry
 
 
 def read_config(run_dir: str | Path) -> dict[str, Any]:
@@ -124,13 +229,17 @@ def read_config(run_dir: str | Path) -> dict[str, Any]:
             raise ValueError(f"{path}: {key!r} must be {what}, got {config[key]!r}")
     if not isinstance(config.get("settings") or {}, dict):
         raise ValueError(f"{path}: 'settings' must be a mapping")
+    check_env_id(config["env_id"], path)
     return config
 
 
 def resume_run(run_dir: str | Path, n_timesteps: int | None = None) -> RunFolder:
     """The run folder ``run_dir`` as its ``config.yml`` describes it (``n_timesteps``, if
-    given, replaces the budget in memory; the file keeps the original)."""
+    given, replaces the budget in memory; the file keeps the original). A folder holding a
+    symbolic link, or whose config names an env id not the project's, is a ValueError."""
     run_dir = Path(run_dir)
+    if run_dir.is_dir():
+        refuse_symlinks(run_dir)
     config = read_config(run_dir)
     entry = config["hyperparams"]
     if n_timesteps is not None:
@@ -143,7 +252,7 @@ def update_settings(run: RunFolder, settings: dict[str, Any]) -> None:
     ``--resume`` reuses them; the rest of the file is kept."""
     run.config["settings"] = {**run.settings, **settings}
     text = yaml.safe_dump(run.config, sort_keys=False)
-    atomic_write_text(run.run_dir / "config.yml", text)
+    atomic_write_text(check_inside(run.run_dir, run.run_dir / "config.yml"), text)
 
 
 def checkpoints(run_dir: str | Path) -> list[tuple[Path, Path | None, int]]:
@@ -169,12 +278,12 @@ def latest_checkpoint(run_dir: str | Path) -> tuple[Path, Path | None, int] | No
 def save_model_files(model: Any, run_dir: Path, normalized: bool) -> tuple[Path, Path | None]:
     """Write ``model.zip`` (and ``vecnormalize.pkl`` when ``normalized``) atomically;
     returns their paths (the second None without normalisation)."""
-    model_path = run_dir / "model.zip"
+    model_path = check_inside(run_dir, run_dir / "model.zip")
     with atomic_path(model_path) as tmp:
         model.save(tmp)
     norm_path = None
     if normalized:
-        norm_path = run_dir / "vecnormalize.pkl"
+        norm_path = check_inside(run_dir, run_dir / "vecnormalize.pkl")
         with atomic_path(norm_path) as tmp:
             model.get_vec_normalize_env().save(str(tmp))
     return model_path, norm_path
@@ -191,7 +300,7 @@ def write_summary(
     """Write ``train.json`` (atomically) and return it: timesteps, wall time (summed over
     the sessions of a resumed run), this session's wall and CPU time, the checkpoint it
     resumed from, the torch threads and the CPU count."""
-    path = run.run_dir / "train.json"
+    path = check_inside(run.run_dir, run.run_dir / "train.json")
     previous = read_json(path) if path.is_file() else None  # None too when torn/foreign
     previous = previous if isinstance(previous, dict) else {}
     if not isinstance(previous.get("wall_time_s", 0.0), int | float):

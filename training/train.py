@@ -19,7 +19,15 @@ is a model zip + VecNormalize pickle written atomically, the zip last; a torn or
 incomplete newer one is skipped with a message) up to its ``n_timesteps``, with its stored
 settings, appending to ``evaluations.npz`` and ``monitor.csv`` (:mod:`training.callbacks`).
 Loading a run folder's pickles warns (``--trust`` to silence it); VecNormalize statistics
-go through a restricted unpickler (:func:`agents.learned.load_vec_normalize`).
+go through a restricted unpickler (:func:`agents.learned.load_vec_normalize`). The rest of
+a run folder is input too: a dask scheduler address stored in it is never contacted unless
+``--scheduler`` gives it again, only the project's env ids are accepted from its
+``config.yml``, and a folder holding a symbolic link is refused (:mod:`training.run_folder`).
+``--init-from RUN_DIR`` is checked against the new run (algorithm, normalisation,
+``net_arch``) before its folder is made; its start is kept as ``checkpoints/rl_model_0_
+steps.zip``, so that ``--resume`` of an interrupted fine-tune continues from the fine-tune,
+never from a fresh network. A new run whose setup fails (a bad ``--init-from``, rejected
+env keywords) leaves no folder behind.
 
     swimenv-train --algo ppo --env-kwargs coefficients:experimental -n 500000
 """
@@ -49,15 +57,17 @@ from training.hyperparameters import (
 from training.run_folder import (
     RunFolder,
     checkpoints,
+    discard_run,
     latest_checkpoint,
     new_run,
+    resolve_entry,
     resume_run,
     save_model_files,
     update_settings,
     write_summary,
 )
 from training.train_args import add_train_arguments
-from training.vec_envs import init_model, make_env
+from training.vec_envs import check_init_from, init_model, make_env, make_eval_env
 
 __all__ = [
     "ALGOS",
@@ -162,13 +172,22 @@ DEFAULT_SETTINGS: dict[str, Any] = {
 
 
 def _prepare_run(algo, env_id, env_kwargs, hyperparams, n_timesteps, runs_root, seed, resume,
-                 conf_file, given: dict[str, Any]) -> tuple[RunFolder, dict[str, Any]]:  # fmt: skip
+                 conf_file, given: dict[str, Any], init_from=None,
+                 ) -> tuple[RunFolder, dict[str, Any]]:  # fmt: skip
     """The run folder and its settings: the given ones over the stored ones (resume) over
-    :data:`DEFAULT_SETTINGS`; explicit changes on resume are stored for the next one."""
+    :data:`DEFAULT_SETTINGS` (a stored scheduler only when given again); explicit changes
+    on resume are stored for the next one. ``init_from`` is checked against the new run's
+    entry before its folder is made."""
     if resume is None:
         options = {**DEFAULT_SETTINGS, **given}
         stored = {**options, "conf_file": None if conf_file is None else str(conf_file),
                   "runs_root": str(runs_root)}  # fmt: skip
+        if init_from is not None:  # checked before the folder exists: no orphan on a mismatch
+            entry = resolve_entry(algo, env_id, env_kwargs, hyperparams, n_timesteps, conf_file)
+            algo_kwargs, settings = split_hyperparams(entry)
+            check_init_from(init_from, algo.lower(), settings["normalize"],
+                            algo_kwargs.get("policy_kwargs"))  # fmt: skip
+            stored["init_from"] = str(init_from)
         run = new_run(algo, env_id, env_kwargs, hyperparams, n_timesteps, runs_root, seed,
                       conf_file, settings=stored)  # fmt: skip
         return run, options
@@ -179,6 +198,16 @@ def _prepare_run(algo, env_id, env_kwargs, hyperparams, n_timesteps, runs_root, 
               "defaults where not given", file=sys.stderr)  # fmt: skip
     options = {**DEFAULT_SETTINGS, **{k: stored[k] for k in DEFAULT_SETTINGS if k in stored},
                **given}  # fmt: skip
+    if "scheduler" not in given:
+        # an address in a run folder is whoever wrote it's: a scheduler there could run code
+        # in this process, so it is contacted only when the user gives it again (as --trust)
+        options["scheduler"] = None
+        if stored.get("scheduler"):
+            where = ("a LocalCluster instead" if options["vec_env"] == "dask"
+                     else "it is not needed here")  # fmt: skip
+            print(f"swimenv-train: {run.run_dir / 'config.yml'} stores the dask scheduler "
+                  f"{stored['scheduler']!r}; it is not contacted ({where}): a stored address "
+                  "is used only when --scheduler gives it again", file=sys.stderr)  # fmt: skip
     changed = {k: v for k, v in given.items() if stored.get(k) != v}
     if changed:
         update_settings(run, changed)
@@ -197,8 +226,13 @@ def _build_envs(run: RunFolder, settings: dict[str, Any], opts: dict[str, Any]):
                    run.run_dir / "monitor.csv", run.resumed)  # fmt: skip
     if opts["eval_freq"] <= 0:
         return venv, None
-    n_eval = min(opts["n_eval_episodes"], 8)
-    eval_env = VecMonitor(make_env(run.env_id, n_eval, env_kwargs, run.seed + 1, **vec))
+    try:  # BEM swimmers evaluate in this process (make_eval_env): no extra processes
+        eval_env = make_eval_env(run.env_id, opts["n_eval_episodes"], env_kwargs,
+                                 run.seed + 1, **vec)  # fmt: skip
+    except BaseException:
+        venv.close()
+        raise
+    eval_env = VecMonitor(eval_env)
     if settings["normalize"] is not None:
         eval_env = VecNormalize(eval_env, training=False, norm_reward=False)
     return venv, eval_env
@@ -249,13 +283,24 @@ def _build_model(run: RunFolder, venv, algo_kwargs, normalize, verbose: int, tru
     restored = _restore(run, venv, normalize, trust) if run.resumed else None
     if restored is not None:
         return restored
+    if run.resumed and run.settings.get("init_from"):
+        # a fine-tune's start is its checkpoint 0: without it, starting over would train a
+        # fresh network under the fine-tune's name
+        raise ValueError(
+            f"{run.run_dir}: a run started --init-from {run.settings['init_from']} with no "
+            "checkpoint to resume from: start it again with --init-from"
+        )
     if run.resumed:
         print(f"swimenv-train: no checkpoint in {run.run_dir}, starting over", file=sys.stderr)
     cls = algo_class(run.algo)
     tb = str(run.run_dir / "tb")
     if init_from is not None:
+        from training.callbacks import save_checkpoint
+
         model, venv = init_model(cls, init_from, venv, normalize, algo_kwargs, tb, run.seed,
                                  verbose, trust)  # fmt: skip
+        # the start of the fine-tune, so that --resume before the first checkpoint keeps it
+        save_checkpoint(model, run.run_dir / "checkpoints", 0, replay=False)
         return model, venv, None
     if normalize is not None:
         venv = VecNormalize(venv, **normalize)
@@ -355,17 +400,23 @@ def train(
     if init_from is not None and resume is not None:
         raise ValueError("give --init-from (a new run) or --resume (the same run), not both")
     run, opts = _prepare_run(algo, env_id, env_kwargs, hyperparams, n_timesteps, runs_root,
-                             seed, resume, conf_file, given)  # fmt: skip
-    torch.set_num_threads(max(1, int(opts["torch_threads"])))
-    algo_kwargs, settings = split_hyperparams(run.entry)
-    total = settings["n_timesteps"]
-    if total <= 0:
-        raise ValueError("n_timesteps must be positive (YAML entry or -n)")
-    venv, eval_env = _build_envs(run, settings, opts)
-    if init_from is not None:
-        update_settings(run, {"init_from": str(init_from)})
-    model, venv, resumed_from = _build_model(run, venv, algo_kwargs, settings["normalize"],
-                                             opts["verbose"], trust, init_from)  # fmt: skip
+                             seed, resume, conf_file, given, init_from)  # fmt: skip
+    venv = eval_env = None
+    try:  # a new run whose setup fails leaves no folder (nor processes) behind
+        torch.set_num_threads(max(1, int(opts["torch_threads"])))
+        algo_kwargs, settings = split_hyperparams(run.entry)
+        total = settings["n_timesteps"]
+        if total <= 0:
+            raise ValueError("n_timesteps must be positive (YAML entry or -n)")
+        venv, eval_env = _build_envs(run, settings, opts)
+        model, venv, resumed_from = _build_model(run, venv, algo_kwargs, settings["normalize"],
+                                                 opts["verbose"], trust, init_from)  # fmt: skip
+    except BaseException:
+        for env in (venv, eval_env):
+            if env is not None:
+                env.close()
+        discard_run(run)
+        raise
     done = resumed_from or 0
     callbacks = _callbacks(run, eval_env, settings["n_envs"], opts["eval_freq"],
                            opts["n_eval_episodes"], opts["save_freq"], resumed_from)  # fmt: skip
