@@ -15,9 +15,10 @@ import numpy as np
 
 import swimenv  # noqa: F401  (registers the env id)
 from agents import FixedGaitAgent, ScalingOptimalAgent
+from swimenv.envs.config import AMPLITUDE_MAX, AR_RANGE, FREQUENCY_MAX, LIGHTHILL_MAX, SPEED_MAX
 from training.common import episode as _episode
-from training.common.cli import add_subcommand
-from training.common.io import atomic_savefig, atomic_write_json
+from training.common.cli import MAX_CYCLES, add_subcommand, float_arg, int_arg, seed_arg
+from training.common.io import atomic_savefig, atomic_write_json, output_lock
 from training.common.metrics import speed_error
 from training.common.tables import add_row, new_table, print_tables
 
@@ -60,8 +61,19 @@ def run_demo(
     Per agent ``demo.json`` holds the settled (last 10 cycles) gait, speed ``speed``
     [m/s], power ``power`` [W] and efficiency with the scaling-law prediction for the same
     gait (``law_speed``, ``law_power``, ``law_efficiency``), the speed error U/U_t - 1 and
-    the return.
+    the return. The episodes run ``cycles`` cycles (the env's 200-cycle limit is raised
+    to it). The output folder is checked and locked (:func:`output_lock`) before any
+    episode runs: a path that cannot take the files is a one-line error at once.
     """
+    if isinstance(cycles, bool) or not isinstance(cycles, int) or not 1 <= cycles <= MAX_CYCLES:
+        raise ValueError(f"cycles must be an integer in [1, {MAX_CYCLES}], got {cycles!r}")
+    with output_lock(out_dir, "swimenv demo") as out:
+        return _demo(out, aspect_ratio, lighthill, target_speed, fixed_gait, cycles, seed,
+                     coefficients)  # fmt: skip
+
+
+def _demo(out: Path, aspect_ratio, lighthill, target_speed, fixed_gait, cycles, seed,
+          coefficients) -> dict[str, Any]:  # fmt: skip
     kwargs: dict[str, Any] = dict(
         aspect_ratio=aspect_ratio, lighthill=lighthill, coefficients=coefficients, initial_speed=0.0
     )
@@ -70,15 +82,16 @@ def run_demo(
         lo, hi = probe.unwrapped.task.target_range
         target_speed = 0.5 * (lo + hi)
     kwargs["target_speed"] = target_speed
-    env = gym.make(swimenv.ENV_ID, **kwargs)
+    env = gym.make(swimenv.ENV_ID, max_episode_steps=cycles, **kwargs)
     optimal = ScalingOptimalAgent(env)
     gait = optimal.gait(target_speed)
     agents = {"scaling-optimal": optimal, "fixed": FixedGaitAgent(env, *fixed_gait)}
     traces = [run_episode(env, agent, name, seed, cycles) for name, agent in agents.items()]
+    ran = min(tr.info["speed"].size for tr in traces)  # the cycles the episodes really ran
 
     table = new_table(
         f"swimenv demo: AR={aspect_ratio}, Li={lighthill}, target {target_speed:.4g} m/s, "
-        f"{cycles} cycles from rest (settled = mean of last 10)",
+        f"{ran} cycles from rest (settled = mean of last 10)",
         ("agent", "f [Hz]", "A*", "U [m/s]", "U law [m/s]", "P [mW]", "P law [mW]", "eta",
          "eta law", "U/U_target - 1", "return"),
     )  # fmt: skip
@@ -115,12 +128,11 @@ def run_demo(
     print_tables([table], 130)
     print(f"scaling-law optimum: {gait}")
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     png = _plot(traces, target_speed, out / "traces.png")
     result = {
         "units": {"speed": "m/s", "power": "W", "frequency": "Hz"},
         "target_speed": target_speed,
+        "cycles": ran,
         "optimal_gait": gait.__dict__,
         "episodes": summary,
     }
@@ -158,13 +170,19 @@ def register(subparsers) -> None:
         __doc__,
     )  # fmt: skip
     demo.add_argument("--out", default="swimenv_demo", help="output folder")
-    demo.add_argument("--aspect-ratio", type=float, default=2.0, help="AR = span/chord")
-    demo.add_argument("--lighthill", type=float, default=0.1, help="Lighthill number Li")
-    demo.add_argument("--target-speed", type=float, default=None, help="m/s (default: mid-range)")
-    demo.add_argument("--fixed-frequency", type=float, default=1.5, help="fixed gait f [Hz]")
-    demo.add_argument("--fixed-amplitude", type=float, default=0.4, help="fixed gait A*")
-    demo.add_argument("--cycles", type=int, default=100, help="pitching cycles per episode")
-    demo.add_argument("--seed", type=int, default=0, help="seed of the episodes")
+    demo.add_argument("--aspect-ratio", type=float_arg(*AR_RANGE), default=2.0,
+                      help=f"AR = span/chord, {AR_RANGE[0]:g} to {AR_RANGE[1]:g}")  # fmt: skip
+    demo.add_argument("--lighthill", type=float_arg(0, LIGHTHILL_MAX, lo_open=True), default=0.1,
+                      help="Lighthill number Li")  # fmt: skip
+    demo.add_argument("--target-speed", type=float_arg(0, SPEED_MAX, lo_open=True), default=None,
+                      help="m/s (default: mid-range)")  # fmt: skip
+    demo.add_argument("--fixed-frequency", type=float_arg(0, FREQUENCY_MAX, lo_open=True),
+                      default=1.5, help="fixed gait f [Hz]")  # fmt: skip
+    demo.add_argument("--fixed-amplitude", type=float_arg(0, AMPLITUDE_MAX, lo_open=True),
+                      default=0.4, help="fixed gait A*")  # fmt: skip
+    demo.add_argument("--cycles", type=int_arg(1, MAX_CYCLES), default=100,
+                      help="pitching cycles per episode")  # fmt: skip
+    demo.add_argument("--seed", type=seed_arg, default=0, help="seed of the episodes")
     demo.add_argument(
         "--coefficients", default="numerical", help="scaling-law set: numerical, experimental, path"
     )
