@@ -1,24 +1,28 @@
 """Integral boundary layer along one surface line, driven by an edge velocity U_e(s).
 
 Arc length ``s`` runs from the stagnation point (or a sharp leading edge) downstream; U_e is
-the inviscid tangential speed there (m/s, >= 0). Laminar: Thwaites' method; transition:
-Michel's criterion (or a forced trip); turbulent: Head's entrainment method with
-Ludwieg-Tillmann skin friction, integrated by ``scipy.integrate.solve_ivp``. Separation
-(laminar ``lambda <= -0.09`` or turbulent ``H >= 2.4``) ends the calculation: downstream of
-it ``Cf = 0`` and ``theta``, ``H`` are NaN, never a silently continued solution.
-:func:`squire_young` turns the trailing-edge state of both surfaces of a 2D section into a
-profile drag coefficient; :func:`friction_force` integrates the wall shear along ``s``.
-Turbulent separation: Cebeci & Bradshaw (1977) place it, for Head's method, where H reaches
-1.8 to 2.4; the default is the upper end (``h_separation``; H climbs steeply there, so the
-predicted point moves little). At transition theta is continuous and H restarts at 1.4.
-Michel's criterion is a flat-plate-calibrated correlation: on a NACA 0012 at 0 deg it
-transitions well ahead of an e^9 analysis (see tests/test_boundary_layer.py).
+the inviscid tangential speed there (m/s, >= 0). Laminar: Thwaites' method (White's fit of
+l and H by default: Cf sqrt(Re_x) 0.9 % above Blasius); transition: the e^N envelope method
+(:mod:`solver.viscous.transition`, N = 9 by default), Michel's criterion, or a forced trip;
+turbulent: Green's lag-entrainment method (:mod:`solver.viscous.lag_entrainment`, default)
+or Head's entrainment method with Ludwieg-Tillmann skin friction, integrated by
+``scipy.integrate.solve_ivp``. Separation (laminar ``lambda <= -0.09`` or turbulent ``H >=
+2.4``) ends the calculation: downstream of it ``Cf = 0`` and ``theta``, ``H`` are NaN, never
+a silently continued solution; a laminar separation may instead be taken as a short bubble
+(transition there, kept only if the turbulent layer stays attached over the bubble's
+length, see :func:`solve_surface`). :func:`squire_young` turns the trailing-edge state of
+both surfaces of a 2D section into a profile drag coefficient; :func:`friction_force`
+integrates the wall shear along ``s``. Turbulent separation: Cebeci & Bradshaw (1977) place
+it, for Head's method, where H reaches 1.8 to 2.4; the default is the upper end
+(``h_separation``, used for both closures). At transition theta is continuous and H restarts
+at 1.4. Michel's criterion is a flat-plate-calibrated correlation: on a NACA 0012 at 0 deg
+it transitions well ahead of an e^9 analysis (see tests/test_boundary_layer.py).
 
 References: Thwaites, Aeronaut. Q. 1, 245 (1949); Cebeci & Bradshaw, *Momentum Transfer in
 Boundary Layers* (1977); White, *Viscous Fluid Flow* (3rd ed. 2006); Michel, ONERA Rep.
 1/1578A (1951); Head, ARC R&M 3152 (1958); Ludwieg & Tillmann, Ing.-Arch. 17 (1949), NACA
 TM 1285; Squire & Young, ARC R&M 1838 (1938); Moran, *An Introduction to Theoretical and
-Computational Aerodynamics* (1984), ch. 7.
+Computational Aerodynamics* (1984), ch. 7; Horton, ARC CP 1073 (1968) for the bubble length.
 """
 
 from __future__ import annotations
@@ -28,6 +32,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.interpolate import PchipInterpolator
+
+from solver.viscous import transition as tr
+from solver.viscous.lag_entrainment import check_closure, green_march
 
 __all__ = [
     "LAMBDA_SEPARATION",
@@ -50,8 +57,9 @@ NU_WATER = 1.0e-6  # m^2/s, water at 20 C
 LAMBDA_SEPARATION = -0.09  # Thwaites' laminar separation, l(lambda) = 0
 H_TRANSITION = 1.4  # turbulent H restarted at transition: the usual choice (e.g. Moran 1984)
 H_SEPARATION = 2.4  # turbulent separation: upper end of the H = 1.8..2.4 of Cebeci & Bradshaw
+
 LAMINAR, TURBULENT, SEPARATED = 0, 1, 2
-CORRELATIONS = ("cebeci_bradshaw", "white")
+CORRELATIONS, LAMINAR_SEPARATION = ("cebeci_bradshaw", "white"), ("stop", "transition")
 _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(4)
 
 
@@ -128,7 +136,7 @@ def _check_line(s: np.ndarray, u_e: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 
 
 def thwaites_correlations(
-    lam: np.ndarray, correlation: str = "cebeci_bradshaw"
+    lam: np.ndarray, correlation: str = "white"
 ) -> tuple[np.ndarray, np.ndarray]:
     """Thwaites' shear function l(lambda) and shape factor H(lambda).
 
@@ -314,8 +322,11 @@ def solve_surface(
     *,
     trip: float | None = None,
     free_transition: bool = True,
+    transition: str = "e_n",
+    n_crit: float = tr.N_CRIT,
+    closure: str = "green",
     on_laminar_separation: str = "stop",
-    correlation: str = "cebeci_bradshaw",
+    correlation: str = "white",
     h_transition: float = H_TRANSITION,
     h_separation: float = H_SEPARATION,
 ) -> SurfaceBL:
@@ -323,88 +334,101 @@ def solve_surface(
 
     ``s`` (m) from the stagnation point, increasing; ``u_e`` (m/s) the edge speed there
     (U_e(s0) = 0 at a stagnation point, then > 0); ``nu`` (m^2/s). Laminar by Thwaites
-    (``correlation`` of :func:`thwaites_correlations`) until Michel's criterion
-    (``free_transition``) or the forced ``trip`` location, whichever comes first; then
-    turbulent by Head with theta continuous and H restarted at ``h_transition`` (1.4) up to
-    H = ``h_separation`` (2.4). Laminar separation (lambda <= -0.09) before transition ends
-    the layer (``on_laminar_separation="stop"``) or, with ``"transition"``, is taken as
-    transition (a short-bubble assumption, flagged). Bad input raises ValueError.
+    (``correlation`` of :func:`thwaites_correlations`) until the free ``transition``
+    ("e_n" at N = ``n_crit``, "michel", or "none"; ``free_transition=False`` is "none") or
+    the forced ``trip``, whichever comes first; then turbulent by ``closure`` ("green" or
+    "head") with theta continuous and H restarted at ``h_transition`` (1.4) up to H =
+    ``h_separation`` (2.4). Laminar separation (lambda <= -0.09) before transition ends the
+    layer (``on_laminar_separation="stop"``) or, with ``"transition"``, opens a short
+    bubble: Cf = 0 and theta held over its laminar part (:func:`solver.viscous.transition.
+    bubble_length`), transition at its end; kept when the turbulent layer then stays
+    attached at least as far again (the reattachment check), else the layer ends at the laminar
+    separation (flag ``bubble_not_reattached``). Bad input raises ValueError.
     """
     nu = _check_nu(nu)
     s, u = _check_line(s, u_e)
-    if on_laminar_separation not in ("stop", "transition"):
-        raise ValueError(
-            f"on_laminar_separation must be 'stop' or 'transition', got {on_laminar_separation!r}"
-        )
+    if on_laminar_separation not in LAMINAR_SEPARATION:
+        raise ValueError(f"on_laminar_separation: choose from {LAMINAR_SEPARATION}")
+    tr.check_transition(transition)
+    n_crit = tr.check_n_crit(n_crit)
+    check_closure(closure)
     if trip is not None and not (np.isfinite(trip) and trip >= s[0]):
         raise ValueError(f"trip must be a finite location >= s[0], got {trip!r}")
     if not 1.1 < h_transition < h_separation:
         raise ValueError("need 1.1 < h_transition < h_separation")
+    transition = transition if free_transition else "none"
     ue = PchipInterpolator(s, u)
     lam = _thwaites(s, u, ue, nu, correlation)
     flags: list[str] = []
     s_lsep = _first_crossing(s, LAMBDA_SEPARATION - lam["lam"])
     s_tr = None
-    if free_transition:
-        re_x = u * s / nu
-        g = u * lam["theta"] / nu - michel_re_theta(re_x)
+    re_theta = u * lam["theta"] / nu
+    if transition == "michel":
+        g = re_theta - michel_re_theta(u * s / nu)
         g[u == 0.0] = -1.0
         s_tr = _first_crossing(s, g)
+    elif transition == "e_n":
+        n_e = tr.n_factor(s, lam["H"], lam["theta"], re_theta)
+        s_tr = _first_crossing(s, n_e - n_crit)
     if s_tr is not None:
-        flags.append("michel_transition")
+        flags.append(f"{transition}_transition")
     if trip is not None and (s_tr is None or trip < s_tr) and trip <= s[-1]:
         s_tr = float(trip)
-        flags = [f for f in flags if f != "michel_transition"] + ["forced_transition"]
+        flags = [f for f in flags if not f.endswith("_transition")] + ["forced_transition"]
     s_sep, kind = None, None
     if s_lsep is not None and (s_tr is None or s_lsep <= s_tr):
-        flags.append("laminar_separation")
+        flags = [f for f in flags if not f.endswith("_transition")] + ["laminar_separation"]
         if on_laminar_separation == "stop":
             s_sep, kind, s_tr = s_lsep, "laminar", None
-            flags = [f for f in flags if not f.endswith("_transition")]
         else:
-            s_tr = s_lsep
-            flags = [f for f in flags if not f.endswith("_transition")]
-            flags.append("transition_at_laminar_separation")
+            at = {k: float(np.interp(s_lsep, s, v)) for k, v in lam.items()}
+            n_s = float(np.interp(s_lsep, s, n_e)) if transition == "e_n" else None
+            th_s = float(np.sqrt(max(at["theta2"], 0.0)))
+            s_tr = s_lsep + tr.bubble_length(n_s, at["H"], th_s, float(ue(s_lsep)), nu, n_crit)
+            flags.append("transition_in_bubble")
     else:
         s_lsep = None
     theta, h, cf = lam["theta"].copy(), lam["H"].copy(), lam["Cf"].copy()
     regime = np.full(s.shape, LAMINAR, dtype=np.int8)
-    if s_sep is not None:
-        regime[s > s_sep] = SEPARATED
     if s_tr is not None:
-        if s_tr > s[0] and free_transition and "michel_transition" in flags:
+        if s_tr > s[0] and "michel_transition" in flags:
             re_tr = float(ue(s_tr)) * s_tr / nu
             if not 1e5 <= re_tr <= 4e7:
                 flags.append("michel_out_of_range")
-        th_tr = float(np.sqrt(max(np.interp(s_tr, s, lam["theta2"]), 0.0)))
+        bubble = "transition_in_bubble" in flags
+        # in the bubble theta holds its separation value (no shear, the pressure plateau)
+        th_tr = float(np.sqrt(max(np.interp(s_lsep if bubble else s_tr, s, lam["theta2"]), 0)))
         if th_tr <= 0.0:
             raise ValueError("transition where theta = 0 (a trip at a sharp leading edge)")
         turb = s > s_tr
-        th_t, h_t, s_tsep = _head(s_tr, th_tr, s[turb], ue, nu, h_transition, h_separation)
-        theta[turb], h[turb] = th_t, h_t
-        regime[turb] = TURBULENT
-        with np.errstate(invalid="ignore"):
-            cf[turb] = ludwieg_tillmann(h_t, u[turb] * th_t / nu)
+        if closure == "green":
+            th_t, h_t, cf_t, s_tsep = green_march(
+                s_tr, th_tr, s[turb], ue, nu, h_transition, h_separation
+            )
+        else:
+            th_t, h_t, s_tsep = _head(s_tr, th_tr, s[turb], ue, nu, h_transition, h_separation)
+            with np.errstate(invalid="ignore"):
+                cf_t = ludwieg_tillmann(h_t, u[turb] * th_t / nu)
+        if bubble and (s_tr > s[-1] or (s_tsep is not None and s_tsep - s_tr < s_tr - s_lsep)):
+            # no turbulent reattachment within the bubble's own length: a long bubble
+            flags = [f for f in flags if f != "transition_in_bubble"] + ["bubble_not_reattached"]
+            s_sep, kind, s_tr, s_tsep = s_lsep, "laminar", None, None
+        if s_tr is not None:
+            theta[turb], h[turb], cf[turb] = th_t, h_t, cf_t
+            regime[turb] = TURBULENT
+            if bubble:
+                inside = (s > s_lsep) & ~turb
+                theta[inside], h[inside], cf[inside] = th_tr, np.interp(s_lsep, s, lam["H"]), 0.0
         if s_tsep is not None:
             s_sep, kind = s_tsep, "turbulent"
             flags.append("turbulent_separation")
-            regime[s > s_tsep] = SEPARATED
+    if s_sep is not None:
+        regime[s > s_sep] = SEPARATED
     gone = regime == SEPARATED
     theta[gone], h[gone], cf[gone] = np.nan, np.nan, 0.0
-    return SurfaceBL(
-        s=s,
-        u_e=u,
-        theta=theta,
-        H=h,
-        Cf=cf,
-        regime=regime,
-        nu=nu,
-        s_transition=s_tr,
-        s_separation=s_sep,
-        separation=kind,
-        s_laminar_separation=s_lsep,
-        flags=tuple(flags),
-    )
+    return SurfaceBL(s=s, u_e=u, theta=theta, H=h, Cf=cf, regime=regime, nu=nu,
+                     s_transition=s_tr, s_separation=s_sep, separation=kind,
+                     s_laminar_separation=s_lsep, flags=tuple(flags))  # fmt: skip
 
 
 # ------------------------------------------------------------------ derived results

@@ -1,13 +1,13 @@
 """Numba twin of the integral boundary layer march of :mod:`solver.boundary_layer`.
 
 :func:`march_surface` runs the same physics as :func:`solver.boundary_layer.solve_surface`
-(with its defaults: Michel's free transition or a forced trip, whichever comes first, and
-the layer stopped at a laminar separation) as one compiled kernel cheap enough to call for
-every spanwise strip, both surfaces, every BEM time step. Laminar: Thwaites' method with
-the Cebeci-Bradshaw (or White) fits of l(lambda), H(lambda); transition by Michel's
-criterion or at ``trip`` with theta continuous and H restarted at ``H_TRANSITION``;
-turbulent: Head's entrainment equations with Ludwieg-Tillmann skin friction, up to
-``H_SEPARATION``. Downstream of a separation Cf = 0 and theta, H are NaN.
+as one compiled kernel cheap enough to call for every spanwise strip, both surfaces, every
+BEM time step: Thwaites' laminar method (White's or Cebeci-Bradshaw's fits), transition by
+the e^N envelope (:mod:`solver.viscous.transition`), Michel's criterion or a trip, with
+theta continuous and H restarted at ``H_TRANSITION``; turbulent by Green's lag-entrainment
+(:mod:`solver.viscous.lag_entrainment`) or Head's entrainment method with Ludwieg-Tillmann
+friction, up to ``H_SEPARATION``; a laminar separation ends the layer or opens a short
+bubble. Downstream of a separation Cf = 0 and theta, H are NaN.
 
 The edge velocity between stations is the scipy version's: the monotone cubic (PCHIP)
 interpolant of the station values, rebuilt here with scipy's slope formulas, so the two
@@ -15,13 +15,11 @@ agree on the same stations however coarse (8-30 panel centroids a surface) inste
 differing by a discretisation (the trapezoid rule on the stations, tried on the 20-panel
 NACA 0012, put theta 55 % off scipy's at the second station past the stagnation point, 0.3 %
 downstream). int U^5 ds takes the same 4-point Gauss-Legendre rule per
-interval, lambda the interpolant's slope at the stations, and Head's equations a
+interval, lambda the interpolant's slope at the stations, and the turbulent equations a
 classical RK4 march on the interpolant with fixed substeps (at most ``_STEP_THETA``
 momentum thicknesses and ``1 / _MIN_SUB`` of a station interval each) where scipy runs
 an adaptive RK45 at rtol 1e-7: they agree to < 1e-4 in theta
 (tests/test_boundary_layer_nb.py, benchmarks/bench_boundary_layer.py).
-Left out: the ``on_laminar_separation="transition"`` (short-bubble) option and
-``free_transition=False`` with a trip (here Michel still applies ahead of the trip).
 """
 
 from __future__ import annotations
@@ -37,11 +35,21 @@ from solver.boundary_layer import (
     H_SEPARATION,
     H_TRANSITION,
     LAMBDA_SEPARATION,
+    LAMINAR_SEPARATION,
     NU_WATER,
     _check_line,
     _check_nu,
 )
 from solver.numba_cache import depend_on
+from solver.viscous.lag_entrainment import check_closure, green_ce_eq_nb, green_cf_nb, green_rk4
+from solver.viscous.pchip_nb import hermite, pchip_slopes
+from solver.viscous.transition import (
+    N_CRIT,
+    bubble_length_nb,
+    check_n_crit,
+    check_transition,
+    envelope_rate_nb,
+)
 
 __all__ = [
     "ATTACHED_LAMINAR",
@@ -139,59 +147,6 @@ def _head_rhs(th: float, h1: float, u: float, du: float, nu: float) -> tuple[flo
     return dth, f / th - h1 * (du / u + dth / th)
 
 
-# ------------------------------------------------------------- the PCHIP interpolant
-
-
-@nb.njit(cache=True, inline="always")
-def _sign(x: float) -> float:
-    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
-
-
-@nb.njit(cache=True, inline="always")
-def _pchip_edge(h0: float, h1: float, m0: float, m1: float) -> float:
-    """End slope of scipy's PchipInterpolator (Moler's three-point, shape preserving)."""
-    d = ((2.0 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
-    if _sign(d) != _sign(m0):
-        return 0.0
-    if _sign(m0) != _sign(m1) and abs(d) > 3.0 * abs(m0):
-        return 3.0 * m0
-    return d
-
-
-@nb.njit(cache=True)
-def _pchip_slopes(s: np.ndarray, u: np.ndarray, d: np.ndarray) -> None:
-    """Node slopes of scipy's PchipInterpolator (Fritsch-Carlson weighted harmonic mean,
-    zero at a local extremum) written into ``d``; needs n >= 3."""
-    n = s.shape[0]
-    for k in range(1, n - 1):
-        h0, h1 = s[k] - s[k - 1], s[k + 1] - s[k]
-        m0, m1 = (u[k] - u[k - 1]) / h0, (u[k + 1] - u[k]) / h1
-        if m0 == 0.0 or m1 == 0.0 or _sign(m0) != _sign(m1):
-            d[k] = 0.0
-        else:
-            w1, w2 = 2.0 * h1 + h0, h1 + 2.0 * h0
-            d[k] = (w1 + w2) / (w1 / m0 + w2 / m1)
-    h0, h1 = s[1] - s[0], s[2] - s[1]
-    d[0] = _pchip_edge(h0, h1, (u[1] - u[0]) / h0, (u[2] - u[1]) / h1)
-    h0, h1 = s[n - 1] - s[n - 2], s[n - 2] - s[n - 3]
-    d[n - 1] = _pchip_edge(h0, h1, (u[n - 1] - u[n - 2]) / h0, (u[n - 2] - u[n - 3]) / h1)
-
-
-@nb.njit(cache=True, inline="always")
-def _hermite(
-    a: float, b: float, ua: float, ub: float, da: float, db: float, x: float
-) -> tuple[float, float]:
-    """Value and slope at ``x`` of the cubic Hermite piece on [a, b]."""
-    hh = b - a
-    t = (x - a) / hh
-    t1 = 1.0 - t
-    val = (1.0 + 2.0 * t) * t1 * t1 * ua + t * t1 * t1 * hh * da
-    val += t * t * (3.0 - 2.0 * t) * ub + t * t * (t - 1.0) * hh * db
-    der = 6.0 * t * (t - 1.0) * (ua - ub) / hh
-    der += (3.0 * t * t - 4.0 * t + 1.0) * da + (3.0 * t * t - 2.0 * t) * db
-    return val, der
-
-
 @nb.njit(cache=True)
 def _rk4(
     x: float,
@@ -203,9 +158,9 @@ def _rk4(
 ) -> tuple[float, float]:
     """One classical RK4 step of Head's equations from ``x`` on the Hermite piece ``seg``."""
     a, b, ua, ub, da, db = seg
-    u0, du0 = _hermite(a, b, ua, ub, da, db, x)
-    um, dum = _hermite(a, b, ua, ub, da, db, x + 0.5 * dx)
-    u1, du1 = _hermite(a, b, ua, ub, da, db, x + dx)
+    u0, du0 = hermite(a, b, ua, ub, da, db, x)
+    um, dum = hermite(a, b, ua, ub, da, db, x + 0.5 * dx)
+    u1, du1 = hermite(a, b, ua, ub, da, db, x + dx)
     k1t, k1h = _head_rhs(th, h1, u0, du0, nu)
     k2t, k2h = _head_rhs(th + 0.5 * dx * k1t, h1 + 0.5 * dx * k1h, um, dum, nu)
     k3t, k3h = _head_rhs(th + 0.5 * dx * k2t, h1 + 0.5 * dx * k2h, um, dum, nu)
@@ -263,6 +218,90 @@ def _locate_separation(
 
 
 @nb.njit(cache=True)
+def _green_step(x, dx, y, seg, nu):  # fmt: skip
+    """One RK4 step of Green's equations from ``x`` on the Hermite piece ``seg``."""
+    a, b, ua, ub, da, db = seg
+    u0, d0 = hermite(a, b, ua, ub, da, db, x)
+    um, dm = hermite(a, b, ua, ub, da, db, x + 0.5 * dx)
+    u1, d1 = hermite(a, b, ua, ub, da, db, x + dx)
+    return green_rk4(dx, y, (u0, d0, um, dm, u1, d1), nu)
+
+
+@nb.njit(cache=True)
+def _green_separation(x, dx, y, h_sep, seg, nu):  # fmt: skip
+    """Step length in (0, dx] at which the Green step from (x, y) reaches H = h_sep:
+    bisection (H rises monotonically towards separation within one short step)."""
+    lo, hi = 0.0, dx
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        hm = _green_step(x, mid, y, seg, nu)[1]
+        if math.isfinite(hm) and hm < h_sep:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+@nb.njit(cache=True)
+def _turbulent(s, u_e, d, nu, s_tr, th, ev, closure, cf, theta, h):  # fmt: skip
+    """The turbulent march from ``s_tr`` (theta ``th``, H = H_TRANSITION) over the stations
+    past it (from ``ev``), Head (``closure`` 0) or Green (1); returns (state, s_sep)."""
+    n = s.shape[0]
+    h1_sep = _head_h1(H_SEPARATION)
+    h1 = _head_h1(H_TRANSITION)
+    hh, ce = H_TRANSITION, 0.0
+    x = s_tr
+    state, s_sep = TURBULENT, np.nan
+    for j in range(ev, n):
+        if s[j] <= x:
+            continue  # a station at the transition point keeps its laminar values
+        if state != TURBULENT:
+            cf[j], theta[j], h[j] = 0.0, np.nan, np.nan
+            continue
+        seg = (s[j - 1], s[j], u_e[j - 1], u_e[j], d[j - 1], d[j])
+        if closure == 1 and x == s_tr:
+            ce = green_ce_eq_nb(
+                th, hh, hermite(seg[0], seg[1], seg[2], seg[3], seg[4], seg[5], x)[0], nu
+            )
+        length = s[j] - x
+        dx_max = min((s[j] - s[j - 1]) / _MIN_SUB, _STEP_THETA * th)
+        m = max(1, int(math.ceil(length / dx_max)))
+        dx = length / m
+        for k in range(m):
+            xk = x + k * dx
+            if closure == 1:
+                th_n, h_n, ce_n = _green_step(xk, dx, (th, hh, ce), seg, nu)
+                if h_n >= H_SEPARATION or not math.isfinite(h_n):
+                    s_sep = xk + _green_separation(xk, dx, (th, hh, ce), H_SEPARATION, seg, nu)
+                    state = SEPARATED
+                    break
+            else:
+                th_n, h1_n = _rk4(xk, dx, th, h1, seg, nu)
+                if h1_n <= h1_sep or not math.isfinite(h1_n):
+                    s_sep = xk + _locate_separation(xk, dx, th, h1, h1_sep, seg, nu)
+                    state = SEPARATED
+                    break
+            if not math.isfinite(th_n):
+                state = FAILED
+                break
+            if closure == 1:
+                th, hh, ce = th_n, h_n, ce_n
+            else:
+                th, h1 = th_n, h1_n
+        x = s[j]
+        if state != TURBULENT:
+            cf[j], theta[j], h[j] = 0.0, np.nan, np.nan
+            continue
+        theta[j] = th
+        if closure == 1:
+            h[j], cf[j] = hh, green_cf_nb(th, hh, u_e[j], nu)[1]
+        else:
+            h[j] = _h_of_h1(h1)
+            cf[j] = _lt_cf(h[j], th, u_e[j], nu)
+    return state, s_sep
+
+
+@nb.njit(cache=True)
 def march_surface(
     s: np.ndarray,
     u_e: np.ndarray,
@@ -271,7 +310,11 @@ def march_surface(
     cf: np.ndarray,
     theta: np.ndarray,
     h: np.ndarray,
-    correlation: int = 0,
+    correlation: int = 1,
+    transition: int = 1,
+    n_crit: float = N_CRIT,
+    closure: int = 1,
+    bubble: int = 0,
 ) -> tuple[int, float, float]:
     """Integral boundary layer along one surface line, written in place into ``cf``,
     ``theta``, ``h`` (all (n,), like ``s`` and ``u_e``); returns (state, s_transition,
@@ -279,15 +322,18 @@ def march_surface(
     (laminar lambda <= -0.09 or turbulent H >= 2.4; downstream Cf = 0, theta = H = NaN),
     3 a non-finite turbulent march; the locations are NaN when absent. ``s`` increasing
     from s[0] >= 0 (m), ``u_e`` >= 0 at s[0] and > 0 downstream (m/s), n >= 3, ``nu`` > 0
-    (m^2/s), ``trip`` a forced transition location (np.inf for none; Michel's criterion
-    applies ahead of it), ``correlation`` 0 Cebeci-Bradshaw, 1 White. Input is not
-    checked (see :func:`solve_surface_nb`); the physics is the module docstring's.
+    (m^2/s), ``trip`` a forced transition location (np.inf for none; the free criterion
+    applies ahead of it), ``correlation`` 0 Cebeci-Bradshaw, 1 White; ``transition`` 0
+    Michel, 1 e^N at ``n_crit``, 2 none; ``closure`` 0 Head, 1 Green; ``bubble`` 1 takes a
+    laminar separation as a short bubble (``on_laminar_separation="transition"`` of the
+    scipy march). Input is not checked (see :func:`solve_surface_nb`).
     """
     n = s.shape[0]
     d = np.empty(n)
-    _pchip_slopes(s, u_e, d)
+    pchip_slopes(s, u_e, d)
     s_tr, s_sep = np.nan, np.nan
     cum, th2, th2_prev, gs_prev, gt_prev = 0.0, 0.0, 0.0, -1.0, -1.0
+    n_e, n_prev, rate_prev = 0.0, 0.0, 0.0
     ev = n  # first station of the laminar march's event interval (n: no event)
     for i in range(n):
         ui = u_e[i]
@@ -296,7 +342,7 @@ def march_surface(
             half, mid = 0.5 * (b - a), 0.5 * (a + b)
             acc = 0.0
             for q in range(4):
-                uq = _hermite(a, b, u_e[i - 1], ui, d[i - 1], d[i], mid + half * _GX[q])[0]
+                uq = hermite(a, b, u_e[i - 1], ui, d[i - 1], d[i], mid + half * _GX[q])[0]
                 uq = max(uq, 0.0)
                 acc += _GW[q] * uq * uq * uq * uq * uq
             cum += half * acc
@@ -318,8 +364,16 @@ def march_surface(
             cf[i] = np.inf  # tau ~ s^-1/2 at a sharp leading edge, as scipy's version
         else:
             cf[i] = 2.0 * nu * ell / (ui * thi)
+        rate = envelope_rate_nb(hl, thi, ui * thi / nu) if ui > 0.0 else 0.0
+        if i > 0:
+            n_e += 0.5 * (rate_prev + rate) * (s[i] - s[i - 1])
         gs = LAMBDA_SEPARATION - lam
-        gt = ui * thi / nu - _michel(ui * s[i] / nu) if ui > 0.0 else -1.0
+        if transition == 1:
+            gt = n_e - n_crit
+        elif transition == 0:
+            gt = ui * thi / nu - _michel(ui * s[i] / nu) if ui > 0.0 else -1.0
+        else:
+            gt = -1.0
         x_sep, x_tr = np.inf, np.inf
         if gs >= 0.0:
             x_sep = s[0] if i == 0 else s[i - 1] - gs_prev / (gs - gs_prev) * (s[i] - s[i - 1])
@@ -334,56 +388,46 @@ def march_surface(
             else:
                 s_tr = x_tr
             break
-        th2_prev, gs_prev, gt_prev = th2, gs, gt
+        th2_prev, gs_prev, gt_prev, n_prev, rate_prev = th2, gs, gt, n_e, rate
     if ev == n:
         return ATTACHED_LAMINAR, s_tr, s_sep
+    # theta^2, H, N linear between stations (as np.interp there)
+    f = (
+        0.0
+        if ev == 0
+        else ((s_tr if math.isnan(s_sep) else s_sep) - s[ev - 1]) / (s[ev] - s[ev - 1])
+    )
+    th_ev2 = th2 if ev == 0 else th2_prev + f * (th2 - th2_prev)
+    s_lsep = np.nan
+    if not math.isnan(s_sep) and bubble == 1:  # a short bubble: transition at its end
+        s_lsep = s_sep
+        h_s = h[ev] if ev == 0 else h[ev - 1] + f * (h[ev] - h[ev - 1])
+        n_s = n_e if ev == 0 else n_prev + f * (n_e - n_prev)
+        u_s = u_e[0] if ev == 0 else hermite(s[ev - 1], s[ev], u_e[ev - 1], u_e[ev],
+                                              d[ev - 1], d[ev], s_sep)[0]  # fmt: skip
+        th_s = math.sqrt(max(th_ev2, 0.0))
+        s_tr = s_sep + bubble_length_nb(n_s, transition == 1, h_s, th_s, u_s, nu, n_crit)
+        s_sep = np.nan
+        if s_tr > s[n - 1]:
+            s_tr, s_sep = np.nan, s_lsep
     if not math.isnan(s_sep):  # laminar separation: nothing downstream of it
         for j in range(ev, n):
             if s[j] > s_sep:
                 cf[j], theta[j], h[j] = 0.0, np.nan, np.nan
         return SEPARATED, s_tr, s_sep
-    # transition: theta continuous (theta^2 linear between stations, as np.interp there)
-    if ev == 0:
-        th_tr2 = th2
-    else:
-        f = (s_tr - s[ev - 1]) / (s[ev] - s[ev - 1])
-        th_tr2 = th2_prev + f * (th2 - th2_prev)
-    th = math.sqrt(max(th_tr2, 0.0))
+    th = math.sqrt(max(th_ev2, 0.0))
     if th <= 0.0:
         raise ValueError("transition where theta = 0 (a trip at a sharp leading edge)")
-    h1 = _head_h1(H_TRANSITION)
-    h1_sep = _head_h1(H_SEPARATION)
-    x = s_tr
-    state = TURBULENT
-    for j in range(ev, n):
-        if s[j] <= x:
-            continue  # a station at the transition point keeps its laminar values
-        if state != TURBULENT:
-            cf[j], theta[j], h[j] = 0.0, np.nan, np.nan
-            continue
-        seg = (s[j - 1], s[j], u_e[j - 1], u_e[j], d[j - 1], d[j])
-        length = s[j] - x
-        dx_max = min((s[j] - s[j - 1]) / _MIN_SUB, _STEP_THETA * th)
-        m = max(1, int(math.ceil(length / dx_max)))
-        dx = length / m
-        for k in range(m):
-            xk = x + k * dx
-            th_n, h1_n = _rk4(xk, dx, th, h1, seg, nu)
-            if h1_n <= h1_sep or not math.isfinite(h1_n):
-                s_sep = xk + _locate_separation(xk, dx, th, h1, h1_sep, seg, nu)
-                state = SEPARATED
-                break
-            if not math.isfinite(th_n):
-                state = FAILED
-                break
-            th, h1 = th_n, h1_n
-        x = s[j]
-        if state != TURBULENT:
-            cf[j], theta[j], h[j] = 0.0, np.nan, np.nan
-            continue
-        hj = _h_of_h1(h1)
-        theta[j], h[j] = th, hj
-        cf[j] = _lt_cf(hj, th, u_e[j], nu)
+    if not math.isnan(s_lsep):
+        for j in range(ev, n):
+            if s[j] > s_lsep and s[j] <= s_tr:
+                cf[j], theta[j], h[j] = 0.0, th, h_s
+    state, s_sep = _turbulent(s, u_e, d, nu, s_tr, th, ev, closure, cf, theta, h)
+    if not math.isnan(s_lsep) and state == SEPARATED and s_sep - s_tr < s_tr - s_lsep:
+        for j in range(ev, n):  # no reattachment within the bubble's length: a long bubble
+            if s[j] > s_lsep:
+                cf[j], theta[j], h[j] = 0.0, np.nan, np.nan
+        return SEPARATED, np.nan, s_lsep
     return state, s_tr, s_sep
 
 
@@ -396,21 +440,23 @@ def solve_surface_nb(
     nu: float = NU_WATER,
     trip: float | None = None,
     *,
-    correlation: str = "cebeci_bradshaw",
+    correlation: str = "white",
+    transition: str = "e_n",
+    n_crit: float = N_CRIT,
+    closure: str = "green",
+    on_laminar_separation: str = "stop",
 ) -> SurfaceNB:
-    """Checked call of :func:`march_surface`: the same inputs and ValueErrors as
+    """Checked call of :func:`march_surface`: the same inputs, options and ValueErrors as
     :func:`solver.boundary_layer.solve_surface` (nu finite > 0; s, u_e 1D of one length
     >= 3, finite, s strictly increasing from >= 0, u_e >= 0 first and > 0 downstream;
-    ``trip`` None or finite >= s[0], not at a sharp leading edge where theta = 0), then
-    new output arrays filled by the kernel. A non-finite turbulent march (state 3, not
-    met on valid input) raises RuntimeError.
+    ``trip`` None or finite >= s[0], not at a sharp leading edge where theta = 0; the
+    transition, closure and laminar-separation names; n_crit finite > 0), then new output
+    arrays filled by the kernel. A non-finite turbulent march (state 3, not met on valid
+    input) raises RuntimeError.
     """
     nu = _check_nu(nu)
     s, u = _check_line(s, u_e)
-    if correlation not in CORRELATION_CODES:
-        raise ValueError(
-            f"unknown Thwaites correlation {correlation!r}; choose from {tuple(CORRELATION_CODES)}"
-        )
+    codes = options_codes(correlation, transition, n_crit, closure, on_laminar_separation)
     if trip is None:
         t = np.inf
     else:
@@ -423,10 +469,26 @@ def solve_surface_nb(
         if t == s[0] and u[0] > 0.0:
             raise ValueError("transition where theta = 0 (a trip at a sharp leading edge)")
     cf, theta, h = np.empty_like(s), np.empty_like(s), np.empty_like(s)
-    state, s_tr, s_sep = march_surface(s, u, nu, t, cf, theta, h, CORRELATION_CODES[correlation])
+    state, s_tr, s_sep = march_surface(s, u, nu, t, cf, theta, h, *codes)
     if state == FAILED:
-        raise RuntimeError("the turbulent march became non-finite (Head's equations)")
+        raise RuntimeError("the turbulent march became non-finite")
     return SurfaceNB(cf, theta, h, int(state), float(s_tr), float(s_sep))
+
+
+def options_codes(
+    correlation: str, transition: str, n_crit: float, closure: str, on_laminar_separation: str
+) -> tuple[int, int, float, int, int]:
+    """The kernel's (correlation, transition, n_crit, closure, bubble) arguments from the
+    option names, each checked (ValueError naming the choices)."""
+    if correlation not in CORRELATION_CODES:
+        raise ValueError(
+            f"unknown Thwaites correlation {correlation!r}; choose from {tuple(CORRELATION_CODES)}"
+        )
+    if on_laminar_separation not in LAMINAR_SEPARATION:
+        raise ValueError(f"on_laminar_separation: choose from {LAMINAR_SEPARATION}, got "
+                         f"{on_laminar_separation!r}")  # fmt: skip
+    return (CORRELATION_CODES[correlation], check_transition(transition), check_n_crit(n_crit),
+            check_closure(closure), LAMINAR_SEPARATION.index(on_laminar_separation))  # fmt: skip
 
 
 # the kernels inline the constants of solver/boundary_layer.py: recompile when it changes

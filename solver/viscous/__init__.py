@@ -1,0 +1,1 @@
+"""Viscous closures of the integral boundary layer: e^N transition, lag-entrainment."""
