@@ -19,8 +19,16 @@ import time
 from pathlib import Path
 from typing import Any
 
-from training.common.cli import add_subcommand
-from training.common.io import atomic_write_json
+from swimenv.envs.config import AR_RANGE, LIGHTHILL_MAX
+from training.common.cli import (
+    MAX_CYCLES,
+    add_subcommand,
+    float_arg,
+    int_arg,
+    seed_arg,
+    timesteps_arg,
+)
+from training.common.io import atomic_write_json, output_lock
 from training.common.tables import add_row, new_table, print_tables, styled
 
 __all__ = ["SPEED_TOLERANCE", "POWER_TOLERANCE", "register", "run_learn", "summary_table"]
@@ -178,19 +186,23 @@ def register(subparsers) -> None:
     )  # fmt: skip
     p.add_argument("--coefficients", nargs="+", default=["numerical", "experimental"],
                    help="scaling-law sets, one PPO run each")  # fmt: skip
-    p.add_argument("--aspect-ratio", type=float, default=2.0, help="AR = span/chord")
-    p.add_argument("--lighthill", type=float, default=0.1, help="Lighthill number Li")
-    p.add_argument("--timesteps", type=int, default=None,
+    p.add_argument("--aspect-ratio", type=float_arg(*AR_RANGE), default=2.0,
+                   help=f"AR = span/chord, {AR_RANGE[0]:g} to {AR_RANGE[1]:g}")  # fmt: skip
+    p.add_argument("--lighthill", type=float_arg(0, LIGHTHILL_MAX, lo_open=True), default=0.1,
+                   help="Lighthill number Li")  # fmt: skip
+    p.add_argument("--timesteps", type=timesteps_arg, default=None,
                    help="PPO budget (default: ppo.yml n_timesteps)")  # fmt: skip
-    p.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: ppo.yml)")
-    p.add_argument("--n-targets", type=int, default=None,
+    p.add_argument("--n-envs", type=int_arg(1, 4096), default=None,
+                   help="parallel envs, 1 to 4096 (default: ppo.yml)")  # fmt: skip
+    p.add_argument("--n-targets", type=int_arg(1, 100), default=None,
                    help="evaluation target speeds (default: 5; 3 with --backend bem)")  # fmt: skip
-    p.add_argument("--tracking-changes", type=int, default=3, help="0: skip tracking")
+    p.add_argument("--tracking-changes", type=int_arg(0, 100), default=3,
+                   help="0: skip tracking")  # fmt: skip
     p.add_argument("--out", default="swimenv_learn", help="evaluation output folder")
     p.add_argument("--runs", default="runs", help="root of the training run folders")
-    p.add_argument("--seed", type=int, default=0, help="random seed")
+    p.add_argument("--seed", type=seed_arg, default=0, help="random seed (0 to 2^32-1)")
     p.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
-    bem = p.add_argument_group("--backend bem (issue 11: policies that reach the BEM's optimum)")
+    bem = p.add_argument_group("--backend bem: policies that reach the BEM's optimum")
     bem.add_argument(
         "--backend",
         choices=("surrogate", "bem"),
@@ -200,13 +212,13 @@ def register(subparsers) -> None:
     )
     bem.add_argument(
         "--finetune-timesteps",
-        type=int,
+        type=timesteps_arg,
         default=None,
         help="BEM fine-tuning budget (default: ppo_bem.yml n_timesteps)",
     )
     bem.add_argument(
         "--n-bem-envs",
-        type=int,
+        type=int_arg(1, 256),
         default=None,
         help="BEM swimmers in parallel (default: ppo_bem.yml n_envs)",
     )
@@ -217,11 +229,38 @@ def register(subparsers) -> None:
         help="how the BEM swimmers run (auto: one process each)",
     )
     bem.add_argument("--scheduler", default=None, help="dask scheduler ADDRESS (--vec-env dask)")
-    bem.add_argument("--cycles", type=int, default=30, help="BEM cycles per evaluation target")
+    bem.add_argument(
+        "--cycles", type=int_arg(10, MAX_CYCLES, "the settled means are over the last 10"),
+        default=30, help="BEM cycles per evaluation target",
+    )  # fmt: skip
     p.set_defaults(func=_main)  # fmt: skip
 
 
+def check_learn_args(args) -> None:
+    """Up-front checks of what argparse alone cannot see, before any training: every
+    coefficient set with the AR and Li makes a valid env task, and with ``--backend bem``
+    the wake memory covers the AR. Raises ValueError naming the argument."""
+    from swimenv.envs.config import SwimmerConfig
+    from swimenv.envs.task import SwimmerTask
+
+    sets = ("numerical", "bem") if args.backend == "bem" else tuple(args.coefficients)
+    for coefficients in sets:
+        config = SwimmerConfig(aspect_ratio=args.aspect_ratio, lighthill=args.lighthill,
+                               coefficients=coefficients)  # fmt: skip
+        SwimmerTask(config)
+    if args.backend == "bem":
+        from solver.wake_memory import load_wake_memory
+
+        load_wake_memory(args.aspect_ratio)
+
+
 def _main(args) -> int:
+    check_learn_args(args)
+    with output_lock(args.out, "swimenv learn"):
+        return _learn(args)
+
+
+def _learn(args) -> int:
     hp = {"n_envs": args.n_envs} if args.n_envs else None
     if args.backend == "bem":
         from training.learn_bem import run_learn_bem
