@@ -250,4 +250,5 @@ def init_model(
             f"--init-from {zip_path}: cannot start this run from it "
             f"({type(exc).__name__}: {' '.join(str(exc).split())})"
         ) from exc
+    model.num_timesteps = 0  # this run's count (the zip holds its run's), as checkpoint 0 says
     return model, env
