@@ -1,8 +1,8 @@
-"""2D convergence of the BEM against Garrick -> benchmarks/results/bem_2d_convergence.json.
+"""2D convergence of the BEM against Garrick -> bem_2d_convergence.json (--out).
 
 AR 1000 (6 strips), A* 0.05, fixed velocity at k = 0.5 (f 1 Hz, c 0.1 m), 4 cycles: the
 cycle-mean C_P against Garrick's flat-plate value along several refinement paths, to find
-where the panel method's slow convergence comes from (see the issue-10 note):
+where the panel method's slow convergence comes from:
 
 * ``family``: panels and steps refined together (steps = 1.25 n_chord, half-cosine, 12 %
   thick, Kutta panel 0.4 U dt), the path of ``benchmarks/bem_reference.py``;
@@ -25,9 +25,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from outputs import add_out_argument  # noqa: E402
+
 from training.common.io import atomic_write_json  # noqa: E402
 
-OUT = ROOT / "benchmarks" / "results" / "bem_2d_convergence.json"
 C, K, AMPLITUDE, CYCLES = 0.1, 0.5, 0.05, 4
 
 #: path -> list of (n_chord, steps per cycle, spacing, thickness, te_factor)
@@ -64,10 +65,17 @@ def run_point(n_chord: int, steps: int, spacing: str, thickness: float, te: floa
             "wall_time": time.perf_counter() - start}  # fmt: skip
 
 
-def main(argv: list[str] | None = None) -> dict:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of this benchmark."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--workers", type=int, default=1)
-    args = ap.parse_args(argv)
+    add_out_argument(ap, "bem_2d_convergence.json")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> dict:
+    """Run the refinement paths, print the errors and write the JSON; returns the results."""
+    args = build_parser().parse_args(argv)
     jobs = [(path, point) for path, points in PATHS.items() for point in points]
     # longest first, so the pool ends together
     jobs.sort(key=lambda j: -(j[1][0] ** 2) * j[1][1])
@@ -82,7 +90,7 @@ def main(argv: list[str] | None = None) -> dict:
         line = ", ".join(f"{r['n_chord']}/{r['steps_per_cycle']}: {r['C_P_error']:+.2%}"
                          for r in rows)  # fmt: skip
         print(f"{path:13s} {line}")
-    atomic_write_json(OUT, out, indent=1)
+    atomic_write_json(args.out, out, indent=1)
     return out
 
 

@@ -40,12 +40,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from outputs import add_out_argument  # noqa: E402
+
 from training.common.io import atomic_write_json  # noqa: E402
 
 # swimenv.dask_vec (and with it Stable-Baselines3) is imported inside main(): the
 # LocalCluster's spawned workers re-import this script's top level
 
-OUT = ROOT / "benchmarks" / "results" / "bem_dask.json"
 BEM = dict(backend="bem", aspect_ratio=2.0, lighthill=0.1)
 SURROGATE = dict(aspect_ratio=2.0, lighthill=0.1)
 PROJECT = (1, 2, 4, 8, 16, 64)
@@ -112,14 +113,19 @@ def project(t_cycle: float, t_overhead: float, c_client: float) -> list[dict]:
     return rows
 
 
-def main(argv: list[str] | None = None) -> dict:
-    """Measure, project, print the table and write the JSON; returns the results."""
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of this benchmark."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--steps", type=int, default=40, help="timed BEM cycles per run")
     ap.add_argument("--warmup", type=int, default=10, help="BEM cycles before timing")
     ap.add_argument("--surrogate-steps", type=int, default=300, help="timed surrogate steps")
-    ap.add_argument("--out", type=Path, default=OUT)
-    args = ap.parse_args(argv)
+    add_out_argument(ap, "bem_dask.json")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> dict:
+    """Measure, project, print the table and write the JSON; returns the results."""
+    args = build_parser().parse_args(argv)
     from dask.distributed import Client
 
     from swimenv.dask_vec import local_cluster

@@ -1,4 +1,4 @@
-"""Garrick's 2D theory vs the BEM's ``rl`` preset -> benchmarks/results/bem_garrick_rl.json.
+"""Garrick's 2D theory vs the BEM's ``rl`` preset -> bem_garrick_rl.json (see --out).
 
 AR 1000, A* 0.05, fixed velocity at k = 0.25-1.35 (f = 1 Hz, c = 0.1 m), 4 cycles on each
 level of the preset alone, then the preset's extrapolation. C_T has the closed body's
@@ -9,20 +9,31 @@ mesh) as in ``tests/test_bem_unsteady.py::test_garrick_table``. Run:
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from outputs import add_out_argument  # noqa: E402
+
 from training.common.io import atomic_write_json  # noqa: E402
 
-OUT = ROOT / "benchmarks" / "results" / "bem_garrick_rl.json"
 C, AMPLITUDE, CYCLES = 0.1, 0.05, 4
 KS = (0.25, 0.5, 0.75, 1.0, 1.35)
 
 
-def main() -> dict:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of this benchmark."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    add_out_argument(ap, "bem_garrick_rl.json")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> dict:
+    """Run the cases, print the errors and write the JSON; returns the results."""
+    args = build_parser().parse_args(argv)
     import numba
 
     from solver.bem import EXTRAPOLATED_PRESETS, Swimmer, steady_wing
@@ -53,7 +64,8 @@ def main() -> dict:
         alone = (e["C_T_error_fine_level"], e["C_P_error_fine_level"])
         print(f"k {k:g}: C_T {e['C_T_error']:+.1%} (16x8 alone {alone[0]:+.1%}),",
               f"C_P {e['C_P_error']:+.1%} (16x8 alone {alone[1]:+.1%})")  # fmt: skip
-    atomic_write_json(OUT, out, indent=1)
+    atomic_write_json(args.out, out, indent=1)
+    print(f"wrote {args.out}")
     return out
 
 

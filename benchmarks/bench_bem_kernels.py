@@ -1,29 +1,29 @@
 """Benchmark of the steady-BEM kernels: body-matrix assembly, LU, kernel throughput.
 
 Run: ``python benchmarks/bench_bem_kernels.py``. Prints a table and writes
-``benchmarks/results/bem_kernels.json``. Every timing is the median of repeated runs after
-a warm-up (numba compilation excluded); DGEMM is measured in the same run so kernel
+``bem_kernels.json`` (in ``benchmarks/results/local/`` unless ``--out`` says otherwise).
+Every timing is the median of repeated runs after a warm-up (numba compilation
+excluded); DGEMM is measured in the same run so kernel
 throughput can be compared with the machine's dense floating-point rate.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import platform
 import time
-from pathlib import Path
 
 import numba
 import numpy as np
 import scipy.linalg as sla
+from outputs import add_out_argument
 
 from solver.bem import BodySystem, mesh_quads
 from solver.panel.geometry import resolve_resolution, wing_mesh
 from solver.panel.kernels import influence_matrices, panel_data
 from solver.panel.velocity import ring_velocity
-
-OUT = Path(__file__).parent / "results" / "bem_kernels.json"
 
 
 def _median_time(fun, repeats: int) -> float:
@@ -93,8 +93,16 @@ def bench_biot_savart(n_points: int = 4000, n_rings: int = 4000, repeats: int = 
     return 4 * n_points * n_rings / t
 
 
-def main() -> dict:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of this benchmark."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    add_out_argument(ap, "bem_kernels.json")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> dict:
     """Run all benchmarks, print a summary and write the JSON result file."""
+    args = build_parser().parse_args(argv)
     gf = dgemm_gflops()
     presets = [bench_preset("coarse", repeats=20), bench_preset("paper")]
     bs = bench_biot_savart()
@@ -118,8 +126,8 @@ def main() -> dict:
         "biot_savart_over_dgemm_flops": bs / (gf * 1e9),
         "target": "paper assembly + LU < 0.5 s on 2 cores",
     }
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    OUT.write_text(json.dumps(result, indent=2) + "\n")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=2) + "\n")
     print(f"DGEMM {gf:.1f} GFLOP/s; Biot-Savart {bs / 1e6:.0f} M segment interactions/s")
     for p in presets:
         print(

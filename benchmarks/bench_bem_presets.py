@@ -15,8 +15,10 @@ extrapolated ``rl`` preset):
 * **accuracy**: cruise speed and cycle-mean power against the reference on every check
   case, read from the per-level records of ``bem_reference.py`` (run it first).
 
-Writes ``benchmarks/results/bem_presets.json`` and ``bem_presets.png`` (error against the
-reference vs env cycles per second). Run: ``python benchmarks/bench_bem_presets.py``.
+Writes ``bem_presets.json`` and ``bem_presets.png`` (error against the reference vs env
+cycles per second) to ``benchmarks/results/local/`` (``--out
+benchmarks/results/bem_presets.json`` regenerates the committed ones). Run: ``python
+benchmarks/bench_bem_presets.py``; ``--replot`` only redraws the figure from the JSON.
 """
 
 from __future__ import annotations
@@ -34,11 +36,11 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import bem_reference as ref  # noqa: E402
+from outputs import LOCAL, RESULTS, add_out_argument  # noqa: E402
 
 from training.common.io import atomic_savefig, atomic_write_json, read_json  # noqa: E402
 
-OUT = ROOT / "benchmarks" / "results" / "bem_presets.json"
-FIG = ROOT / "benchmarks" / "results" / "bem_presets.png"
+FIG = LOCAL / "bem_presets.png"
 AR, AMP, LI, FREQ, CHORD = 2.0, 0.4, 0.1, 1.0, 0.1
 
 #: candidate -> (record level in bem_reference, make_swimmer numerics keywords)
@@ -231,50 +233,113 @@ def table_rows(result: dict) -> list[str]:
     return rows
 
 
-def plot(result: dict) -> Path:
-    """Max |error| against the reference vs env cycles per second, one point per candidate."""
+#: Errors below this [%] are drawn at it: a log axis otherwise spans many decades for a
+#: candidate that is its own reference on a case (an error of ~1e-14 %).
+ERROR_FLOOR_PERCENT = 0.01
+#: The speed at which the BEM env trains in reasonable time (the ``rl`` preset's goal).
+RL_SPEED_GOAL = 10.0
+
+
+def prescribed_speed_cases() -> set[str]:
+    """Keys of the check cases whose speed is prescribed (fixed velocity): their speed
+    error is zero by construction and is left out of the speed panel."""
+    summary = read_json(ref.SUMMARY) or {}
+    keys = {
+        row["key"]
+        for row in summary.get("cases", [])
+        if row.get("case", {}).get("mode") == "fixed_velocity"
+    }
+    return keys
+
+
+def plot(result: dict, path: Path = FIG) -> Path:
+    """Max |error| against the reference vs env cycles per second, one point per candidate
+    (mean and min-max over the check cases; speed over the self-propelled ones), written
+    to ``path``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharex=True)
+    fixed = prescribed_speed_cases()
+    floor = ERROR_FLOOR_PERCENT
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), sharex=True)
     for ax, q, goal in ((axes[0], "speed", 0.015), (axes[1], "power", 0.03)):
+        counts, lows = set(), []
         for name, c in result["candidates"].items():
-            errs = [abs(e[q]) for e in c["errors"].values() if q in e]
+            errs = [
+                abs(e[q])
+                for key, e in c["errors"].items()
+                if q in e and not (q == "speed" and key in fixed)
+            ]
             if not errs:
                 continue
+            counts.add(len(errs))
             x = c["speed"]["cycles_per_s"]
-            ax.errorbar(x, 100 * np.mean(errs), yerr=[[100 * (np.mean(errs) - min(errs))],
-                        [100 * (max(errs) - np.mean(errs))]], fmt="o", capsize=3,
+            mean, lo, hi = (max(100 * v, floor) for v in (np.mean(errs), min(errs), max(errs)))
+            lows.append(lo)
+            ax.errorbar(x, mean, yerr=[[mean - lo], [hi - mean]], fmt="o", capsize=3,
                         label=name)  # fmt: skip
         ax.axhline(100 * goal, color="k", ls="--", lw=1, label=f"goal {100 * goal:g} %")
-        ax.axvline(10, color="grey", ls=":", lw=1)
+        ax.axvline(RL_SPEED_GOAL, color="grey", ls=":", lw=1,
+                   label=f"{RL_SPEED_GOAL:g} env cycles/s (training speed goal)")  # fmt: skip
+        n = "/".join(str(k) for k in sorted(counts))
+        what = "self-propelled check cases" if q == "speed" else "check cases"
         ax.set(xscale="log", yscale="log", xlabel="env cycles per second (one core)",
                ylabel=f"|{q} error| vs reference [%] (mean, min-max)",
-               title=f"cruise {q}: {len(errs)} check cases")  # fmt: skip
+               title=f"cruise {q}: {n} {what}")  # fmt: skip
+        if lows:
+            ax.set_ylim(bottom=0.5 * min(lows))
     axes[0].legend(fontsize=7, loc="lower left")
-    fig.suptitle("BEM numerics: accuracy against the converged reference vs speed")
+    fig.suptitle(
+        "BEM numerics: accuracy against the converged reference vs speed "
+        f"(errors below {floor:g} % drawn at {floor:g} %; the fixed-velocity case's "
+        "speed is prescribed)",
+        fontsize=10,
+    )
     fig.tight_layout()
-    atomic_savefig(fig, FIG, dpi=110)
+    path = Path(path)
+    atomic_savefig(fig, path, dpi=110)
     plt.close(fig)
-    return FIG
+    return path
 
 
-def main(argv: list[str] | None = None) -> None:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of this benchmark."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--warm", type=int, default=10, help="cycles before timing")
     ap.add_argument("--repeats", type=int, default=5, help="timed cycles (median)")
     ap.add_argument("--no-kernels", action="store_true", help="skip the kernel rates")
-    ap.add_argument("--errors-only", action="store_true",
-                    help="keep the stored timings, redo the errors and the figure")  # fmt: skip
-    args = ap.parse_args(argv)
+    ap.add_argument(
+        "--errors-only",
+        action="store_true",
+        help="keep the timings of --source, redo the errors and the figure",
+    )
+    ap.add_argument(
+        "--replot",
+        action="store_true",
+        help="only draw the figure of --source (no BEM, no JSON written)",
+    )
+    ap.add_argument("--source", type=Path, default=RESULTS / "bem_presets.json",
+                    help="the JSON that --errors-only and --replot read (default: the "
+                    "committed benchmarks/results/bem_presets.json)")  # fmt: skip
+    add_out_argument(ap, "bem_presets.json", what="result file; the figure goes beside it")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Measure (or re-read) the candidates, print the table, write the JSON and figure."""
+    args = build_parser().parse_args(argv)
+    out, fig = args.out, args.out.with_suffix(".png")
+    if args.replot:
+        print("wrote", plot(read_json(args.source), fig))
+        return
     if args.errors_only:
-        result = read_json(OUT)
+        result = read_json(args.source)
         for c in result["candidates"].values():
             c["errors"] = accuracy(c["level"])
-        atomic_write_json(OUT, result, indent=1)
-        print("\n".join(table_rows(result)), "\nwrote", OUT, plot(result))
+        atomic_write_json(out, result, indent=1)
+        print("\n".join(table_rows(result)), "\nwrote", out, plot(result, fig))
         return
     result: dict = {"machine": {"cpu_count": os.cpu_count(),
                                 "load_average_at_start": os.getloadavg()},
@@ -296,8 +361,8 @@ def main(argv: list[str] | None = None) -> None:
     result["env_rl_cycles_per_s"] = measure_env(args.warm, args.repeats)
     print(f"registered env (rl): {result['env_rl_cycles_per_s']:.2f} cycles/s")
     result["machine"]["load_average_after"] = os.getloadavg()
-    atomic_write_json(OUT, result, indent=1)
-    print("wrote", OUT, plot(result))
+    atomic_write_json(out, result, indent=1)
+    print("wrote", out, plot(result, fig))
 
 
 if __name__ == "__main__":

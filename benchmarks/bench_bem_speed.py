@@ -1,4 +1,4 @@
-"""Unsteady BEM speed benchmark -> benchmarks/results/bem_speed.json (figures, not tests).
+"""Unsteady BEM speed benchmark -> bem_speed.json (figures, not tests; see --out).
 
 Parts (select with --parts, default all):
 
@@ -33,13 +33,12 @@ import argparse
 import json
 import platform
 import time
-from pathlib import Path
 
 import numpy as np
+from outputs import add_out_argument
 
 from solver.bem import Swimmer
 
-OUT = Path(__file__).parent / "results" / "bem_speed.json"
 CHORD, AR, AMP, FREQ, LI = 0.1, 2.0, 0.4, 1.0, 0.1
 
 
@@ -349,8 +348,8 @@ def part_kernels() -> dict:
     return res
 
 
-def main() -> None:
-    """Run the selected parts and merge them into benchmarks/results/bem_speed.json."""
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of this benchmark."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--parts", default="kernels,env,env_processes,wake,cruise,ptera")
     ap.add_argument("--ptera-cycles", type=int, default=4)
@@ -365,14 +364,21 @@ def main() -> None:
                     help="env_processes: warm-up steps before timing")  # fmt: skip
     ap.add_argument("--processes-repeats", type=int, default=5,
                     help="env_processes: timed batched steps (median)")  # fmt: skip
-    args = ap.parse_args()
+    add_out_argument(ap, "bem_speed.json", what="result file (the parts run are merged into it)")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the selected parts and merge them into the ``--out`` JSON."""
+    args = build_parser().parse_args(argv)
+    out = args.out
     import os
 
     import numba
 
     if args.threads:
         numba.set_num_threads(args.threads)
-    data = json.loads(OUT.read_text()) if OUT.exists() else {}
+    data = json.loads(out.read_text()) if out.exists() else {}
     data["machine"] = {
         "python": platform.python_version(),
         "cpu_count": os.cpu_count(),
@@ -393,10 +399,10 @@ def main() -> None:
             data[part] = globals()[f"part_{part}"]()
         print(part, json.dumps(data[part])[:800], f"({time.perf_counter() - t0:.0f} s)", flush=True)
         data[part + "_load_average_after"] = os.getloadavg()
-        OUT.parent.mkdir(parents=True, exist_ok=True)
-        tmp = OUT.with_suffix(".json.tmp")  # atomic: a reader never sees a partial file
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = out.with_suffix(".json.tmp")  # atomic: a reader never sees a partial file
         tmp.write_text(json.dumps(data, indent=1) + "\n")
-        os.replace(tmp, OUT)
+        os.replace(tmp, out)
 
 
 if __name__ == "__main__":

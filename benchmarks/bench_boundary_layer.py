@@ -17,16 +17,15 @@ import argparse
 import os
 import platform
 import time
-from pathlib import Path
 
 import numba
 import numpy as np
+from outputs import add_out_argument
 
 from solver.boundary_layer import naca0012_edge_velocity, solve_surface
 from solver.boundary_layer_nb import march_surface, solve_surface_nb
 from training.common.io import atomic_write_json
 
-OUT = Path(__file__).parent / "results" / "boundary_layer_speed.json"
 CHORD = 0.1
 # surfaces per BEM time step (8 strips x 2 sides) and steps per cycle of the rl preset
 SURFACES_PER_STEP, STEPS_PER_CYCLE = 16, 35
@@ -77,12 +76,17 @@ def bench_case(x: np.ndarray, s: np.ndarray, u: np.ndarray, re: float, trip_xc, 
     }
 
 
-def main(argv: list[str] | None = None) -> dict:
-    """Run the benchmark, print the table, write the JSON; returns the results."""
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of this benchmark."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--calls", type=int, default=3000, help="kernel calls per figure")
-    parser.add_argument("--out", type=Path, default=OUT)
-    args = parser.parse_args(argv)
+    add_out_argument(parser, "boundary_layer_speed.json")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> dict:
+    """Run the benchmark, print the table, write the JSON; returns the results."""
+    args = build_parser().parse_args(argv)
     lines = [naca0012_upper(20), naca0012_upper(106)]  # 20 and 100 stations
     rows = []
     for x, s, u in lines:

@@ -5,7 +5,8 @@
 Single envs are timed with Gymnasium's ``benchmark_step`` (random actions from the action
 space, reset at episode end). Vector envs (1, 64, 1024 sub-envs) are stepped with random
 actions drawn beforehand, so the figure is the env's own cost. Each figure is the median of
-``--repeats`` runs; results go to ``benchmarks/results/env_speed.json``.
+``--repeats`` runs; results go to ``benchmarks/results/local/env_speed.json`` (``--out
+benchmarks/results/env_speed.json`` regenerates the committed reference).
 Targets: single env >= CartPole-v1; 1024-env vector env >= 1e6 env-steps/s on 2 cores,
 also with the wake memory of the surrogate (``dynamics="wake_lag"``, the ``*_wake_lag``
 figures).
@@ -20,15 +21,13 @@ import platform
 import statistics
 import tempfile
 import time
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 from gymnasium.utils.performance import benchmark_step
+from outputs import add_out_argument
 
 import swimenv
-
-RESULTS = Path(__file__).parent / "results" / "env_speed.json"
 
 
 def vector_rate(env_id: str, num_envs: int, duration: float, **kwargs) -> float:
@@ -61,12 +60,18 @@ def single_rate(env_id: str, duration: float, **kwargs) -> float:
     return float(benchmark_step(env, target_duration=duration))
 
 
-def main(argv: list[str] | None = None) -> dict:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of this benchmark."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=2.0, help="seconds per measurement")
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--out", type=Path, default=RESULTS)
-    args = parser.parse_args(argv)
+    add_out_argument(parser, "env_speed.json")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> dict:
+    """Measure, print the table and write the JSON; returns the results."""
+    args = build_parser().parse_args(argv)
 
     runs: dict[str, list[float]] = {}
     for _ in range(args.repeats):  # interleave so load changes hit every figure alike

@@ -2,9 +2,11 @@
 
 Runs the README's main job (``swimenv learn``: one PPO policy per coefficient set,
 numerical and experimental, budget from ``training/hyperparams/ppo.yml``), then writes
-``benchmarks/results/training.json`` (atomically) with, per set, the settled speed error
-and power gap to the optimum per target and averaged, the tracking results, the training
-wall and CPU time, and the machine (CPU count, load average: the cores may be shared).
+``benchmarks/results/local/training.json`` (atomically; ``--results-file
+benchmarks/results/training.json`` regenerates the committed reference) with, per set, the
+settled speed error and power gap to the optimum per target and averaged, the tracking
+results, the training wall and CPU time, and the machine (CPU count, load average: the
+cores may be shared).
 
     python benchmarks/bench_training.py [--timesteps N] [--out DIR]
 """
@@ -16,19 +18,25 @@ import os
 import tempfile
 from pathlib import Path
 
+from outputs import add_out_argument
+
 from training.common.io import atomic_write_json
 from training.learn import run_learn
 
-RESULTS = Path(__file__).resolve().parent / "results" / "training.json"
 
-
-def main(argv: list[str] | None = None) -> int:
-    """Run the benchmark and write the results file; returns 0 if every set passes."""
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of this benchmark."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--timesteps", type=int, default=None, help="default: ppo.yml")
     parser.add_argument("--out", default=None, help="work folder (default: a temp folder)")
     parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args(argv)
+    add_out_argument(parser, "training.json", flag="--results-file")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark and write the results file; returns 0 if every set passes."""
+    args = build_parser().parse_args(argv)
     work = Path(args.out or tempfile.mkdtemp(prefix="bench_training_"))
     load_before = os.getloadavg()
     summary = run_learn(
@@ -41,14 +49,14 @@ def main(argv: list[str] | None = None) -> int:
     summary["machine"]["load_average_before"] = load_before
     summary["machine"]["load_average_after"] = os.getloadavg()
     summary["work_dir"] = str(work)
-    atomic_write_json(RESULTS, summary)
+    atomic_write_json(args.results_file, summary)
     for coeffs, r in summary["results"].items():
         print(
             f"{coeffs}: mean |U/U_t-1| {r['mean_abs_speed_error']:.3%}, mean P/P_opt-1 "
             f"{r['mean_power_gap']:+.3%} (same-U {r['mean_power_gap_equal_speed']:+.3%}), "
             f"train {r['train_wall_time_s']:.0f} s wall / {r['train_cpu_time_s']:.0f} s CPU"
         )
-    print(f"wrote {RESULTS}")
+    print(f"wrote {args.results_file}")
     return 0 if all(r["passed"] for r in summary["results"].values()) else 1
 
 

@@ -3,7 +3,8 @@
 Run: ``python benchmarks/plot_wake.py`` (about 15-30 s on two busy cores). Runs the
 self-propelled BEM (AR 2, Li 0.1, coarse mesh, 30 steps per cycle, A* = 0.4, f = 1 Hz,
 started at the scaling-law cruise speed) for a few cycles and writes
-``benchmarks/results/wake.png``: the wake sheet in 3D coloured by doublet strength with the
+``benchmarks/results/local/wake.png`` (``--out benchmarks/results/wake.png`` regenerates the
+README's figure): the wake sheet in 3D coloured by doublet strength with the
 wing, the mid-span side view, the plan view and a view from behind of the near wake,
 where the sheet's edges roll up into the tip vortices. The drawing reads the solver
 through :func:`swimenv.render.wake_view`, the same adapter the env's frames use.
@@ -26,6 +27,7 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 from matplotlib.colors import Normalize  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
+from outputs import add_out_argument  # noqa: E402
 
 from solver.bem import Swimmer  # noqa: E402
 from solver.cruise import start_speed  # noqa: E402
@@ -38,7 +40,6 @@ from swimenv.render import (  # noqa: E402
     wake_view,
 )
 
-OUT = Path(__file__).parent / "results" / "wake.png"
 CASE = {"aspect_ratio": 2.0, "lighthill": 0.1, "amplitude": 0.4, "frequency": 1.0, "chord": 0.1}
 #: Ages (in cycles) of the wake vertex rows shown in the view from behind.
 BEHIND_AGES = (0.25, 0.5, 0.75, 1.0, 1.5)
@@ -209,13 +210,18 @@ def plot(sw: Swimmer, u0: float, cycles: int, out: Path) -> Path:
     return out
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Command line: run the case and write the figure."""
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of this script."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cycles", type=int, default=5)
     ap.add_argument("--steps-per-cycle", type=int, default=30)
-    ap.add_argument("--out", type=Path, default=OUT)
-    args = ap.parse_args(argv)
+    add_out_argument(ap, "wake.png", what="figure")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Command line: run the case and write the figure."""
+    args = build_parser().parse_args(argv)
     sw, u0, wall = run_case(args.cycles, args.steps_per_cycle)
     out = plot(sw, u0, args.cycles, args.out)
     print(f"{args.cycles} cycles in {wall:.1f} s; wrote {out}")

@@ -186,3 +186,80 @@ def test_evaluate_progress_is_silent_when_asked(tmp_path, capsys):
 
     evaluate_targets({}, {}, targets=[0.2], cycles=3, settle=1)
     assert capsys.readouterr().err == ""
+
+
+# ------------------------------------------------------------------ benchmark reruns
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
+#: Benchmarks the README documents whose output is a case folder they resume from
+#: (hours of BEM): they write under benchmarks/results/ by design, to extend the reference.
+CASE_FOLDER_RUNS = {"bem_reference", "bem_bl_validation"}
+
+
+def _readme_benchmarks() -> set[str]:
+    import re
+
+    text = (ROOT / "README.md").read_text()
+    return set(re.findall(r"python\s+benchmarks/(\w+)\.py", text))
+
+
+def _tracked(path) -> bool:
+    import subprocess
+
+    rel = path.resolve().relative_to(ROOT)
+    done = subprocess.run(["git", "ls-files", "--error-unmatch", str(rel)], cwd=ROOT,
+                          capture_output=True)  # fmt: skip
+    return done.returncode == 0
+
+
+def _git_ignored(path) -> bool:
+    import subprocess
+
+    rel = path.resolve().relative_to(ROOT)
+    done = subprocess.run(["git", "check-ignore", "-q", str(rel)], cwd=ROOT, capture_output=True)
+    return done.returncode == 0
+
+
+@pytest.mark.skipif(not (ROOT / ".git").exists(), reason="needs the git checkout")
+@pytest.mark.parametrize(
+    "name",
+    sorted(
+        {
+            "bench_env_speed",
+            "plot_wake",
+            "bench_bem_presets",
+            "bench_training",
+            "bench_bem_dask",
+            "bench_bem_speed",
+            "bench_bem_garrick",
+            "bench_bem_kernels",
+            "bench_boundary_layer",
+            "bem_2d_convergence",
+        }
+    ),  # fmt: skip
+)
+def test_benchmark_reruns_go_beside_the_committed_results(name, monkeypatch):
+    import importlib
+
+    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
+    module = importlib.import_module(name)
+    args = module.build_parser().parse_args([])
+    out = args.results_file if name == "bench_training" else args.out
+    committed = ROOT / "benchmarks" / "results" / out.name
+    assert _tracked(committed), f"{name}: expected the committed {committed.name}"
+    assert not _tracked(out) and _git_ignored(out), f"{name} writes over {out} by default"
+    assert out.parent == ROOT / "benchmarks" / "results" / "local"
+    # the explicit flag regenerates the committed one
+    flag = "--results-file" if name == "bench_training" else "--out"
+    again = module.build_parser().parse_args([flag, str(committed)])
+    assert getattr(again, flag[2:].replace("-", "_")) == committed
+
+
+def test_every_documented_benchmark_is_covered():
+    documented = _readme_benchmarks()
+    assert {"bench_env_speed", "plot_wake"} <= documented
+    covered = {
+        "bench_env_speed", "plot_wake", "bench_bem_presets", "bench_training", "bench_bem_dask",
+        "bench_bem_speed", "bench_bem_garrick", "bench_bem_kernels", "bench_boundary_layer",
+        "bem_2d_convergence",
+    }  # fmt: skip
+    assert documented <= covered | CASE_FOLDER_RUNS, documented - covered - CASE_FOLDER_RUNS
