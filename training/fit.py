@@ -15,6 +15,8 @@ the C_T*(phi2*, phi3*) and C_P*(phi5*, phi6*) planes (Appendix C).
 from __future__ import annotations
 
 import argparse
+import json
+import re
 import sys
 import time
 from pathlib import Path
@@ -31,7 +33,14 @@ from solver.scaling import (
 )
 from training.common.cases import scan_cases
 from training.common.cli import add_subcommand
-from training.common.io import atomic_savefig, atomic_write_json
+from training.common.io import (
+    OutputPathError,
+    atomic_savefig,
+    atomic_write_json,
+    atomic_write_text,
+    output_lock,
+    prepare_output_dir,
+)
 from training.common.tables import add_row, new_table, print_tables
 
 __all__ = ["fit_sweep", "register"]
@@ -56,8 +65,23 @@ def fit_sweep(
     study summary: fitted set vs NUMERICAL, collapse per correction level (max
     and RMS deviation in the dynamic-pressure form, as fractions of full scale), the share
     of the added-mass-only deviation each further correction removes, cruise k and St
-    ranges, and the sweep's total wall time.
+    ranges, and the sweep's total wall time. The sweep folder, the set's name and every
+    output path are checked (and the output folder locked) before anything is read.
     """
+    if not Path(sweep_dir).is_dir():
+        raise NotADirectoryError(f"{sweep_dir}: no such sweep folder (give the --out of a sweep)")
+    if not re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9_.-]*", name):
+        raise ValueError(f"name must be letters, digits, '_', '.', '-' (a file name), got {name!r}")
+    if save is not None:
+        if Path(save).is_dir():
+            raise OutputPathError(f"{save}: is a folder: give the coefficient file's path")
+        prepare_output_dir(Path(save).parent)
+    out = Path(out_dir) if out_dir is not None else Path(sweep_dir)
+    with output_lock(out, "swimenv fit"):
+        return _fit(sweep_dir, out, name, save, plots)
+
+
+def _fit(sweep_dir, out: Path, name: str, save, plots: bool) -> dict[str, Any]:
     valid, bad = scan_cases(sweep_dir)
     for _, why in bad:
         print(f"fit: skipped {why}", file=sys.stderr)
@@ -106,12 +130,12 @@ def fit_sweep(
         "paper_St_range": [0.1, 0.32],
         "total_wall_time_s": float(data["wall_time"].sum()),
     }
-    out = Path(out_dir) if out_dir is not None else Path(sweep_dir)
-    out.mkdir(parents=True, exist_ok=True)
     atomic_write_json(out / "study.json", study, indent=1, sort_keys=True)
-    fitted.save(out / f"{name}.json")
+    # the set's own file format (ScalingCoefficients.save), through the atomic writer
+    text = json.dumps(fitted.to_dict(), indent=2) + "\n"
+    atomic_write_text(out / f"{name}.json", text)
     if save is not None:
-        fitted.save(save)
+        atomic_write_text(save, text)
     if plots:
         study["figures"] = [str(p) for p in _figures(data, fitted, out)]
     _print(study, fitted)
