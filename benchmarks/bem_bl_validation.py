@@ -170,7 +170,7 @@ def step_cost(repeats: int = 5, cycles: int = 8) -> dict[str, Any]:
     med = {m: statistics.median(v) for m, v in rates.items()}
     out = {"cycles_per_s": med, "runs": rates,
            "boundary_layer_cost": med["virtual_body"] / med["skin_friction"] - 1.0,
-           "goal": "<= 0.10 (issue 12)", "machine": {"cpus": os.cpu_count()}}  # fmt: skip
+           "goal": "<= 0.10 (the boundary layer adds at most 10 % to a cycle)", "machine": {"cpus": os.cpu_count()}}  # fmt: skip
     atomic_write_json(OUT / "step_cost.json", out)
     print(
         f"rl preset: {med['virtual_body']:.2f} cycles/s virtual body, "

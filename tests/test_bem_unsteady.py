@@ -142,7 +142,7 @@ def test_numerics_dataclass_and_keywords_agree():
         Swimmer(2.0, 0.1, no_such_numerics=1)
 
 
-# issue 13 item 8: bad numerics and problem parameters are ValueErrors naming them
+# bad numerics and problem parameters are ValueErrors naming them
 @pytest.mark.parametrize(
     ("kwargs", "word"),
     [

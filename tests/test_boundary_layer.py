@@ -71,7 +71,7 @@ def test_turbulent_flat_plate_head():
     # 7.1 % below Schlichting at Re_x = 1e6, 9.5 % below at 1e7; Head's shape factor relaxes
     # too slowly on a flat plate (H = 1.38 at Re_theta 5000 where Coles' profiles give 1.35,
     # and LT Cf ~ 10^(-0.678 H)). That is the method, not the integration, so the asserted
-    # band is 10 %, not the 5 % asked for in issue 12.
+    # band is 10 %, not the 5 % first asked for.
     s = np.r_[0.0, np.geomspace(1e-5, 10.0, 600)]
     bl = solve_surface(s, np.ones_like(s), NU, trip=0.03, free_transition=False)
     assert bl.flags == ("forced_transition",) and bl.attached

@@ -1,6 +1,6 @@
 """The numba boundary layer march (solver/boundary_layer_nb.py) against the scipy version.
 
-Tolerances: each test asserts the band of issue 12 (1 % Blasius, 1 % Howarth separation,
+Tolerances: each test asserts the accuracy band (1 % Blasius, 1 % Howarth separation,
 2 % turbulent Cf, 3 % trailing-edge theta) and, tighter, the twin agreement measured when
 the kernel was written (the laminar part is the same arithmetic: ~1e-15; Head's equations
 by fixed-step RK4 against scipy's adaptive RK45 at rtol 1e-7: < 1e-4), so a drift of the
@@ -57,7 +57,7 @@ def test_blasius_flat_plate(n):
     # Blasius: Cf sqrt(Re_x) = 0.664. Thwaites with the Cebeci-Bradshaw l(0) = 0.22 gives
     # 0.44 / sqrt(0.45) = 0.6559 (-1.2 %, the method's own error, see
     # tests/test_boundary_layer.py); with White's fit 0.6700 (+0.9 %): the 1 % band of
-    # issue 12 is met with correlation="white", and both are scipy's numbers to 1e-12.
+    # accuracy is met with correlation="white", and both are scipy's numbers to 1e-12.
     s = np.linspace(0.0, 1.0, n)
     u = np.ones_like(s)
     for corr, own, tol in (("cebeci_bradshaw", 0.44 / np.sqrt(0.45), 0.013), ("white", None, 0.01)):

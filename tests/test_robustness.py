@@ -1,4 +1,4 @@
-"""Hostile input to the public API (issue 13, items 6-9): fuzz and explicit bad-input cases.
+"""Hostile input to the public API: fuzz and explicit bad-input cases.
 
 Fast part: hypothesis fuzz of the single env, the native vector env and the SB3 adapter
 over configurations (valid and invalid) and actions (valid, wrong shape, non-finite,

@@ -1,4 +1,4 @@
-"""Hostile files and interrupted runs (issue 13): corrupted case files, sweep resume with
+"""Hostile files and interrupted runs: corrupted case files, sweep resume with
 other settings, malicious configs and pickles, CLI failures, file modes, kill-and-resume of
 a sweep and of a training run."""
 

@@ -1,4 +1,4 @@
-"""The surrogate's error-controlled integrator on stiff and extreme cases (issue 13, item 2).
+"""The surrogate's error-controlled integrator on stiff and extreme cases.
 
 Light swimmers (small m*) relax within a small fraction of a cycle: the fixed RK4 it
 replaced reported negative speeds there without a failure. References: a fixed RK4 with

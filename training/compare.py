@@ -85,7 +85,7 @@ __all__ = [
 
 #: The sequences' surrogate with the bem refit and the wake memory of solver.wake_memory.
 MEMORY_SET = "bem+memory"
-#: Aspect ratios compared by default (issue 10: AR 1, 2, 4 and 10).
+#: Aspect ratios compared by default: AR 1, 2, 4 and 10.
 DEFAULT_ASPECT_RATIOS: tuple[float, ...] = (1.0, 2.0, 4.0, 10.0)
 
 #: Gait sequences (f [Hz], A*, cycles) that mimic an agent changing its mind.

@@ -1,6 +1,6 @@
 """``swimenv learn --backend bem``: policies that reach the BEM's own optimum.
 
-Three policies for the same task (AR 2, Li 0.1 by default), each swum on the BEM at the RL
+Four policies for the same task (AR 2, Li 0.1 by default), each swum on the BEM at the RL
 preset at ``--n-targets`` target speeds and on a tracking schedule:
 
 (a) ``numerical``: PPO on the quasi-steady surrogate with the paper's numerical scaling
@@ -10,7 +10,19 @@ preset at ``--n-targets`` target speeds and on a tracking schedule:
 (c) ``bem-finetuned``: (b) trained further on the BEM itself, from its checkpoint and
     VecNormalize statistics (``training/hyperparams/ppo_bem.yml``: BEM swimmers in
     ``--n-bem-envs`` processes, or dask actors with ``--vec-env dask``), i.e.
-    ``swimenv-train --init-from RUN_b --conf-file ppo_bem.yml``.
+    ``swimenv-train --init-from RUN_b --conf-file ppo_bem.yml``;
+(d) ``bem-calibrated``: (c) shown a target speed corrected by the factor measured on the
+    BEM at four calibration speeds around the targets (:mod:`training.learn_bem_calibrate`):
+    the speed bias that the short fine-tune leaves at an AR or Li it was not tuned on.
+
+Each policy swims in the env it was trained in (its own scaling-law coefficients set the
+observation scales), at the same targets. The run is reproducible on one machine: one BLAS
+and one torch thread in every process (:func:`training.learn_bem_stages.pinned_threads`;
+the seed fixes the rest); across machines the last bits of the BEM differ, so its
+robustness is reported over seeds (``benchmarks/learn_bem_seeds.py``). A rerun reuses the
+complete stages under ``runs_root`` and resumes an interrupted fine-tune from its newest
+checkpoint (written four times within its budget); a bad BEM cache record is set aside
+with a warning and computed again.
 
 Per policy and target (:func:`training.transfer.run_transfer`: the BEM's best gait from
 one cruise per A* and the time-scale invariance): the settled speed error, the power gap
@@ -18,13 +30,14 @@ to the BEM's best gait (and at equal speed), and the settled gait's standard dev
 f and A* over the last ``settle`` cycles (a period-2 oscillation shows there). The tracking
 schedule (the middle target, then the highest, then the lowest, ``cycles`` cycles each, in
 one episode) gives per segment the settled speed error and the gap to the BEM's best gait.
-Goals (issue 11): settled |speed error| <= 1 %, power gap <= 2 % at every target, no
-period-2 oscillation, all training within 30 min wall on 2 cores.
+Goals: settled |speed error| <= 1 %, power gap <= 2 % at every target, a steady settled
+gait (std of f [Hz] and A* <= 5e-3: no period-2 oscillation), all training within 30 min
+wall on 2 cores; the verdict names each goal a policy misses.
 
 Writes ``<out>/learn.json`` (atomic), ``<out>/learn_traces.png`` (speed and power on the
 BEM per policy and target) and ``<out>/learn_gaits.png`` (the gait map: the BEM's optimum
 next to the law's, and each policy's settled gait); the BEM evaluation and its cache under
-``<out>/bem_eval``.
+``<out>/bem_eval``. Paths in the results are relative to the working directory.
 """
 
 from __future__ import annotations
@@ -37,41 +50,61 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
+import swimenv
 from training.common.io import atomic_write_json
-from training.hyperparameters import HYPERPARAMS_DIR
+from training.hyperparameters import HYPERPARAMS_DIR, load_hyperparams
 
-__all__ = ["FINETUNE_CONF", "GOALS", "POLICIES", "run_learn_bem"]
+__all__ = ["FINETUNE_CONF", "GOALS", "POLICIES", "run_learn_bem", "verdict"]
 
-#: The three policies, in the table's order.
-POLICIES = ("numerical", "bem+memory", "bem-finetuned")
+#: The four policies, in the table's order.
+POLICIES = ("numerical", "bem+memory", "bem-finetuned", "bem-calibrated")
 #: Hyperparameters of the fine-tuning on the BEM.
 FINETUNE_CONF = HYPERPARAMS_DIR / "ppo_bem.yml"
-#: Issue 11's goals: |settled speed error|, power gap to the BEM's best gait, training wall.
-GOALS = {"speed_error": 0.01, "power_gap": 0.02, "train_wall_time_s": 1800.0}
+#: The project root, against which the configuration file is named in the results.
+PROJECT_ROOT = HYPERPARAMS_DIR.parents[1]
+#: The goals: |settled speed error|, power gap to the BEM's best gait, std of the settled
+#: f [Hz] and A* (a period-2 oscillation shows there), training wall time.
+GOALS = {"speed_error": 0.01, "power_gap": 0.02, "settled_gait_std": 5e-3,
+         "train_wall_time_s": 1800.0}  # fmt: skip
+#: Checkpoints the fine-tune writes within its budget (so that a rerun resumes it).
+FINETUNE_CHECKPOINTS = 4
 
 
-def _train(label: str, env_kwargs: dict[str, Any], runs_root: Path, seed: int, progress: bool,
-           timesteps: int | None = None, **kw: Any):  # fmt: skip
-    from training.train import train
+def relative(path: str | Path) -> str:
+    """``path`` relative to the working directory when it lies inside it, else as given:
+    what the results store (no machine's absolute paths)."""
+    p = Path(path)
+    try:
+        return str(p.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(p)
 
-    print(f"== ({label}) PPO: {env_kwargs} ==")
-    res = train("ppo", env_kwargs=env_kwargs, n_timesteps=timesteps, runs_root=runs_root,
-                seed=seed, progress_bar=progress, **kw)  # fmt: skip
-    print(f"({label}) {res.timesteps} steps in {res.wall_time:.0f} s: {res.run_dir}")
-    return res
+
+def _entry(conf_file: Path | None, hyperparams: dict | None, env_kwargs: dict,
+           timesteps: int | None) -> dict[str, Any]:  # fmt: skip
+    """The resolved hyperparameter entry a new run stores (as ``new_run`` builds it),
+    through YAML as ``config.yml`` holds it."""
+    entry = load_hyperparams("ppo", swimenv.ENV_ID, conf_file)
+    entry.update(hyperparams or {})
+    entry["env_kwargs"] = {**(entry.get("env_kwargs") or {}), **env_kwargs}
+    if timesteps is not None:
+        entry["n_timesteps"] = int(timesteps)
+    return yaml.safe_load(yaml.safe_dump(entry, sort_keys=False))
 
 
 def _settled_std(traces: dict[str, list], settle: int) -> dict[str, float]:
     return {k: float(np.std(traces[k][-settle:])) for k in ("frequency", "amplitude")}
 
 
-def _evaluate(name: str, run_dir: Path, out: Path, task: dict[str, Any], eval_kw: dict) -> dict:
-    """The policy of ``run_dir`` on the BEM at the targets (run_transfer, shared cache)."""
+def _evaluate(name: str, agent: Any, label: str, out: Path, task: dict[str, Any],
+              eval_kw: dict) -> dict:  # fmt: skip
+    """``agent`` on the BEM at the targets (run_transfer, shared cache)."""
+    from training.learn_bem_stages import check_cache
     from training.transfer import run_transfer
-    from training.transfer.policy import load_policy
 
-    agent, label = load_policy(run_dir, trusted=True)  # trained by this process
+    check_cache(out / "cache")
     summary = run_transfer(agent=agent, agent_label=label, out_dir=out, show=False, **task,
                            **eval_kw)  # fmt: skip
     for suffix in ("json", "png"):  # one evaluation folder, one file per policy
@@ -99,7 +132,7 @@ def _evaluate(name: str, run_dir: Path, out: Path, task: dict[str, Any], eval_kw
     return {"per_target": rows, "cruise_table": summary.get("fidelity", []), "label": label}
 
 
-def _tracking(run_dir: Path, task: dict[str, Any], table: list, schedule: list[float],
+def _tracking(agent: Any, task: dict[str, Any], table: list, schedule: list[float],
               cycles: int, settle: int, seed: int) -> dict[str, Any]:  # fmt: skip
     """One tracking episode on the BEM: the targets of ``schedule`` in turn, ``cycles``
     cycles each (:meth:`PitchingSwimmerEnv.set_target_speed`), from U_0 = the first; per
@@ -107,12 +140,9 @@ def _tracking(run_dir: Path, task: dict[str, Any], table: list, schedule: list[f
     and the settled gait's std."""
     import gymnasium as gym
 
-    import swimenv
     from training.common.episode import run_episode
-    from training.transfer.policy import load_policy
     from training.transfer.search import best_gait
 
-    agent, _ = load_policy(run_dir, trusted=True)
     env = gym.make(swimenv.ENV_ID, backend="bem", target_speed=schedule[0],
                    initial_speed=schedule[0], **task)  # fmt: skip
     keys = ("speed", "target_speed", "power", "frequency", "amplitude")
@@ -143,16 +173,66 @@ def _tracking(run_dir: Path, task: dict[str, Any], table: list, schedule: list[f
     }
 
 
-def _verdict(rows: list[dict[str, Any]]) -> dict[str, Any]:
+def verdict(rows: list[dict[str, Any]], goals: dict[str, float] = GOALS) -> dict[str, Any]:
+    """The worst settled speed error, power gap and gait std over the targets of one policy,
+    whether it passes, and ``failed``: one line per goal it misses, naming the goal, the
+    worst value, its target and the bound (a failed episode fails every goal)."""
+    failed = []
+    if any(r.get("failure") for r in rows):
+        bad = [f"{r['target']:.3f}" for r in rows if r.get("failure")]
+        failed.append(f"episode failed at U_t {', '.join(bad)} m/s")
     err = [abs(r["speed_error"]) for r in rows]
     gap = [r["power_gap"] for r in rows]
     std = [max(r["settled_std"].values()) for r in rows]
+    for key, values, fmt, what in (
+        ("speed_error", err, "{:.2%}", "|U/U_t-1|"),
+        ("power_gap", gap, "{:+.2%}", "P/P_best-1"),
+        ("settled_gait_std", std, "{:.1e}", "settled std of f, A*"),
+    ):
+        i = int(np.nanargmax(values)) if np.any(np.isfinite(values)) else 0
+        worst = values[i]
+        if not np.isfinite(worst) or worst > goals[key]:
+            failed.append(f"{key}: {what} {fmt.format(worst)} at U_t {rows[i]['target']:.3f} "
+                          f"m/s > {fmt.format(goals[key])}")  # fmt: skip
     return {
         "max_abs_speed_error": float(max(err)),
         "max_power_gap": float(max(gap)),
         "max_settled_gait_std": float(max(std)),
-        "passed": bool(max(err) <= GOALS["speed_error"] and max(gap) <= GOALS["power_gap"]),
+        "passed": not failed,
+        "failed": failed,
     }
+
+
+def _stages(base, runs, seed, progress, surrogate_timesteps, finetune_timesteps, n_bem_envs,
+            vec_env, scheduler, hyperparams) -> dict[str, Any]:  # fmt: skip
+    """Train (or reuse, or resume) (a), (b) and (c): {name: (TrainResult, how)}."""
+    from training.learn_bem_stages import train_stage
+
+    sur = {"eval_freq": 0, "save_freq": 0, "hyperparams": hyperparams, "progress_bar": progress,
+           "trust": True}  # fmt: skip
+    trained = {}
+    for name, label, extra in (
+        ("numerical", "a", {"coefficients": "numerical"}),
+        ("bem+memory", "b", {"coefficients": "bem", "dynamics": "wake_lag"}),
+    ):
+        kwargs = {**base, **extra}
+        entry = _entry(None, hyperparams, kwargs, surrogate_timesteps)
+        trained[name] = train_stage(label, runs, seed, entry, {
+            "env_kwargs": kwargs, "n_timesteps": surrogate_timesteps, **sur})  # fmt: skip
+    ft_hp = {"n_envs": n_bem_envs} if n_bem_envs else None
+    kwargs = {**base, "coefficients": "bem"}
+    entry = _entry(FINETUNE_CONF, ft_hp, kwargs, finetune_timesteps)
+    budget, n_envs = int(entry["n_timesteps"]), int(entry.get("n_envs", 1))
+    trained["bem-finetuned"] = train_stage("c", runs, seed, entry, {
+        "env_kwargs": kwargs, "n_timesteps": finetune_timesteps, "conf_file": FINETUNE_CONF,
+        "hyperparams": ft_hp, "init_from": trained["bem+memory"][0].run_dir, "trust": True,
+        "vec_env": vec_env, "scheduler": scheduler, "eval_freq": 0, "progress_bar": progress,
+        # checkpoints within the budget, so that an interrupted fine-tune resumes
+        "save_freq": max(budget // FINETUNE_CHECKPOINTS, n_envs),
+    })  # fmt: skip
+    for name, (res, how) in trained.items():
+        print(f"({name}) {how}: {res.timesteps} steps, {res.wall_time:.0f} s: {res.run_dir}")
+    return trained
 
 
 def run_learn_bem(
@@ -172,63 +252,107 @@ def run_learn_bem(
     tracking: bool = True,
     progress: bool = True,
     hyperparams: dict[str, Any] | None = None,
+    calibrate: bool = True,
 ) -> dict[str, Any]:
-    """Train (a), (b), (c), evaluate them on the BEM, write ``learn.json`` and the figures
-    (module docstring); returns the summary. ``surrogate_timesteps`` and
+    """Train (a), (b), (c), calibrate (d), evaluate them on the BEM, write ``learn.json``
+    and the figures (module docstring); returns the summary. ``surrogate_timesteps`` and
     ``finetune_timesteps`` override the YAML budgets, ``hyperparams`` the surrogate runs'
-    other entries (e.g. ``{"n_envs": 16}`` for a smoke run)."""
-    from training.learn_bem_report import plot_gaits, plot_traces, print_learn_bem
+    other entries (e.g. ``{"n_envs": 16}`` for a smoke run); ``calibrate=False`` leaves
+    (d) out. One BLAS and one torch thread throughout (reproducible on one machine)."""
+    from training.learn_bem_stages import pinned_threads
 
-    out = Path(out_dir)
+    with pinned_threads():
+        return _run(aspect_ratio, lighthill, Path(out_dir), Path(runs_root), seed,
+                    surrogate_timesteps, finetune_timesteps, n_bem_envs, vec_env, scheduler,
+                    n_targets, cycles, settle, tracking, progress, hyperparams,
+                    calibrate)  # fmt: skip
+
+
+def _bem_kwargs(base: dict[str, Any], coefficients: str) -> tuple[dict[str, Any], float]:
+    """(keywords of the BEM env a policy of ``coefficients`` swims in, its speed scale)."""
+    from solver.bem import default_steps
+    from swimenv.envs.task import SwimmerConfig, SwimmerTask
+    from training.transfer.policy import env_kwargs
+
+    config = SwimmerConfig(**base, coefficients=coefficients)
+    kw = env_kwargs(
+        config, backend="bem", resolution="rl", steps_per_cycle=default_steps("rl", None)
+    )
+    return kw, SwimmerTask(config).speed_scale
+
+
+def _run(aspect_ratio, lighthill, out, runs, seed, surrogate_timesteps, finetune_timesteps,
+         n_bem_envs, vec_env, scheduler, n_targets, cycles, settle, tracking, progress,
+         hyperparams, calibrate) -> dict[str, Any]:  # fmt: skip
+    from swimenv.envs.task import SwimmerConfig, SwimmerTask
+    from training.learn_bem_calibrate import TargetCorrectedAgent, calibration_speeds
+    from training.learn_bem_calibrate import calibrate as measure_factors
+    from training.learn_bem_report import plot_gaits, plot_traces, print_learn_bem
+    from training.transfer.policy import load_policy
+
     out.mkdir(parents=True, exist_ok=True)
-    runs = Path(runs_root)
     base = {"aspect_ratio": aspect_ratio, "lighthill": lighthill}
-    sur = {"eval_freq": 0, "save_freq": 0, "hyperparams": hyperparams}
-    trained = {
-        "numerical": _train("a", {**base, "coefficients": "numerical"}, runs, seed, progress,
-                            surrogate_timesteps, **sur),
-        "bem+memory": _train("b", {**base, "coefficients": "bem", "dynamics": "wake_lag"}, runs,
-                             seed, progress, surrogate_timesteps, **sur),
-    }  # fmt: skip
-    ft_hp = {"n_envs": n_bem_envs} if n_bem_envs else None
-    trained["bem-finetuned"] = _train(
-        "c", {**base, "coefficients": "bem"}, runs, seed, progress, finetune_timesteps,
-        conf_file=FINETUNE_CONF, hyperparams=ft_hp, init_from=trained["bem+memory"].run_dir,
-        trust=True, vec_env=vec_env, scheduler=scheduler, eval_freq=0,
-    )  # fmt: skip
+    trained = _stages(base, runs, seed, progress, surrogate_timesteps, finetune_timesteps,
+                      n_bem_envs, vec_env, scheduler, hyperparams)  # fmt: skip
+    coefficients = {"numerical": "numerical", "bem+memory": "bem", "bem-finetuned": "bem",
+                    "bem-calibrated": "bem"}  # fmt: skip
+    # the targets of the numerical laws' env for every policy (comparable rows)
+    targets = np.linspace(*SwimmerTask(SwimmerConfig(**base)).target_range, n_targets).tolist()
     task = {**base, "resolution": "rl"}
-    eval_kw = {"n_targets": n_targets, "cycles": cycles, "settle": settle, "progress": progress,
+    eval_kw = {"targets": targets, "cycles": cycles, "settle": settle, "progress": progress,
                "seed": seed}  # fmt: skip
+    agents: dict[str, tuple[Any, str]] = {}
+    for name in POLICIES[:3]:
+        run_dir = trained[name][0].run_dir
+        agent, label = load_policy(run_dir, trusted=True)  # trained by this process
+        zip_path = run_dir / "model.zip"
+        agents[name] = (agent, label.replace(str(zip_path.resolve()), relative(zip_path)))
     policies: dict[str, Any] = {}
     t_eval = time.perf_counter()
-    for name in POLICIES:
-        res = trained[name]
-        ev = _evaluate(name, res.run_dir, out / "bem_eval", task, eval_kw)
-        ev["run_dir"] = str(res.run_dir)
+    calibration = None
+    if calibrate:
+        agent, label = agents["bem-finetuned"]
+        kw, scale = _bem_kwargs(base, "bem")
+        reachable = SwimmerTask(SwimmerConfig(**base, coefficients="bem")).reachable
+        speeds = calibration_speeds(targets, reachable)
+        calibration = measure_factors(agent, label, kw, scale, speeds, cycles, settle,
+                                      cache_dir=out / "bem_eval" / "cache",
+                                      progress=progress)  # fmt: skip
+        fixed = TargetCorrectedAgent(agent, calibration["speeds"], calibration["factors"], scale)
+        factors = ",".join(f"{c:.6f}" for c in calibration["factors"])
+        agents["bem-calibrated"] = (fixed, f"{label}|calibrated {factors}")
+    for name in POLICIES if calibrate else POLICIES[:3]:
+        agent, label = agents[name]
+        ev = _evaluate(name, agent, label, out / "bem_eval",
+                       {**task, "coefficients": coefficients[name]}, eval_kw)  # fmt: skip
+        res = trained["bem-finetuned" if name == "bem-calibrated" else name][0]
+        ev["run_dir"] = relative(res.run_dir)
         ev["timesteps"] = res.timesteps
-        ev["train_wall_time_s"] = res.wall_time
-        ev.update(_verdict(ev["per_target"]))
+        ev["train_wall_time_s"] = res.wall_time if name != "bem-calibrated" else 0.0
+        ev.update(verdict(ev["per_target"]))
         policies[name] = ev
+    if calibration is not None:
+        policies["bem-calibrated"]["calibration"] = calibration
     table = _cruise_rows(policies["numerical"]["cruise_table"])
     if tracking:
-        from swimenv.envs.config import SwimmerConfig
-
-        kw = {**base, "frequency_range": SwimmerConfig().frequency_range}
-        targets = sorted(r["target"] for r in policies["numerical"]["per_target"])
+        f_range = SwimmerConfig().frequency_range
         schedule = [targets[len(targets) // 2], targets[-1], targets[0]]  # up, then down
-        for name in POLICIES:
-            policies[name]["tracking"] = _tracking(
-                trained[name].run_dir, kw, table, schedule, cycles, settle, seed + 1000
-            )
+        for name, p in policies.items():
+            kw = {**base, "coefficients": coefficients[name], "frequency_range": f_range}
+            p["tracking"] = _tracking(agents[name][0], kw, table, schedule, cycles, settle,
+                                      seed + 1000)  # fmt: skip
     train_wall = sum(p["train_wall_time_s"] for p in policies.values())
     summary = {
         "task": {**task, "backend": "bem"},
+        "seed": seed,
         "goals": GOALS,
         "policies": policies,
         "total_train_wall_time_s": train_wall,
         "train_within_goal": bool(train_wall <= GOALS["train_wall_time_s"]),
+        "stages": {name: how for name, (_, how) in trained.items()},
         "evaluation_wall_time_s": time.perf_counter() - t_eval,
-        "finetune_conf": str(FINETUNE_CONF),
+        "finetune_conf": str(FINETUNE_CONF.relative_to(PROJECT_ROOT)),
+        "threads": {"blas": 1, "torch": 1},
         "machine": {"cpu_count": os.cpu_count(), "platform": platform.platform()},
         "finished": time.strftime("%Y-%m-%dT%H:%M:%S"),
     }

@@ -10,7 +10,15 @@ import numpy as np
 from training.common.io import atomic_savefig
 from training.common.tables import add_row, new_table, print_tables, styled
 
-__all__ = ["learn_bem_table", "plot_gaits", "plot_traces", "print_learn_bem", "readme_rows"]
+__all__ = [
+    "learn_bem_table",
+    "plot_gaits",
+    "plot_seeds",
+    "plot_traces",
+    "print_learn_bem",
+    "readme_rows",
+    "seeds_summary",
+]
 
 
 def learn_bem_table(summary: dict[str, Any]) -> Any:
@@ -51,6 +59,9 @@ def learn_bem_table(summary: dict[str, Any]) -> Any:
 def print_learn_bem(summary: dict[str, Any]) -> None:
     """Print the table and the training-time line."""
     print_tables([learn_bem_table(summary)], 140)
+    for name, p in summary["policies"].items():
+        for line in p.get("failed", []):
+            print(f"{name} fails {line}")
     total = summary["total_train_wall_time_s"]
     goal = summary["goals"]["train_wall_time_s"]
     print(f"training wall time {total:.0f} s (goal <= {goal:.0f} s): "
@@ -143,3 +154,64 @@ def readme_rows(summary: dict[str, Any]) -> list[str]:
                 f"{std['frequency']:.1e} / {std['amplitude']:.1e} |"
             )
     return rows
+
+
+def seeds_summary(summaries: list[dict[str, Any]]) -> dict[str, Any]:
+    """Per policy over the runs ``summaries`` (``learn.json`` of one task, other seeds):
+    per target the settled speed errors, power gaps and gait stds of each seed, their
+    worst, and per seed the verdict with the goals it failed."""
+    seeds = [s.get("seed") for s in summaries]
+    out: dict[str, Any] = {"seeds": seeds, "task": summaries[0]["task"], "policies": {}}
+    for name in summaries[0]["policies"]:
+        runs = [s["policies"][name] for s in summaries if name in s["policies"]]
+        targets = [r["target"] for r in runs[0]["per_target"]]
+        per_target = []
+        for j, u_t in enumerate(targets):
+            rows = [p["per_target"][j] for p in runs]
+            per_target.append({
+                "target": u_t,
+                "speed_error": [r["speed_error"] for r in rows],
+                "power_gap": [r["power_gap"] for r in rows],
+                "settled_gait_std": [max(r["settled_std"].values()) for r in rows],
+            })  # fmt: skip
+        out["policies"][name] = {
+            "per_target": per_target,
+            "max_abs_speed_error": max(p["max_abs_speed_error"] for p in runs),
+            "max_power_gap": max(p["max_power_gap"] for p in runs),
+            "max_settled_gait_std": max(p["max_settled_gait_std"] for p in runs),
+            "passed": [bool(p["passed"]) for p in runs],
+            "failed": [p.get("failed", []) for p in runs],
+            "train_wall_time_s": [p["train_wall_time_s"] for p in runs],
+        }
+    return out
+
+
+def plot_seeds(seeds: dict[str, Any], path: Path, goal: float = 0.01) -> Path:
+    """Settled speed error per target and policy, one marker per seed, the goal band
+    shaded: how much the result moves from seed to seed."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    names = list(seeds["policies"])
+    for i, name in enumerate(names):
+        for j, row in enumerate(seeds["policies"][name]["per_target"]):
+            x = j + (i - (len(names) - 1) / 2) * 0.18
+            err = 100 * np.asarray(row["speed_error"])
+            ax.plot(np.full(err.size, x), err, f"C{i}o", mfc="none",
+                    label=name if j == 0 else None)  # fmt: skip
+    first = seeds["policies"][names[0]]["per_target"]
+    ax.set_xticks(range(len(first)), [f"{r['target']:.3f}" for r in first])
+    ax.axhspan(-100 * goal, 100 * goal, color="0.9", zorder=0, label="goal")
+    ax.axhline(0.0, color="k", lw=0.6)
+    task = seeds["task"]
+    ax.set(xlabel="target speed U_t [m/s]", ylabel="settled U/U_t - 1 [%]",
+           title=f"on the BEM, AR {task['aspect_ratio']:g}, Li {task['lighthill']:g}: "
+           f"seeds {', '.join(str(s) for s in seeds['seeds'])}")  # fmt: skip
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    atomic_savefig(fig, path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,10 +1,12 @@
-# PPO fine-tuning on the BEM (issue 11): `swimenv learn --backend bem` starts it from the
-# policy and VecNormalize statistics of a surrogate run (`swimenv-train --init-from RUN
-# --conf-file training/hyperparams/ppo_bem.yml`). The network comes from that run; these
-# are the rollout and optimiser settings of the new run. The BEM runs at the RL preset,
-# ~13 env-steps/s per process (one per core: n_envs 2 on the 2-core reference machine), so
-# the budget is small: 2 x 1536 steps, about 4 min there. A small learning rate and clip
-# range keep the surrogate's gait while the speed bias the BEM shows is corrected.
+# PPO fine-tuning on the BEM: `swimenv learn --backend bem` starts it from the policy and
+# VecNormalize statistics of a surrogate run (`swimenv-train --init-from RUN --conf-file
+# training/hyperparams/ppo_bem.yml`). The network comes from that run; these are the rollout
+# and optimiser settings of the new run. The BEM runs at the RL preset, ~13 env-steps/s per
+# process (one per core: n_envs 2 on the 2-core reference machine), so the budget is small:
+# 2 x 1536 steps, about 5 min there (`learn` checkpoints it four times, so that a rerun
+# resumes it; with swimenv-train pass --save-freq 768). A small learning rate and clip range
+# keep the surrogate's gait while the BEM's speed bias is corrected; what bias is left at an
+# AR or Li it was not tuned on, `learn` measures on the BEM and removes (bem-calibrated).
 swimenv/PitchingSwimmer-v0:
   n_envs: 2
   n_timesteps: 3072

@@ -1,0 +1,254 @@
+"""``swimenv learn --backend bem`` under hostile conditions: reruns of interrupted runs, bad
+cache records, thread counts that change the BEM's last bits, the verdict's reasons, the
+target-speed calibration and the paths stored in its results."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _row(target, err, gap=-0.01, std=1e-4, failure=None):
+    return {"target": target, "speed_error": err, "power_gap": gap,
+            "settled_std": {"frequency": 0.0, "amplitude": std}, "failure": failure}  # fmt: skip
+
+
+# ------------------------------------------------------------------------- verdict
+def test_verdict_names_each_goal_missed():
+    from training.learn_bem import verdict
+
+    ok = verdict([_row(0.17, -0.003), _row(0.37, 0.004), _row(0.58, -0.008)])
+    assert ok["passed"] and ok["failed"] == []
+    # the other machine's run: -1.02 % at the top target and a period-2 zig-zag of A*
+    bad = verdict([_row(0.14, -0.0028), _row(0.33, -0.0059), _row(0.51, -0.0102, std=1.5e-2)])
+    assert not bad["passed"]
+    assert [f.split(":")[0] for f in bad["failed"]] == ["speed_error", "settled_gait_std"]
+    assert "1.02%" in bad["failed"][0] and "0.510" in bad["failed"][0]
+    gap = verdict([_row(0.2, 0.0, gap=0.05)])
+    assert [f.split(":")[0] for f in gap["failed"]] == ["power_gap"]
+    nan = verdict([_row(0.2, float("nan"), failure="reversed")])
+    assert not nan["passed"] and nan["failed"][0].startswith("episode failed")
+
+
+# -------------------------------------------------------------------- BEM cache
+def _cruise(k=0.3):
+    return {"inputs": {"amplitude": 0.4}, "status": "ok", "amplitude": 0.4, "frequency": 1.5,
+            "speed": 0.5, "power": 0.1, "thrust": 0.0, "drag": 0.1, "efficiency": 0.2,
+            "C_T_net": 0.0, "k": k, "power_constant": 0.8, "cycles": 12, "converged": True}  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {**_cruise(), "k": "abc"},
+        {**_cruise(), "k": True},
+        {**_cruise(), "speed": float("nan")},
+        {**_cruise(), "k": -0.3},
+        {**_cruise(), "power_constant": None},
+        {**_cruise(), "status": "weird"},
+        {"status": "ok"},
+        [1, 2, 3],
+    ],
+)
+def test_bad_cache_record_is_set_aside_with_a_warning(tmp_path, bad):
+    from training.learn_bem_stages import check_cache
+
+    (tmp_path / "cruise_good.json").write_text(json.dumps(_cruise()))
+    text = json.dumps(bad).replace("NaN", "NaN")
+    (tmp_path / "cruise_bad.json").write_text(text)
+    with pytest.warns(UserWarning, match="cruise_bad.json"):
+        aside = check_cache(tmp_path)
+    assert [p.name for p in aside] == ["cruise_bad.json.bad"]
+    assert (tmp_path / "cruise_good.json").is_file() and not (tmp_path / "cruise_bad.json").exists()
+
+
+def test_torn_and_bad_episode_records_are_set_aside(tmp_path):
+    from training.learn_bem_stages import check_cache
+
+    good = {"inputs": {}, "target": 0.3, "speed_error": -0.01, "failure": None,
+            "traces": {"speed": [0.3, 0.31]}, "settled": {"speed": 0.31}}  # fmt: skip
+    (tmp_path / "episode_good.json").write_text(json.dumps(good))
+    (tmp_path / "episode_torn.json").write_text(json.dumps(good)[:40])
+    (tmp_path / "episode_trace.json").write_text(json.dumps({**good, "traces": {"speed": "x"}}))
+    with pytest.warns(UserWarning):
+        aside = check_cache(tmp_path)
+    assert sorted(p.name for p in aside) == ["episode_torn.json.bad", "episode_trace.json.bad"]
+    assert check_cache(tmp_path / "missing") == []
+
+
+def test_a_bad_cruise_record_is_recomputed_not_a_traceback(tmp_path):
+    """The transfer study reads the record through the check: the bad record is computed
+    again (here: a tiny BEM cruise), and the table is built from numbers."""
+    from training.learn_bem_stages import check_cache
+    from training.transfer.study import bem_cruise, cache_key
+
+    kw = {"aspect_ratio": 2.0, "lighthill": 0.1, "mass_ratio": 1.0, "chord": 0.1,
+          "density": 1000.0, "resolution": "coarse", "steps_per_cycle": 16}  # fmt: skip
+    inputs = {"amplitude": 0.4, "frequency": 1.5, "tol": 1e-2, "max_cycles": 3,
+              "settle_cycles": 0, **kw}  # fmt: skip
+    path = tmp_path / f"{cache_key('cruise', **inputs)}.json"
+    path.write_text(json.dumps({**_cruise(k="abc"), "inputs": inputs}))
+    with pytest.warns(UserWarning, match="'k' is 'abc'"):
+        check_cache(tmp_path)
+    rec = bem_cruise(0.4, 1.5, kw, tol=1e-2, max_cycles=3, cache_dir=tmp_path, progress=False,
+                     settle_cycles=0)  # fmt: skip
+    assert not rec["cached"] and isinstance(rec.get("k", 0.0), float)
+
+
+# ------------------------------------------------------------------ reuse and resume
+def _train_kw(n_timesteps=1024):
+    return {"env_kwargs": {"aspect_ratio": 2.0, "lighthill": 0.1}, "n_timesteps": n_timesteps,
+            "hyperparams": {"n_envs": 16}, "eval_freq": 0, "save_freq": 256,
+            "progress_bar": False}  # fmt: skip
+
+
+def test_a_rerun_reuses_the_complete_stage_and_resumes_an_interrupted_one(tmp_path):
+    from training.learn_bem import _entry
+    from training.learn_bem_stages import train_stage
+
+    runs = tmp_path / "runs"
+    kw = _train_kw()
+    entry = _entry(None, kw["hyperparams"], kw["env_kwargs"], kw["n_timesteps"])
+    first, how = train_stage("a", runs, 0, entry, kw)
+    assert how == "trained" and (first.run_dir / "model.zip").is_file()
+    again, how = train_stage("a", runs, 0, entry, kw)
+    assert how == "reused" and again.run_dir == first.run_dir
+    assert again.timesteps == first.timesteps
+    # another seed or budget is another stage
+    _, how = train_stage("a", runs, 1, entry, kw)
+    assert how == "trained"
+    # interrupted: checkpoints, no model.zip, train.json short of the budget
+    (first.run_dir / "model.zip").unlink()
+    (first.run_dir / "train.json").unlink()
+    resumed, how = train_stage("a", runs, 0, entry, kw)
+    assert how == "resumed" and resumed.run_dir == first.run_dir
+    assert (first.run_dir / "model.zip").is_file() and resumed.timesteps >= 1024
+    assert len(list((runs / "ppo").iterdir())) == 2  # no new folder for a rerun
+
+
+def test_the_finetune_checkpoints_within_its_budget(monkeypatch, tmp_path):
+    import training.learn_bem_stages as stages
+    from training.learn_bem import _stages
+
+    seen = {}
+
+    def fake(label, runs_root, seed, entry, train_kw):
+        seen[label] = (entry, train_kw)
+
+        class R:
+            run_dir, timesteps, wall_time = tmp_path / label, 0, 0.0
+
+        return R(), "trained"
+
+    monkeypatch.setattr(stages, "train_stage", fake)
+    _stages({"aspect_ratio": 3.0, "lighthill": 0.08}, tmp_path, 0, False, None, None, None,
+            "auto", None, None)  # fmt: skip
+    entry, kw = seen["c"]
+    assert 0 < kw["save_freq"] <= entry["n_timesteps"] // 2
+    assert kw["init_from"] == tmp_path / "b"
+    for label in ("a", "b"):
+        assert seen[label][0]["env_kwargs"]["aspect_ratio"] == 3.0
+
+
+# ------------------------------------------------------------------------- threads
+def test_pinned_threads_sets_one_blas_and_torch_thread_and_restores():
+    import torch
+
+    from training.learn_bem_stages import THREAD_VARIABLES, pinned_threads, set_blas_threads
+
+    before = {k: os.environ.get(k) for k in THREAD_VARIABLES}
+    torch_before = torch.get_num_threads()
+    with pinned_threads():
+        assert all(os.environ[k] == "1" for k in THREAD_VARIABLES)
+        assert torch.get_num_threads() == 1
+        now = set_blas_threads(1)  # returns the counts in force
+        assert all(n == 1 for n in now.values())
+        code = "import os; print(os.environ['OPENBLAS_NUM_THREADS'])"
+        child = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+        assert child.stdout.strip() == "1"  # BEM worker processes start with one thread
+    assert {k: os.environ.get(k) for k in THREAD_VARIABLES} == before
+    assert torch.get_num_threads() == torch_before
+
+
+# ----------------------------------------------------------------------- calibration
+class _Echo:
+    """An agent whose action is the target it is shown (obs units)."""
+
+    def predict(self, obs, deterministic=True):
+        from swimenv.envs.task import OBS_INDEX
+
+        return np.atleast_2d(obs)[:, OBS_INDEX["target_speed"]].copy(), None
+
+
+def test_target_corrected_agent_scales_only_the_target():
+    from swimenv.envs.task import N_OBS, OBS_INDEX
+    from training.learn_bem_calibrate import TargetCorrectedAgent
+
+    agent = TargetCorrectedAgent(_Echo(), [0.2, 0.4], [1.02, 1.04], speed_scale=0.5)
+    obs = np.full(N_OBS, 0.3, dtype=np.float32)
+    for u_t, c in ((0.1, 1.02), (0.2, 1.02), (0.3, 1.03), (0.4, 1.04), (0.6, 1.04)):
+        obs[OBS_INDEX["target_speed"]] = u_t / 0.5
+        shown, _ = agent.predict(obs)
+        assert shown[0] == pytest.approx(u_t / 0.5 * c, rel=1e-6)
+    assert obs[OBS_INDEX["target_speed"]] == pytest.approx(1.2)  # the caller's obs untouched
+    for bad in (([0.4, 0.2], [1, 1], 0.5), ([0.2], [np.nan], 0.5), ([0.2], [1.0], 0.0),
+                ([], [], 0.5), ([0.2, 0.3], [1.0], 0.5)):  # fmt: skip
+        with pytest.raises(ValueError):
+            TargetCorrectedAgent(_Echo(), *bad)
+
+
+@pytest.mark.parametrize("bias", [0.97, 0.985, 1.01])
+def test_calibration_removes_a_proportional_speed_bias(monkeypatch, bias):
+    """A stand-in BEM that settles at ``bias`` x the target shown (with a small offset that
+    grows with speed): the calibration finds c within its tolerance in <= 3 episodes."""
+    import training.transfer.policy as policy
+    from training.learn_bem_calibrate import calibrate, calibration_speeds
+
+    calls = []
+
+    def episode(agent, target, env_kwargs, cycles, settle, label, cache_dir, progress):
+        c = float(agent.factor(target))
+        u = bias * c * target * (1.0 - 0.02 * target)
+        calls.append(label)
+        return {"speed_error": u / target - 1.0, "failure": None}
+
+    monkeypatch.setattr(policy, "policy_episode", episode)
+    speeds = calibration_speeds([0.15, 0.33, 0.51], (0.08, 0.66))
+    assert len(speeds) == 4 and speeds[0] < 0.15 and speeds[-1] > 0.51
+    assert not any(np.isclose(speeds, t).any() for t in (0.15, 0.33, 0.51))
+    cal = calibrate(_Echo(), "p", {}, 0.66, speeds)
+    for u, c in zip(speeds, cal["factors"], strict=True):
+        assert abs(bias * c * (1.0 - 0.02 * u) - 1.0) <= 0.0025
+    assert len(calls) <= 3 * len(speeds)
+    assert all(len(p["episodes"]) <= 3 for p in cal["points"])
+
+
+# ------------------------------------------------------------------------ results
+def test_committed_learn_results_hold_no_machine_paths():
+    folder = ROOT / "benchmarks" / "results" / "learn_bem"
+    files = sorted(folder.rglob("*.json"))
+    assert files
+    for path in files:
+        text = path.read_text()
+        assert not re.search(r'"/(work|tmp|home|root|Users)/', text), path
+    summary = json.loads((folder / "learn.json").read_text())
+    assert summary["finetune_conf"] == "training/hyperparams/ppo_bem.yml"
+
+
+def test_learn_help_group_title_says_the_fact():
+    from training.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
+    titles = [g.title for g in sub.choices["learn"]._action_groups]
+    assert any(t and t.startswith("--backend bem") for t in titles)
+    assert not any(t and re.search(r"issue\s*\d", t, re.I) for t in titles)

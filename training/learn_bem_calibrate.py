@@ -1,0 +1,124 @@
+"""The target-speed calibration of a policy on the BEM (``swimenv learn --backend bem``).
+
+A policy trained on the surrogate (and fine-tuned on the BEM within a small budget) settles
+a little off its target on the BEM, by a fraction that varies smoothly with the target and
+the task (AR, Li). The calibration measures it on the BEM and removes it: at a few
+calibration speeds U_c spanning the evaluation targets (none of them an evaluation target)
+the policy swims from U_0 = U_c while it is shown the target c U_c, and c is updated from
+the settled speed (c <- c U_c / U, then secant steps) until the BEM settles within
+``tol`` of U_c or the episodes run out. :class:`TargetCorrectedAgent` is then the policy
+shown the target U_t c(U_t), c interpolated between the calibration speeds (held constant
+beyond them): the gait search stays the policy's, only the speed it aims at moves.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["TargetCorrectedAgent", "calibrate", "calibration_speeds"]
+
+
+class TargetCorrectedAgent:
+    """``agent`` shown the target U_t c(U_t) instead of U_t.
+
+    ``speeds`` [m/s] (increasing) and ``factors`` tabulate c; ``speed_scale`` [m/s] is the
+    env's observation scale of speeds (``env.unwrapped.task.speed_scale``), so that the
+    target column of the observation is read in m/s. Anything else is the agent's.
+    """
+
+    def __init__(self, agent: Any, speeds, factors, speed_scale: float) -> None:
+        from swimenv.envs.task import OBS_INDEX
+
+        self.agent = agent
+        self.speeds = np.asarray(speeds, dtype=np.float64)
+        self.factors = np.asarray(factors, dtype=np.float64)
+        if self.speeds.shape != self.factors.shape or self.speeds.size == 0:
+            raise ValueError("speeds and factors must be non-empty and of one length")
+        if np.any(np.diff(self.speeds) <= 0) or not np.all(np.isfinite(self.factors)):
+            raise ValueError("speeds must increase and factors be finite")
+        if not speed_scale > 0:
+            raise ValueError(f"speed_scale must be positive, got {speed_scale!r}")
+        self.speed_scale = float(speed_scale)
+        self.column = OBS_INDEX["target_speed"]
+
+    def factor(self, target: float | np.ndarray) -> np.ndarray:
+        """c at the target speed(s) [m/s]."""
+        return np.interp(target, self.speeds, self.factors)
+
+    def predict(self, obs: np.ndarray, *args: Any, **kwargs: Any):
+        """The agent's action for ``obs`` with its target column multiplied by c."""
+        shown = np.array(obs, dtype=np.float32, copy=True)
+        target = shown[..., self.column].astype(np.float64) * self.speed_scale
+        shown[..., self.column] = (shown[..., self.column] * self.factor(target)).astype(np.float32)
+        return self.agent.predict(shown, *args, **kwargs)
+
+    def __getattr__(self, name: str) -> Any:  # on_reset, name, ...: the agent's own
+        if name == "agent":
+            raise AttributeError(name)
+        return getattr(self.agent, name)
+
+
+def calibration_speeds(targets, reachable: tuple[float, float], n: int = 4) -> list[float]:
+    """``n`` speeds evenly spaced in log from 0.9 x the lowest to 1.08 x the highest of
+    ``targets`` (inside the ``reachable`` cruise speeds): around the evaluation targets,
+    none of them one of them for three targets."""
+    lo = max(0.9 * min(targets), reachable[0] * 1.02)
+    hi = min(1.08 * max(targets), reachable[1] * 0.98)
+    return np.geomspace(lo, hi, n).tolist()
+
+
+def calibrate(
+    agent: Any,
+    label: str,
+    bem_kwargs: dict[str, Any],
+    speed_scale: float,
+    speeds: list[float],
+    cycles: int = 30,
+    settle: int = 10,
+    tol: float = 0.0025,
+    max_episodes: int = 3,
+    cache_dir: str | Path | None = None,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """Measure c at each calibration speed on the BEM (module docstring).
+
+    ``bem_kwargs`` are the BEM env's keywords (the policy's own task); each episode is
+    cached under ``cache_dir`` with ``label`` and c in its label. Returns ``speeds``,
+    ``factors``, and per speed the episodes' (c, settled speed error) in ``points``.
+    """
+    from training.transfer.policy import policy_episode
+
+    factors, points = [], []
+    for u_c in speeds:
+        tried: list[tuple[float, float]] = []
+        c = 1.0
+        for _ in range(max_episodes):
+            shown = TargetCorrectedAgent(agent, [u_c], [c], speed_scale)
+            ep = policy_episode(shown, u_c, bem_kwargs, cycles, settle,
+                                f"{label}|target x{c:.6f}", cache_dir, progress)  # fmt: skip
+            err = ep["speed_error"]
+            if ep["failure"] is not None or not np.isfinite(err):
+                break
+            tried.append((c, float(err)))
+            if abs(err) <= tol:
+                break
+            if len(tried) >= 2 and tried[-1][1] != tried[-2][1]:  # secant on err(c)
+                (c1, e1), (c2, e2) = tried[-2], tried[-1]
+                c = c2 - e2 * (c2 - c1) / (e2 - e1)
+            else:  # the settled speed follows the shown target in proportion
+                c = c / (1.0 + err)
+            c = float(np.clip(c, 0.8, 1.25))  # a bias of a few per cent, never more
+        if not tried:
+            c = 1.0
+        elif abs(tried[-1][1]) <= tol:
+            c = tried[-1][0]
+        factors.append(c)
+        points.append({"speed": u_c, "episodes": [{"factor": a, "speed_error": e}
+                                                  for a, e in tried], "factor": c})  # fmt: skip
+        print(f"calibration at U_c={u_c:.4f} m/s: c = {c:.4f} "
+              f"({', '.join(f'{e:+.2%}' for _, e in tried)})")  # fmt: skip
+    return {"speeds": list(speeds), "factors": factors, "points": points, "tol": tol,
+            "cycles": cycles, "settle": settle}  # fmt: skip
