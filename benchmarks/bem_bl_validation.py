@@ -41,14 +41,22 @@ FREQUENCIES = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0)
 ROD_DIAMETER, ROD_LENGTH = 0.004, 0.1
 CHORD, DENSITY, ASPECT_RATIO, MASS_RATIO = 0.1, 1000.0, 2.0, 1.0
 TOL, MAX_CYCLES = 1e-4, 40
+#: The wing's boundary layer: the first model (Michel transition, Head, the layer stopped at
+#: a laminar separation: friction-only upper bounds) and e^9 + Green + short bubbles.
+BL_MODELS = {
+    "michel": {"transition": "michel", "turbulent_closure": "head", "laminar_separation": "stop"},
+    "en_bubble": {"transition": "e_n", "n_crit": 9.0, "turbulent_closure": "green",
+                  "laminar_separation": "bubble"},
+}  # fmt: skip
 
 
-def _case_path(resolution: str, a: float, f: float, rod: bool) -> Path:
-    tag = f"{resolution}_A{a:g}_f{f:g}_{'rod' if rod else 'norod'}"
+def _case_path(resolution: str, a: float, f: float, rod: bool, model: str = "michel") -> Path:
+    bl = "" if model == "michel" else f"{model}_"
+    tag = f"{resolution}_{bl}A{a:g}_f{f:g}_{'rod' if rod else 'norod'}"
     return OUT / "cases" / f"{tag}.json"
 
 
-def run_case(resolution: str, a: float, f: float, rod: bool) -> dict[str, Any]:
+def run_case(resolution: str, a: float, f: float, rod: bool, model: str = "michel") -> dict:
     """One gait swum to cruise on the wing's own friction (and the rod)."""
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     from solver.bem import make_swimmer
@@ -57,12 +65,14 @@ def run_case(resolution: str, a: float, f: float, rod: bool) -> dict[str, Any]:
     kw = {"rod_diameter": ROD_DIAMETER, "rod_length": ROD_LENGTH} if rod else {}
     u0 = start_speed(ASPECT_RATIO, a, 0.1, f, CHORD)  # any start: the cruise is found
     sw = make_swimmer(ASPECT_RATIO, 0.1, MASS_RATIO, CHORD, density=DENSITY, initial_speed=u0,
-                      resolution=resolution, drag_model="skin_friction", **kw)  # fmt: skip
+                      resolution=resolution, drag_model="skin_friction", **kw,
+                      **BL_MODELS[model])  # fmt: skip
     start = time.perf_counter()
     res = sw.run_to_cruise(f, a, tol=TOL, max_cycles=MAX_CYCLES, progress=False)
     st = res.stats
     return {
-        "resolution": resolution, "amplitude": a, "frequency": f, "rod": rod,
+        "resolution": resolution, "boundary_layer": model, "amplitude": a, "frequency": f,
+        "rod": rod,
         "converged": bool(res.converged), "cycles": int(res.cycles),
         "speed": st.speed, "power": st.power, "thrust": st.thrust, "drag": st.drag,
         "friction_drag": st.friction_drag, "rod_drag": st.rod_drag,
@@ -80,15 +90,15 @@ def _job(args: tuple) -> dict[str, Any]:
     return rec
 
 
-def run(resolution: str, workers: int, rods: tuple[bool, ...]) -> None:
+def run(resolution: str, workers: int, rods: tuple[bool, ...], model: str = "michel") -> None:
     """Every case not yet on disk, on ``workers`` processes (forkserver)."""
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     from tqdm.auto import tqdm
 
-    jobs = [(resolution, a, f, rod) for rod, a, f in itertools.product(rods, AMPLITUDES,
-            FREQUENCIES) if not _case_path(resolution, a, f, rod).exists()]  # fmt: skip
+    jobs = [(resolution, a, f, rod, model) for rod, a, f in itertools.product(rods, AMPLITUDES,
+            FREQUENCIES) if not _case_path(resolution, a, f, rod, model).exists()]  # fmt: skip
     ctx = mp.get_context("forkserver")
     with ProcessPoolExecutor(workers, mp_context=ctx) as pool, tqdm(total=len(jobs)) as bar:
         for fut in as_completed([pool.submit(_job, j) for j in jobs]):
@@ -97,19 +107,23 @@ def run(resolution: str, workers: int, rods: tuple[bool, ...]) -> None:
             bar.update()
 
 
-def summary(resolution: str) -> dict[str, Any]:
+def summary(resolution: str, model: str = "michel") -> dict[str, Any]:
     """Collect the cases, write the JSON and the figure, print the table."""
-    rows = [json.loads(p.read_text()) for p in sorted((OUT / "cases").glob(f"{resolution}_*.json"))]
+    paths = sorted((OUT / "cases").glob(f"{resolution}_*.json"))
+    rows = [json.loads(p.read_text()) for p in paths]
+    rows = [r for r in rows if r.get("boundary_layer", "michel") == model]
     rows.sort(key=lambda r: (r["rod"], r["amplitude"], r["frequency"]))
     result = {
         "case": "Ayancik et al. (2019) appendix A: AR 2 NACA 0012, c 0.1 m, LE pitching, "
         "self-propelled on the wing's skin friction (+ rod)",
-        "resolution": resolution, "tol": TOL, "max_cycles": MAX_CYCLES,
+        "resolution": resolution, "boundary_layer": {"name": model, **BL_MODELS[model]},
+        "tol": TOL, "max_cycles": MAX_CYCLES,
         "rod": {"diameter_m": ROD_DIAMETER, "length_m": ROD_LENGTH},
         "fluid": {"density": DENSITY, "viscosity": 1.0e-6}, "mass_ratio": MASS_RATIO,
         "cases": rows,
     }  # fmt: skip
     name = "bl_validation" if resolution == "rl" else f"bl_validation_{resolution}"
+    name += "" if model == "michel" else f"_{model}"
     atomic_write_json(OUT / f"{name}.json", result)
     _plot(rows, OUT / f"{name}.png", resolution)
     print(f"{'rod':>4} {'A*':>6} {'f':>4} {'U [m/s]':>8} {'P [mW]':>8} {'Re':>7} {'sep up':>6} "
@@ -170,7 +184,8 @@ def step_cost(repeats: int = 5, cycles: int = 8) -> dict[str, Any]:
     med = {m: statistics.median(v) for m, v in rates.items()}
     out = {"cycles_per_s": med, "runs": rates,
            "boundary_layer_cost": med["virtual_body"] / med["skin_friction"] - 1.0,
-           "goal": "<= 0.10 (the boundary layer adds at most 10 % to a cycle)", "machine": {"cpus": os.cpu_count()}}  # fmt: skip
+           "goal": "<= 0.10 (the boundary layer adds at most 10 % to a cycle)",
+           "machine": {"cpus": os.cpu_count()}}  # fmt: skip
     atomic_write_json(OUT / "step_cost.json", out)
     print(
         f"rl preset: {med['virtual_body']:.2f} cycles/s virtual body, "
@@ -187,13 +202,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--resolution", default="rl", help="BEM numerics (the seed: paper, 50 steps)")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--no-rod", action="store_true", help="only the cases without the rod")
+    p.add_argument("--boundary-layer", choices=tuple(BL_MODELS), default="michel",
+                   help="the wing's boundary-layer model (BL_MODELS)")  # fmt: skip
     args = p.parse_args(argv)
     if args.what == "timing":
         step_cost()
         return 0
     if args.what == "run":
-        run(args.resolution, args.workers, (False,) if args.no_rod else (False, True))
-    summary(args.resolution)
+        run(args.resolution, args.workers, (False,) if args.no_rod else (False, True),
+            args.boundary_layer)  # fmt: skip
+    summary(args.resolution, args.boundary_layer)
     return 0
 
 

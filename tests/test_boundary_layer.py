@@ -73,7 +73,10 @@ def test_turbulent_flat_plate_head():
     # and LT Cf ~ 10^(-0.678 H)). That is the method, not the integration, so the asserted
     # band is 10 %, not the 5 % first asked for.
     s = np.r_[0.0, np.geomspace(1e-5, 10.0, 600)]
-    bl = solve_surface(s, np.ones_like(s), NU, trip=0.03, free_transition=False)
+    bl = solve_surface(
+        s, np.ones_like(s), NU, trip=0.03, free_transition=False, closure="head",
+        correlation="cebeci_bradshaw",
+    )  # fmt: skip
     assert bl.flags == ("forced_transition",) and bl.attached
     re_x = s / NU
     m = (re_x >= 1e6) & (re_x <= 1e7)
@@ -112,8 +115,9 @@ def test_naca0012_profile_drag(naca0012_edge):
     rows = {}
     for re, (cd_nf, xtr_nf) in NEURALFOIL_0012.items():
         nu = c / re
-        free = solve_surface(s, u, nu)  # Michel transition, stop at laminar separation
-        bubble = solve_surface(s, u, nu, on_laminar_separation="transition")
+        first = {"transition": "michel", "closure": "head", "correlation": "cebeci_bradshaw"}
+        free = solve_surface(s, u, nu, **first)  # Michel transition, stop at laminar separation
+        bubble = solve_surface(s, u, nu, on_laminar_separation="transition", **first)
         trip = solve_surface(
             s,
             u,
@@ -121,6 +125,8 @@ def test_naca0012_profile_drag(naca0012_edge):
             trip=float(np.interp(xtr_nf * c, x, s)),
             free_transition=False,
             on_laminar_separation="transition",
+            closure="head",
+            correlation="cebeci_bradshaw",
         )
         cds = []
         for bl in (free, bubble, trip):

@@ -18,12 +18,14 @@ from solver.boundary_layer_nb import (
     ATTACHED_LAMINAR,
     SEPARATED,
     TURBULENT,
-    _pchip_slopes,
     march_surface,
     solve_surface_nb,
 )
+from solver.viscous.pchip_nb import pchip_slopes as _pchip_slopes
 
 NU = 1.0e-6
+#: The first model (Michel transition, Head): its regression values are kept
+FIRST_MODEL = {"transition": "michel", "closure": "head", "correlation": "cebeci_bradshaw"}
 
 
 def _rel(a: np.ndarray, b: np.ndarray) -> float:
@@ -93,8 +95,8 @@ def test_turbulent_flat_plate(coarse):
     # tripped at Re_x = 3e4, Head + Ludwieg-Tillmann to Re_x = 1e7
     s = np.r_[0.0, np.geomspace(1e-5, 10.0, 24 if coarse else 600)]
     u = np.ones_like(s)
-    nb = solve_surface_nb(s, u, NU, trip=0.03)
-    bl = solve_surface(s, u, NU, trip=0.03)
+    nb = solve_surface_nb(s, u, NU, trip=0.03, **FIRST_MODEL)
+    bl = solve_surface(s, u, NU, trip=0.03, **FIRST_MODEL)
     assert nb.state == TURBULENT and nb.s_transition == 0.03
     m = (s / NU >= 1e6) & (s / NU <= 1e7)
     assert m.sum() >= 3
@@ -122,8 +124,8 @@ def test_naca0012_free_transition(naca0012_lines, n):
     assert s.size == n
     for re in (1e5, 3e5, 1e6, 3e6):
         nu = 0.1 / re
-        nb = solve_surface_nb(s, u, nu)
-        bl = solve_surface(s, u, nu)
+        nb = solve_surface_nb(s, u, nu, **FIRST_MODEL)
+        bl = solve_surface(s, u, nu, **FIRST_MODEL)
         if re < 5e5:  # Thwaites separates (x/c 0.61) before Michel transitions
             assert nb.state == SEPARATED and bl.separation == "laminar"
             assert abs(np.interp(nb.s_separation, s, x) / 0.1 - 0.613) < 0.01
@@ -140,18 +142,19 @@ def test_tripped(naca0012_lines):
     for n in (20, 188):
         x, s, u = naca0012_lines[n]
         trip = float(np.interp(0.03, x, s))
-        nb = solve_surface_nb(s, u, 0.1 / 3e5, trip=trip)
-        bl = solve_surface(s, u, 0.1 / 3e5, trip=trip)
+        nb = solve_surface_nb(s, u, 0.1 / 3e5, trip=trip, **FIRST_MODEL)
+        bl = solve_surface(s, u, 0.1 / 3e5, trip=trip, **FIRST_MODEL)
         assert nb.state == TURBULENT and nb.s_transition == trip and bl.attached
         assert abs(nb.theta[-1] / bl.theta[-1] - 1.0) < 1e-4
         _same_layer(nb, bl, 2e-4)
         # a trip behind the last station changes nothing; one on a station keeps its values
-        late = solve_surface_nb(s, u, 0.1 / 3e5, trip=s[-1] * 1.5)
+        late = solve_surface_nb(s, u, 0.1 / 3e5, trip=s[-1] * 1.5, **FIRST_MODEL)
         assert late.state == SEPARATED and np.isnan(late.s_transition)
         k = n // 3
-        on = solve_surface_nb(s, u, 0.1 / 3e5, trip=float(s[k]))
-        assert on.s_transition == s[k] and on.theta[k] == solve_surface_nb(s, u, 0.1 / 3e5).theta[k]
-        _same_layer(on, solve_surface(s, u, 0.1 / 3e5, trip=float(s[k])), 2e-4)
+        on = solve_surface_nb(s, u, 0.1 / 3e5, trip=float(s[k]), **FIRST_MODEL)
+        free = solve_surface_nb(s, u, 0.1 / 3e5, **FIRST_MODEL)
+        assert on.s_transition == s[k] and on.theta[k] == free.theta[k]
+        _same_layer(on, solve_surface(s, u, 0.1 / 3e5, trip=float(s[k]), **FIRST_MODEL), 2e-4)
 
 
 @pytest.mark.parametrize("n", [21, 301])
@@ -159,8 +162,8 @@ def test_turbulent_separation(n):
     # U_e = 1 - x/4 tripped at x = 0.05: Head reaches H = 2.4 at x = 1.85
     x = np.linspace(0.0, 3.0, n)
     u = 1.0 - x / 4.0
-    nb = solve_surface_nb(x, u, NU, trip=0.05)
-    bl = solve_surface(x, u, NU, trip=0.05)
+    nb = solve_surface_nb(x, u, NU, trip=0.05, **FIRST_MODEL)
+    bl = solve_surface(x, u, NU, trip=0.05, **FIRST_MODEL)
     assert nb.state == SEPARATED and bl.separation == "turbulent"
     assert abs(nb.s_separation / bl.s_separation - 1.0) < 0.01
     assert abs(nb.s_separation / bl.s_separation - 1.0) < 1e-5  # measured 5e-7

@@ -12,8 +12,9 @@ panels, lower trailing edge -> leading edge -> upper trailing edge, see
 2. the stagnation point is where it changes sign near the leading edge (it moves with the
    pitch: found each step, linearly interpolated between the two centroids);
 3. each surface is one boundary-layer line from there to the trailing edge, arc length
-   along the centroids, solved by the ``march`` kernel (laminar Thwaites, Michel
-   transition, Head turbulent, separation: :mod:`solver.boundary_layer`);
+   along the centroids, solved by the ``march`` kernel (laminar Thwaites, e^N or Michel
+   transition, Green's or Head's turbulent closure, separation or a short bubble:
+   :mod:`solver.boundary_layer`);
 4. the wall shear tau = 1/2 rho U_e^2 Cf acts on each panel along the local relative flow
    direction q / |q| (spanwise flow included), times the panel area.
 
@@ -67,17 +68,27 @@ def _stagnation(qs: np.ndarray, n_chord: int) -> int:
 
 
 @nb.njit(cache=True)
-def _surface_nb(s_loop, qs, idx, s0, nu, trip, chord, cf_out):
-    """Compiled :func:`_surface`: Cf at the panels ``idx`` into ``cf_out``; returns the
-    separation arc length / chord (NaN if attached)."""
+def _surface_nb(s_loop, qs, idx, s0, nu, trip, chord, cf_out, opts):
+    """Compiled boundary layer of one surface: Cf at the panels ``idx`` into ``cf_out``;
+    returns the separation arc length / chord (NaN if attached). ``opts`` the kernel's
+    (correlation, transition, n_crit, closure, bubble). A surface of a single panel (the
+    stagnation point beside the trailing edge, at large pitch amplitudes) has no line to
+    march: that panel takes Blasius' laminar Cf = 0.664 / sqrt(Re_s) at its own arc length."""
     n = idx.size
+    if n == 0:
+        return np.nan
     s = np.zeros(n + 1)
     u = np.zeros(n + 1)
     for i in range(n):
-        s[i + 1] = abs(s_loop[idx[i]] - s0)
-        u[i + 1] = abs(qs[idx[i]])
+        # stations strictly increasing, speeds > 0 (a centroid on the stagnation point)
+        s[i + 1] = max(abs(s_loop[idx[i]] - s0), s[i] + 1e-9 * chord)
+        u[i + 1] = max(abs(qs[idx[i]]), 1e-12)
+    if n == 1:
+        cf_out[0] = 0.664 / np.sqrt(u[1] * s[1] / nu)
+        return np.nan
     cf, theta, h = np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1)
-    state, _, s_sep = march_surface(s, u, nu, trip, cf, theta, h)
+    state, _, s_sep = march_surface(s, u, nu, trip, cf, theta, h, opts[0], opts[1], opts[2],
+                                    opts[3], opts[4])  # fmt: skip
     for i in range(n):
         cf_out[i] = cf[i + 1]
     return s_sep / chord if state == 2 else np.nan
@@ -85,7 +96,7 @@ def _surface_nb(s_loop, qs, idx, s0, nu, trip, chord, cf_out):
 
 @nb.njit(cache=True)
 def _strips_nb(centroids, t1, areas, q_b, omega_cross_r, rate, loops, density, nu, chord,
-               trip, force, sep_up, sep_lo, x_stag):  # fmt: skip
+               trip, force, sep_up, sep_lo, x_stag, opts):  # fmt: skip
     n_span, n_loop = loops.shape
     n_chord = n_loop // 2
     work = 0.0
@@ -113,7 +124,7 @@ def _strips_nb(centroids, t1, areas, q_b, omega_cross_r, rate, loops, density, n
             else:
                 idx = np.arange(k, -1, -1)
             cf = np.empty(idx.size)
-            sep = _surface_nb(s_loop, qs, idx, s0, nu, trip, chord, cf)
+            sep = _surface_nb(s_loop, qs, idx, s0, nu, trip, chord, cf, opts)
             if side == 0:
                 sep_up[j] = sep
             else:
@@ -143,6 +154,7 @@ def friction_loads_nb(
     nu: float,
     chord: float,
     trip: float = np.inf,
+    options: tuple = (1, 1, 9.0, 1, 0),
 ) -> FrictionLoads:
     """Friction force and power on the wing from the boundary layer of every strip, all
     strips in one numba call (a Python loop over them cost ~100 us per strip, 75 % of an
@@ -151,7 +163,9 @@ def friction_loads_nb(
     ``centroids``, ``t1`` (loop tangents), ``areas`` of the mesh panels (body frame), ``q_b``
     the surface velocity relative to the body (body frame) of this step, ``omega_cross_r``
     per unit pitch rate and the pitch ``rate`` [rad/s]; ``loops`` from :func:`strip_loops`;
-    ``trip`` a forced transition arc length (inf: Michel's criterion).
+    ``trip`` a forced transition arc length (inf: none), ``options`` the boundary layer's
+    (correlation, transition, n_crit, closure, bubble) codes
+    (:func:`solver.boundary_layer_nb.options_codes`; default White, e^9, Green, no bubble).
     """
     n_span = loops.shape[0]
     force = np.zeros(3)
@@ -159,7 +173,8 @@ def friction_loads_nb(
     work = _strips_nb(np.ascontiguousarray(centroids), np.ascontiguousarray(t1), areas,
                       np.ascontiguousarray(q_b), omega_cross_r, float(rate), loops,
                       float(density), float(nu), float(chord), float(trip), force, sep_up,
-                      sep_lo, x_stag)  # fmt: skip
+                      sep_lo, x_stag, (int(options[0]), int(options[1]), float(options[2]),
+                                       int(options[3]), int(options[4])))  # fmt: skip
     return FrictionLoads(force, work, sep_up, sep_lo, x_stag)
 
 

@@ -106,7 +106,8 @@ class Swimmer(VTKOutput):
     the pressure on the fluid by the pitching motion, sum_k (p_k - p_inf) A_k n_k .
     (omega x r_k). ``drag_model`` "virtual_body" (that D, default), "skin_friction" (the
     wing's boundary layer, kinematic ``viscosity``) or "both", plus a rod of
-    ``rod_diameter`` x ``rod_length`` when given (:mod:`solver.panel.viscous`).
+    ``rod_diameter`` x ``rod_length`` when given, the boundary layer's ``transition``,
+    ``n_crit``, ``turbulent_closure`` and ``laminar_separation`` (:mod:`solver.panel.viscous`).
 
     Numerics: a :class:`Numerics` (``numerics=``) and/or its fields as keywords
     (``Swimmer(2.0, 0.1, resolution="coarse", steps_per_cycle=30)``); keywords override
@@ -131,6 +132,10 @@ class Swimmer(VTKOutput):
         viscosity: float = NU_WATER,
         rod_diameter: float | None = None,
         rod_length: float | None = None,
+        transition: str = "e_n",
+        n_crit: float = 9.0,
+        turbulent_closure: str = "green",
+        laminar_separation: str = "stop",
         numerics: Numerics | None = None,
         **numerics_kwargs: Any,
     ) -> None:
@@ -144,7 +149,8 @@ class Swimmer(VTKOutput):
             raise ValueError("fixed_velocity mode needs a positive speed")
         speed = validate.optional(validate.positive, "speed", speed)
         initial_speed = validate.optional(validate.positive, "initial_speed", initial_speed)
-        self.viscous = ViscousModel(drag_model, viscosity, rod_diameter, rod_length)
+        self.viscous = ViscousModel(drag_model, viscosity, rod_diameter, rod_length, transition,
+                                    n_crit, turbulent_closure, laminar_separation)  # fmt: skip
         base = Numerics() if numerics is None else numerics
         self.numerics = dataclasses.replace(base, **numerics_kwargs) if numerics_kwargs else base
         self.wake_params = self.numerics.wake_params(self.chord)

@@ -26,12 +26,22 @@ import numpy as np
 
 from solver import validate
 from solver.boundary_layer import NU_WATER
+from solver.boundary_layer_nb import options_codes
 from solver.nondim import body_drag
 from solver.panel.friction import FrictionLoads, friction_loads_nb
 
-__all__ = ["DRAG_MODELS", "ViscousModel", "cylinder_drag_coefficient", "viscous_loads"]
+__all__ = [
+    "DRAG_MODELS",
+    "LAMINAR_SEPARATIONS",
+    "ViscousModel",
+    "cylinder_drag_coefficient",
+    "viscous_loads",
+]
 
 DRAG_MODELS = ("virtual_body", "skin_friction", "both")
+#: What a laminar separation does: end the layer (no friction behind it) or open a short
+#: bubble (transition at its end, reattachment checked; :mod:`solver.boundary_layer`).
+LAMINAR_SEPARATIONS = ("stop", "bubble")
 #: Validity range of White's cylinder correlation (Re_d).
 CYLINDER_RE_RANGE = (1.0, 2.0e5)
 
@@ -46,15 +56,27 @@ def cylinder_drag_coefficient(reynolds: float) -> float:
 @dataclass(frozen=True)
 class ViscousModel:
     """Which drag the swimmer feels (module docstring). ``viscosity`` nu [m^2/s] (water at
-    20 C: 1.0e-6), ``rod_diameter`` d and ``rod_length`` L [m] (None: no rod)."""
+    20 C: 1.0e-6), ``rod_diameter`` d and ``rod_length`` L [m] (None: no rod); the wing's
+    boundary layer: ``transition`` ("e_n" at N = ``n_crit``, "michel", "none"),
+    ``turbulent_closure`` ("green", "head") and ``laminar_separation`` ("stop", "bubble")."""
 
     drag_model: str = "virtual_body"
     viscosity: float = NU_WATER
     rod_diameter: float | None = None
     rod_length: float | None = None
+    transition: str = "e_n"
+    n_crit: float = 9.0
+    turbulent_closure: str = "green"
+    laminar_separation: str = "stop"
 
     def __post_init__(self) -> None:
         validate.one_of("drag_model", self.drag_model, DRAG_MODELS)
+        validate.one_of("laminar_separation", self.laminar_separation, LAMINAR_SEPARATIONS)
+        bubble = "transition" if self.laminar_separation == "bubble" else "stop"
+        codes = options_codes("white", self.transition, self.n_crit, self.turbulent_closure,
+                              bubble)  # fmt: skip
+        object.__setattr__(self, "n_crit", codes[2])
+        object.__setattr__(self, "_codes", codes)
         object.__setattr__(self, "viscosity", validate.positive("viscosity", self.viscosity))
         d = validate.optional(validate.positive, "rod_diameter", self.rod_diameter)
         length = validate.optional(validate.positive, "rod_length", self.rod_length)
@@ -95,10 +117,18 @@ def viscous_loads(swimmer: Any, pose: Any, q_b: np.ndarray, speed: float) -> tup
     rec: dict[str, Any] = {}
     if model.friction:
         mesh = swimmer.mesh
-        fl: FrictionLoads = friction_loads_nb(
-            mesh.centroids, mesh.frames[:, 0], mesh.areas, q_b, swimmer._omega_cross_r,
-            pose.rate, swimmer.strip_loops, rho, model.viscosity, swimmer.chord,
-        )  # fmt: skip
+        try:
+            fl: FrictionLoads = friction_loads_nb(
+                mesh.centroids, mesh.frames[:, 0], mesh.areas, q_b, swimmer._omega_cross_r,
+                pose.rate, swimmer.strip_loops, rho, model.viscosity, swimmer.chord,
+                options=model._codes,
+            )  # fmt: skip
+        except (ArithmeticError, ValueError) as exc:
+            # a flagged failure of this step, never a traceback out of env.step (deferred:
+            # the stepper imports this module)
+            from solver.panel.stepper import SimulationError
+
+            raise SimulationError(f"boundary layer failed on the wing: {exc!r}") from exc
         friction = float((pose.rot @ fl.force_b)[0])
         power = fl.power
         rec = {

@@ -58,6 +58,10 @@ BEM_DEFAULTS = {
     "viscosity": 1.0e-6,  # m^2/s, water at 20 C (solver.boundary_layer.NU_WATER)
     "rod_diameter": None,
     "rod_length": None,
+    "transition": "e_n",  # the wing's boundary layer (solver.panel.viscous.ViscousModel)
+    "n_crit": 9.0,
+    "turbulent_closure": "green",
+    "laminar_separation": "stop",
 }
 #: The BEM integrates the swimming speed explicitly (U^{n+1} = U^n + F_x dt / M), and the
 #: fluid's added mass acts on a light body like a negative mass: below this m* the speed
@@ -108,6 +112,10 @@ class SwimmerConfig:
     viscosity: float | None = None
     rod_diameter: float | None = None
     rod_length: float | None = None
+    transition: str | None = None
+    n_crit: float | None = None
+    turbulent_closure: str | None = None
+    laminar_separation: str | None = None
     coeffs: ScalingCoefficients = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -209,7 +217,8 @@ class SwimmerConfig:
             given = [key for key in BEM_DEFAULTS if getattr(self, key) is not None]
             if given:
                 hint = ""
-                if any(k in given for k in ("drag_model", "viscosity", "rod_diameter")):
+                if any(k in given for k in ("drag_model", "viscosity", "rod_diameter",
+                                            "transition", "n_crit")):  # fmt: skip
                     hint = (" (the surrogate has no boundary layer: its drag is the virtual "
                             "body's, D = 1/2 rho Li S_p U^2)")  # fmt: skip
                 raise ValueError(
@@ -254,7 +263,9 @@ class SwimmerConfig:
         validate.integer("bem_threads", self.bem_threads, lo=1)
         from solver.panel.viscous import ViscousModel
 
-        ViscousModel(self.drag_model, self.viscosity, self.rod_diameter, self.rod_length)
+        ViscousModel(self.drag_model, self.viscosity, self.rod_diameter, self.rod_length,
+                     self.transition, self.n_crit, self.turbulent_closure,
+                     self.laminar_separation)  # fmt: skip
         if self.initial_speed is not None and self.initial_speed <= 0:
             raise ValueError("initial_speed must be > 0 with backend='bem' (no start from rest)")
         if self.initial_speed is None and self.initial_speed_ratio[0] <= 0:

@@ -132,6 +132,10 @@ def make_backend(config: SwimmerConfig, n_envs: int = 1) -> Backend:
             viscosity=config.viscosity,
             rod_diameter=config.rod_diameter,
             rod_length=config.rod_length,
+            transition=config.transition,
+            n_crit=config.n_crit,
+            turbulent_closure=config.turbulent_closure,
+            laminar_separation=config.laminar_separation,
         )
     if config.backend == "surrogate":
         model = SurrogateModel(
@@ -297,8 +301,11 @@ class PitchingSwimmerEnv(gym.Env):
     | viscosity            | 1.0e-6         | nu [m^2/s] of the boundary layer and the rod       |
     | rod_diameter,        | None           | an actuating rod's d and immersed L [m] (together):|
     | rod_length           |                | adds 1/2 rho C_d(Re_d) d L U^2                     |
+    | transition, n_crit   | "e_n", 9.0     | the wing's boundary layer: "e_n", "michel", "none" |
+    | turbulent_closure    | "green"        | "green" (lag-entrainment) or "head"                |
+    | laminar_separation   | "stop"         | "stop" (no friction behind it) or "bubble"         |
 
-    The BEM rows (resolution .. rod_length) apply to ``backend="bem"`` only (the defaults
+    The BEM rows (resolution .. laminar_separation) apply to ``backend="bem"`` only (the defaults
     shown are the BEM's; passing one with the surrogate is a ValueError). Numbers must be
     real numbers (not ``"1.5"`` or ``True``); an unknown keyword is a ValueError that
     lists the valid ones.
