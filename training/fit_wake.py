@@ -42,8 +42,20 @@ from typing import Any
 import numpy as np
 
 from solver.wake_memory import MEMORY_FIELDS, WakeMemory, regressors
-from training.common.cli import add_bem_numerics, add_subcommand
-from training.common.io import atomic_write_json, read_json
+from training.common.cli import (
+    add_bem_numerics,
+    add_subcommand,
+    check_bem_numerics,
+    float_arg,
+    int_arg,
+)
+from training.common.io import (
+    OutputPathError,
+    atomic_write_json,
+    output_lock,
+    prepare_output_dir,
+    read_json,
+)
 from training.sweep import CHORD, DENSITY
 
 __all__ = [
@@ -297,14 +309,49 @@ def fit_wake(
     save: Path | None = None,
     progress: bool = True,
 ) -> dict[str, Any]:
-    """Run (or read) the responses, fit every AR, write the results; returns the fit."""
-    from tqdm.auto import tqdm
+    """Run (or read) the responses, fit every AR, write the results; returns the fit.
 
+    The inputs (ARs in the env's range, positive speeds, ``cycles`` >= 3, the BEM numerics,
+    a readable ``responses`` file) and the output paths are checked, and ``out`` locked,
+    before the first BEM cycle."""
     bem_kwargs = dict(bem_kwargs or {"resolution": "rl"})
+    record = None
     if responses is not None:
+        if not Path(responses).is_file():
+            raise FileNotFoundError(f"{responses}: no such responses file")
         record = read_json(responses)
         if not isinstance(record, dict) or "runs" not in record:
             raise ValueError(f"{responses}: not a wake_responses.json of `swimenv fit-wake`")
+    else:
+        check_wake_inputs(aspect_ratios, speeds, cycles)
+        check_bem_numerics(bem_kwargs.get("resolution", "rl"), bem_kwargs.get("steps_per_cycle"))
+    if save is not None:
+        if Path(save).is_dir():
+            raise OutputPathError(f"{save}: is a folder: give the coefficient file's path")
+        prepare_output_dir(Path(save).parent)
+    with output_lock(out, "swimenv fit-wake"):
+        return _fit_wake(aspect_ratios, Path(out), speeds, cycles, bem_kwargs, record, save,
+                         progress)  # fmt: skip
+
+
+def check_wake_inputs(aspect_ratios: list[float], speeds: tuple[float, ...], cycles: int) -> None:
+    """ValueError naming the input and its range unless every AR lies in the env's range,
+    every held speed is positive and ``cycles`` is an integer >= 3."""
+    from swimenv.envs.config import AR_RANGE, SPEED_MAX
+
+    lo, hi = AR_RANGE
+    if not aspect_ratios or not all(np.isfinite(a) and lo <= a <= hi for a in aspect_ratios):
+        raise ValueError(f"aspect ratios must lie in [{lo:g}, {hi:g}], got {aspect_ratios}")
+    if not speeds or not all(np.isfinite(u) and 0 < u <= SPEED_MAX for u in speeds):
+        raise ValueError(f"--speeds must lie in (0, {SPEED_MAX:g}] m/s, got {list(speeds)}")
+    if isinstance(cycles, bool) or not isinstance(cycles, int) or cycles < 3:
+        raise ValueError(f"--cycles must be >= 3 (a segment needs a settled end), got {cycles}")
+
+
+def _fit_wake(aspect_ratios, out: Path, speeds, cycles, bem_kwargs, record, save, progress):
+    from tqdm.auto import tqdm
+
+    if record is not None:
         runs = record["runs"]
         bem_kwargs = record.get("bem", bem_kwargs)
     else:
@@ -366,9 +413,15 @@ def _print(result: dict[str, Any]) -> None:
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``swimenv fit-wake``."""
     p = add_subcommand(subparsers, "fit-wake", "identify the surrogate's wake memory", __doc__)
-    p.add_argument("--aspect-ratio", type=float, nargs="+", default=[1.0, 2.0, 4.0, 10.0])
-    p.add_argument("--speeds", type=float, nargs="+", default=list(DEFAULT_SPEEDS))
-    p.add_argument("--cycles", type=int, default=DEFAULT_CYCLES, help="cycles per held gait")
+    from swimenv.envs.config import AR_RANGE, SPEED_MAX
+
+    p.add_argument("--aspect-ratio", type=float_arg(*AR_RANGE), nargs="+",
+                   default=[1.0, 2.0, 4.0, 10.0],
+                   help=f"ARs to identify, {AR_RANGE[0]:g} to {AR_RANGE[1]:g}")  # fmt: skip
+    p.add_argument("--speeds", type=float_arg(0, SPEED_MAX, lo_open=True), nargs="+",
+                   default=list(DEFAULT_SPEEDS), help="held speeds [m/s]")  # fmt: skip
+    p.add_argument("--cycles", type=int_arg(3, 1000, "a segment needs a settled end"),
+                   default=DEFAULT_CYCLES, help="cycles per held gait")  # fmt: skip
     add_bem_numerics(p)
     p.add_argument("--out", type=Path, default=Path("runs/fit_wake"))
     p.add_argument("--responses", type=Path, default=None, help="refit saved BEM runs")
@@ -378,12 +431,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _main(args: argparse.Namespace) -> int:
-    if args.cycles < 3:
-        raise ValueError(
-            f"--cycles must be >= 3 (a segment needs a settled end), got {args.cycles}"
-        )
-    if any(not (u > 0) for u in args.speeds):
-        raise ValueError(f"--speeds must be positive, got {args.speeds}")
     bem = {"resolution": args.resolution}
     if args.steps_per_cycle is not None:
         bem["steps_per_cycle"] = args.steps_per_cycle
