@@ -1,0 +1,55 @@
+"""Hostile input for the wing's boundary layer: large pitch amplitudes and degenerate
+surfaces end as a flagged failure or a bounded friction, never an exception out of step."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import swimenv  # noqa: F401  (registers the env)
+from solver.panel.friction import _surface_nb
+
+#: the kernel's default options (White, e^9, Green, no bubble) and with the bubble
+OPTIONS = [(1, 1, 9.0, 1, 0), (1, 1, 9.0, 1, 1), (0, 0, 9.0, 0, 0)]
+
+
+@pytest.mark.parametrize("opts", OPTIONS)
+def test_one_and_zero_panel_surfaces(opts):
+    # the stagnation point beside the trailing edge leaves one panel (or none) on a side:
+    # formerly an out-of-range PCHIP (a ZeroDivisionError in the kernel); now Blasius on the
+    # one panel, nothing on none
+    s_loop = np.array([0.0, 0.01, 0.02, 0.03])
+    qs = np.array([-0.5, -0.2, 0.1, 0.3])
+    cf = np.full(1, np.nan)
+    sep = _surface_nb(s_loop, qs, np.array([3]), 0.025, 1e-6, np.inf, 0.1, cf, opts)
+    assert math.isnan(sep) and cf[0] == pytest.approx(0.664 / np.sqrt(0.3 * 0.005 / 1e-6))
+    empty = np.empty(0)
+    assert math.isnan(_surface_nb(s_loop, qs, np.array([], dtype=np.int64), 0.025, 1e-6,
+                                  np.inf, 0.1, empty, opts))  # fmt: skip
+    # repeated stations and a zero speed at a centroid: finite friction, no exception
+    cf = np.full(3, np.nan)
+    qs2 = np.array([-0.1, 0.0, 0.4, 0.5, 0.6])
+    s2 = np.array([0.0, 0.01, 0.01, 0.03, 0.05])
+    _surface_nb(s2, qs2, np.array([2, 3, 4]), 0.01, 1e-6, np.inf, 0.1, cf, opts)
+    assert np.all(np.isfinite(cf)) and np.all(cf >= 0.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("laminar_separation", ["stop", "bubble"])
+def test_large_amplitude_step_is_a_flagged_failure_or_finite(laminar_separation):
+    # skin friction, amplitude_range (0.2, 1.9), one step at f 2.5 Hz, A* 1.9 (the corner
+    # of the action box): a ZeroDivisionError escaped env.step before; now a flagged
+    # failure (the speed reverses under this motion) or finite friction
+    env = gym.make("swimenv/PitchingSwimmer-v0", backend="bem", drag_model="skin_friction",
+                   amplitude_range=(0.2, 1.9), laminar_separation=laminar_separation)  # fmt: skip
+    env.reset(seed=0)
+    _, reward, terminated, _, info = env.step(np.array([1.0, 1.0], dtype=np.float32))
+    assert np.isfinite(reward)
+    if "failure" in info:
+        assert terminated and isinstance(info["failure"], str)
+    else:
+        assert np.isfinite(info["friction_drag"])
+    env.close()
