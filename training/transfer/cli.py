@@ -3,9 +3,24 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
-from training.common.cli import add_bem_numerics, add_subcommand
+from swimenv.envs.config import AR_RANGE, BEM_AMPLITUDE_MAX, FREQUENCY_MAX, LIGHTHILL_MAX, SPEED_MAX
+from training.common.cli import (
+    MAX_CYCLES,
+    add_bem_numerics,
+    add_subcommand,
+    check_bem_numerics,
+    float_arg,
+    int_arg,
+    seed_arg,
+    timesteps_arg,
+)
+from training.common.io import output_lock
 from training.transfer.run import AMPLITUDES, TransferSettings, run_transfer
+
+_cycles = int_arg(1, MAX_CYCLES)
+_frequency = float_arg(0, FREQUENCY_MAX, lo_open=True)
 
 __all__ = ["register"]
 
@@ -41,41 +56,76 @@ def register(subparsers) -> None:
     who.add_argument(
         "--fixed-gait",
         nargs=2,
-        type=float,
+        type=float_arg(0, FREQUENCY_MAX, lo_open=True),
         metavar=("F", "A"),
         help="use a fixed gait (f [Hz], A*) as the policy",
     )
-    p.add_argument("--targets", nargs="+", type=float, default=None, help="target speeds [m/s]")
-    p.add_argument("--n-targets", type=int, default=3, help="targets over the default range")
-    p.add_argument("--amplitudes", nargs="+", type=float, default=list(AMPLITUDES),
+    p.add_argument("--targets", nargs="+", type=float_arg(0, SPEED_MAX, lo_open=True),
+                   default=None, help="target speeds [m/s] (reachable ones)")  # fmt: skip
+    p.add_argument("--n-targets", type=int_arg(1, 100), default=3,
+                   help="targets over the default range")  # fmt: skip
+    p.add_argument("--amplitudes", nargs="+", default=list(AMPLITUDES),
+                   type=float_arg(0, BEM_AMPLITUDE_MAX, lo_open=True),
                    help="A* grid of the BEM search")  # fmt: skip
-    p.add_argument("--cruise-frequency", type=float, default=1.5, help="f of the BEM search")
-    p.add_argument(
-        "--check-frequency", type=float, default=1.0, help="f of the invariance check run (0: skip)"
-    )
-    p.add_argument("--cycles", type=int, default=30, help="policy cycles per target")
-    p.add_argument("--settle", type=int, default=10, help="settled means over the last cycles")
-    p.add_argument("--tol", type=float, default=1e-4, help="BEM cruise |C_T,net| <= tol")
-    p.add_argument("--max-cycles", type=int, default=40, help="BEM cruise cycle limit")
+    p.add_argument("--cruise-frequency", type=_frequency, default=1.5,
+                   help="f of the BEM search")  # fmt: skip
+    p.add_argument("--check-frequency", type=float_arg(0, FREQUENCY_MAX), default=1.0,
+                   help="f of the invariance check run (0: skip)")  # fmt: skip
+    p.add_argument("--cycles", type=_cycles, default=30, help="policy cycles per target")
+    p.add_argument("--settle", type=_cycles, default=10,
+                   help="settled means over the last cycles (at most --cycles)")  # fmt: skip
+    p.add_argument("--tol", type=float_arg(0, 1, lo_open=True, hi_open=True), default=1e-4,
+                   help="BEM cruise |C_T,net| <= tol")  # fmt: skip
+    p.add_argument("--max-cycles", type=_cycles, default=40, help="BEM cruise cycle limit")
     p.add_argument(
         "--cruise-settle-cycles",
-        type=int,
+        type=int_arg(0, MAX_CYCLES),
         default=15,
         help="free cycles after the first BEM cruise, then cruise again (0: stop at the first)",
     )
     add_bem_numerics(p)
-    p.add_argument("--aspect-ratio", type=float, default=2.0, help="AR = span/chord")
-    p.add_argument("--lighthill", type=float, default=0.1, help="Lighthill number Li")
+    p.add_argument("--aspect-ratio", type=float_arg(*AR_RANGE), default=2.0,
+                   help=f"AR = span/chord, {AR_RANGE[0]:g} to {AR_RANGE[1]:g}")  # fmt: skip
+    p.add_argument("--lighthill", type=float_arg(0, LIGHTHILL_MAX, lo_open=True), default=0.1,
+                   help="Lighthill number Li")  # fmt: skip
     p.add_argument("--coefficients", default="numerical", help="scaling-law set")
-    p.add_argument("--timesteps", type=int, default=None,
+    p.add_argument("--timesteps", type=timesteps_arg, default=None,
                    help="PPO budget if training here (default: ppo.yml)")  # fmt: skip
     p.add_argument("--out", default="runs/transfer", help="output folder")
-    p.add_argument("--seed", type=int, default=0, help="seed of the PPO trained here")
+    p.add_argument("--seed", type=seed_arg, default=0, help="seed of the PPO trained here")
     p.add_argument("--no-progress-bar", action="store_true", help="no progress bars")
     p.set_defaults(func=_main)
 
 
+def check_transfer_args(args: argparse.Namespace) -> None:
+    """Up-front checks of what argparse alone cannot see, before any BEM work: ``--settle``
+    at most ``--cycles``, the resolution and steps pair, a given run folder exists, and
+    every ``--targets`` speed is one the task can reach. Raises ValueError (or
+    FileNotFoundError) naming the argument."""
+    from swimenv.envs.task import SwimmerConfig, SwimmerTask
+
+    if args.settle > args.cycles:
+        raise ValueError(f"--settle ({args.settle}) must be at most --cycles ({args.cycles})")
+    check_bem_numerics(args.resolution, args.steps_per_cycle)
+    if args.run_dir is not None and not Path(args.run_dir).is_dir():
+        raise FileNotFoundError(f"{args.run_dir}: no such run folder")
+    config = SwimmerConfig(
+        aspect_ratio=args.aspect_ratio, lighthill=args.lighthill, coefficients=args.coefficients
+    )
+    lo, hi = SwimmerTask(config).reachable
+    for target in args.targets or ():
+        if not lo <= target <= hi:
+            raise ValueError(f"--targets: {target:g} m/s is outside the cruise speeds this "
+                             f"task reaches, [{lo:.4g}, {hi:.4g}] m/s")  # fmt: skip
+
+
 def _main(args: argparse.Namespace) -> int:
+    check_transfer_args(args)
+    with output_lock(args.out, "swimenv transfer"):
+        return _transfer(args)
+
+
+def _transfer(args: argparse.Namespace) -> int:
     from agents import FixedGaitAgent, ScalingOptimalAgent
     from swimenv.envs.task import SwimmerConfig
 
