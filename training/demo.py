@@ -17,7 +17,14 @@ import swimenv  # noqa: F401  (registers the env id)
 from agents import FixedGaitAgent, ScalingOptimalAgent
 from swimenv.envs.config import AMPLITUDE_MAX, AR_RANGE, FREQUENCY_MAX, LIGHTHILL_MAX, SPEED_MAX
 from training.common import episode as _episode
-from training.common.cli import MAX_CYCLES, add_subcommand, float_arg, int_arg, seed_arg
+from training.common.cli import (
+    MAX_CYCLES,
+    add_subcommand,
+    float_arg,
+    int_arg,
+    output_dir_arg,
+    seed_arg,
+)
 from training.common.io import atomic_savefig, atomic_write_json, output_lock
 from training.common.metrics import speed_error
 from training.common.tables import add_row, new_table, print_tables
@@ -169,7 +176,7 @@ def register(subparsers) -> None:
         subparsers, "demo", "episode with the scaling-optimal gait and a fixed gait: table and PNG",
         __doc__,
     )  # fmt: skip
-    demo.add_argument("--out", default="swimenv_demo", help="output folder")
+    demo.add_argument("--out", type=output_dir_arg, default="swimenv_demo", help="output folder")
     demo.add_argument("--aspect-ratio", type=float_arg(*AR_RANGE), default=2.0,
                       help=f"AR = span/chord, {AR_RANGE[0]:g} to {AR_RANGE[1]:g}")  # fmt: skip
     demo.add_argument("--lighthill", type=float_arg(0, LIGHTHILL_MAX, lo_open=True), default=0.1,

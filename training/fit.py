@@ -32,7 +32,7 @@ from solver.scaling import (
     scaling_terms,
 )
 from training.common.cases import scan_cases
-from training.common.cli import add_subcommand
+from training.common.cli import add_subcommand, output_dir_arg
 from training.common.io import (
     OutputPathError,
     atomic_savefig,
@@ -242,7 +242,12 @@ def register(subparsers) -> None:
         "refit c1..c6 to a sweep, report the collapse, draw the paper's figures", __doc__,
     )  # fmt: skip
     p.add_argument("--sweep", required=True, help="sweep output folder (with cases/)")
-    p.add_argument("--out", default=None, help="folder for study.json and PNGs (default: sweep)")
+    p.add_argument(
+        "--out",
+        type=output_dir_arg,
+        default=None,
+        help="folder for study.json and PNGs (default: sweep)",
+    )
     p.add_argument("--name", default="bem", help="name of the fitted coefficient set")
     p.add_argument(
         "--save", default=None, help="also save the set here (e.g. solver/data/bem.json)"

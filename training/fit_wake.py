@@ -48,6 +48,7 @@ from training.common.cli import (
     check_bem_numerics,
     float_arg,
     int_arg,
+    output_dir_arg,
 )
 from training.common.io import (
     OutputPathError,
@@ -423,7 +424,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--cycles", type=int_arg(3, 1000, "a segment needs a settled end"),
                    default=DEFAULT_CYCLES, help="cycles per held gait")  # fmt: skip
     add_bem_numerics(p)
-    p.add_argument("--out", type=Path, default=Path("runs/fit_wake"))
+    p.add_argument("--out", type=lambda text: Path(output_dir_arg(text)),
+                   default=Path("runs/fit_wake"), help="output folder")  # fmt: skip
     p.add_argument("--responses", type=Path, default=None, help="refit saved BEM runs")
     p.add_argument("--save", type=Path, default=None, help="write the coefficient file here")
     p.add_argument("--no-progress-bar", action="store_true")

@@ -25,6 +25,7 @@ from training.common.cli import (
     add_subcommand,
     float_arg,
     int_arg,
+    output_dir_arg,
     seed_arg,
     timesteps_arg,
 )
@@ -198,8 +199,12 @@ def register(subparsers) -> None:
                    help="evaluation target speeds (default: 5; 3 with --backend bem)")  # fmt: skip
     p.add_argument("--tracking-changes", type=int_arg(0, 100), default=3,
                    help="0: skip tracking")  # fmt: skip
-    p.add_argument("--out", default="swimenv_learn", help="evaluation output folder")
-    p.add_argument("--runs", default="runs", help="root of the training run folders")
+    p.add_argument(
+        "--out", type=output_dir_arg, default="swimenv_learn", help="evaluation output folder"
+    )
+    p.add_argument(
+        "--runs", type=output_dir_arg, default="runs", help="root of the training run folders"
+    )
     p.add_argument("--seed", type=seed_arg, default=0, help="random seed (0 to 2^32-1)")
     p.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
     bem = p.add_argument_group("--backend bem: policies that reach the BEM's optimum")

@@ -40,6 +40,7 @@ from training.common.cli import (
     add_subcommand,
     float_arg,
     int_arg,
+    output_dir_arg,
 )
 from training.common.io import atomic_path, output_lock, read_json
 from training.sweep_case import (
@@ -261,7 +262,12 @@ def register(subparsers) -> None:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Arguments of the sweep (shared by ``swimenv sweep`` and ``python -m training.sweep``)."""
-    p.add_argument("--out", default="runs/study", help="output folder (cases/, results.csv)")
+    p.add_argument(
+        "--out",
+        type=output_dir_arg,
+        default="runs/study",
+        help="output folder (cases/, results.csv)",
+    )
     p.add_argument("--backend", choices=BACKENDS, default="bem", help="physics of each case")
     # the former name of --backend: still accepted, not shown
     p.add_argument("--solver", choices=BACKENDS, dest="backend", help=argparse.SUPPRESS)

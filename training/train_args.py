@@ -6,7 +6,7 @@ import argparse
 
 import swimenv
 from agents.learned import ALGOS
-from training.common.cli import MAX_TIMESTEPS, int_arg, seed_arg, threads_arg
+from training.common.cli import MAX_TIMESTEPS, int_arg, output_dir_arg, seed_arg, threads_arg
 from training.common.cli import timesteps_arg as _budget
 from training.hyperparameters import hyperparam_item, key_value_item
 from training.vec_envs import VEC_ENVS
@@ -36,7 +36,9 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--conf-file", default=None, help="YAML file (default: hyperparams/<algo>.yml)"
     )
-    parser.add_argument("--runs", default="runs", help="root of the run folders")
+    parser.add_argument(
+        "--runs", type=output_dir_arg, default="runs", help="root of the run folders"
+    )
     parser.add_argument("--seed", type=seed_arg, default=0, help="random seed (0 to 2^32-1)")
     again = "; with --resume: the run's stored value"
     parser.add_argument(

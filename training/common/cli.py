@@ -25,6 +25,7 @@ __all__ = [
     "check_bem_numerics",
     "float_arg",
     "int_arg",
+    "output_dir_arg",
     "plain",
     "positive_int",
     "seed_arg",
@@ -201,6 +202,26 @@ def threads_arg(text: str) -> int:
 
 
 threads_arg.__name__ = "integer"
+
+
+def output_dir_arg(text: str) -> str:
+    """An argparse ``type`` for an output folder: the text unchanged unless it names a file
+    or a symbolic link to nothing (a parse error saying so). Whether the folder can be
+    created and written is checked when the command starts
+    (:func:`training.common.io.prepare_output_dir`), before its work."""
+    from pathlib import Path
+
+    path = Path(text)
+    if not text:
+        raise argparse.ArgumentTypeError("must be a folder path, got ''")
+    if path.is_symlink() and not path.exists():
+        raise argparse.ArgumentTypeError(f"{text} is a symbolic link to nothing, not a folder")
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a file, not a folder")
+    return text
+
+
+output_dir_arg.__name__ = "folder"
 
 
 def check_bem_numerics(resolution: str, steps_per_cycle: int | None) -> None:

@@ -13,6 +13,7 @@ from training.common.cli import (
     check_bem_numerics,
     float_arg,
     int_arg,
+    output_dir_arg,
     seed_arg,
     timesteps_arg,
 )
@@ -91,7 +92,7 @@ def register(subparsers) -> None:
     p.add_argument("--coefficients", default="numerical", help="scaling-law set")
     p.add_argument("--timesteps", type=timesteps_arg, default=None,
                    help="PPO budget if training here (default: ppo.yml)")  # fmt: skip
-    p.add_argument("--out", default="runs/transfer", help="output folder")
+    p.add_argument("--out", type=output_dir_arg, default="runs/transfer", help="output folder")
     p.add_argument("--seed", type=seed_arg, default=0, help="seed of the PPO trained here")
     p.add_argument("--no-progress-bar", action="store_true", help="no progress bars")
     p.set_defaults(func=_main)
