@@ -43,7 +43,8 @@ def test_verdict_names_each_goal_missed():
 def _cruise(k=0.3):
     return {"inputs": {"amplitude": 0.4}, "status": "ok", "amplitude": 0.4, "frequency": 1.5,
             "speed": 0.5, "power": 0.1, "thrust": 0.0, "drag": 0.1, "efficiency": 0.2,
-            "C_T_net": 0.0, "k": k, "power_constant": 0.8, "cycles": 12, "converged": True}  # fmt: skip
+            "C_T_net": 0.0, "k": k, "power_constant": 0.8, "cycles": 12,
+            "converged": True}  # fmt: skip
 
 
 @pytest.mark.parametrize(

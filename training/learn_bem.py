@@ -315,9 +315,11 @@ def _run(aspect_ratio, lighthill, out, runs, seed, surrogate_timesteps, finetune
         kw, scale = _bem_kwargs(base, "bem")
         reachable = SwimmerTask(SwimmerConfig(**base, coefficients="bem")).reachable
         speeds = calibration_speeds(targets, reachable)
+        t_cal = time.perf_counter()
         calibration = measure_factors(agent, label, kw, scale, speeds, cycles, settle,
                                       cache_dir=out / "bem_eval" / "cache",
                                       progress=progress)  # fmt: skip
+        calibration["wall_time_s"] = time.perf_counter() - t_cal  # BEM cycles, not training
         fixed = TargetCorrectedAgent(agent, calibration["speeds"], calibration["factors"], scale)
         factors = ",".join(f"{c:.6f}" for c in calibration["factors"])
         agents["bem-calibrated"] = (fixed, f"{label}|calibrated {factors}")
