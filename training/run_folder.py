@@ -199,7 +199,7 @@ def resolve_entry(
     entry["env_kwargs"] = {**(entry.get("env_kwargs") or {}), **(env_kwargs or {})}
     if n_timesteps is not None:
         entry["n_timesteps"] = int(n_timesteps)
-    split_hyperparams(entry)
+    split_hyperparams(entry, algo=algo)  # keys of this algorithm only, values in range
     return entry
 
 
