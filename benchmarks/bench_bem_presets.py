@@ -253,17 +253,23 @@ def prescribed_speed_cases() -> set[str]:
 
 
 def plot(result: dict, path: Path = FIG) -> Path:
-    """Max |error| against the reference vs env cycles per second, one point per candidate
-    (mean and min-max over the check cases; speed over the self-propelled ones), written
-    to ``path``."""
-    import matplotlib
+    """Write :func:`figure` of ``result`` to ``path``; returns the path."""
+    path = Path(path)
+    atomic_savefig(figure(result), path, dpi=110)
+    return path
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+
+def figure(result: dict):
+    """Max |error| against the reference vs env cycles per second, one point per candidate
+    (mean and min-max over the check cases; speed over the self-propelled ones)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     fixed = prescribed_speed_cases()
     floor = ERROR_FLOOR_PERCENT
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), sharex=True)
+    fig = Figure(figsize=(11, 4.4))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, 2, sharex=True)
     for ax, q, goal in ((axes[0], "speed", 0.015), (axes[1], "power", 0.03)):
         counts, lows = set(), []
         for name, c in result["candidates"].items():
@@ -298,10 +304,7 @@ def plot(result: dict, path: Path = FIG) -> Path:
         fontsize=10,
     )
     fig.tight_layout()
-    path = Path(path)
-    atomic_savefig(fig, path, dpi=110)
-    plt.close(fig)
-    return path
+    return fig
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -263,3 +263,109 @@ def test_every_documented_benchmark_is_covered():
         "bem_2d_convergence",
     }  # fmt: skip
     assert documented <= covered | CASE_FOLDER_RUNS, documented - covered - CASE_FOLDER_RUNS
+
+
+# ------------------------------------------------------------------ figures
+@pytest.fixture(scope="module")
+def small_evaluations():
+    from agents import FixedGaitAgent
+    from training.evaluate import evaluate_targets
+
+    env = gym.make(swimenv.ENV_ID)
+    agents = {"ppo": FixedGaitAgent(env, 2.0, 0.3), "random": RandomAgent(env)}
+    reordered = {"random": agents["random"], "ppo": agents["ppo"]}
+    return {
+        n: evaluate_targets(a, {}, targets=[0.2, 0.3][:n], cycles=6, settle=2)
+        for n, a in ((1, agents), (2, reordered))
+    }
+
+
+@pytest.mark.parametrize("n_targets", [1, 2])
+def test_traces_legend_is_clear_of_the_title(small_evaluations, n_targets):
+    from training.figures import traces_figure
+
+    fig = traces_figure(small_evaluations[n_targets])
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    title = fig._suptitle.get_window_extent(renderer)
+    legend = fig.legends[0].get_window_extent(renderer)
+    assert not legend.overlaps(title)
+    box = fig.bbox
+    for b in (title, legend):  # nothing cut at the figure's edge
+        assert b.x0 >= box.x0 - 1 and b.x1 <= box.x1 + 1 and b.y0 >= box.y0 - 1
+        assert b.y1 <= box.y1 + 1
+
+
+def test_an_agent_has_one_colour_in_every_figure(small_evaluations):
+    import json
+    from pathlib import Path
+
+    from matplotlib.colors import to_rgba
+
+    from training.common.metrics import REFERENCE
+    from training.figures import AGENT_COLOURS, agent_colour, traces_figure
+    from training.transfer.report import transfer_figure
+
+    seen: dict[str, set] = {}
+    for ev in small_evaluations.values():  # the agents in another order in the second
+        for line in traces_figure(ev).axes[0].get_lines():
+            if not line.get_label().startswith("_"):
+                seen.setdefault(line.get_label(), set()).add(to_rgba(line.get_color()))
+    assert set(seen) == {"ppo", "random", "scaling-optimal"}
+    for name, colours in seen.items():
+        assert colours == {to_rgba(agent_colour(name))}, name
+    assert len({to_rgba(c) for c in AGENT_COLOURS.values()}) >= len(AGENT_COLOURS) - 1
+    summary = json.loads(
+        (Path(__file__).parents[1] / "benchmarks/results/transfer.json").read_text()
+    )
+    fig = transfer_figure(summary, summary["targets"][1]["target"], "bem-finetuned")
+    by_label = {ln.get_label(): ln for ln in fig.axes[0].get_lines()}
+    assert to_rgba(by_label["law optimum"].get_color()) == to_rgba(agent_colour(REFERENCE))
+    diamond = next(ln for k, ln in by_label.items() if k.startswith("policy on BEM"))
+    assert to_rgba(diamond.get_color()) == to_rgba(agent_colour("bem-finetuned"))
+    assert agent_colour("ppo-2") == agent_colour("ppo-2") != agent_colour("ppo")
+
+
+def test_transfer_figure_names_the_policy_and_preset():
+    import json
+    from pathlib import Path
+
+    from training.transfer.report import policy_name, transfer_figure
+
+    summary = json.loads(
+        (Path(__file__).parents[1] / "benchmarks/results/transfer.json").read_text()
+    )
+    fig = transfer_figure(summary, summary["targets"][0]["target"])
+    title = fig._suptitle.get_text()
+    assert policy_name(summary) in title and "rl preset" in title
+    assert policy_name({"policy": {"label": "/x/runs/ppo/Run_3/model.zip:ab12:cd34"}}) == (
+        "ppo/Run_3"
+    )
+
+
+def test_bem_presets_figure_counts_its_cases_and_keeps_a_sane_axis(monkeypatch):
+    import json
+    from pathlib import Path
+
+    import numpy as np
+
+    root = Path(__file__).parents[1]
+    monkeypatch.syspath_prepend(str(root / "benchmarks"))
+    import bench_bem_presets as presets
+
+    result = json.loads((root / "benchmarks/results/bem_presets.json").read_text())
+    fig = presets.figure(result)
+    n_cases = {len(c["errors"]) for c in result["candidates"].values()}
+    fixed = presets.prescribed_speed_cases()
+    assert len(n_cases) == 1 and fixed  # every candidate on the same cases, one fixed-U
+    n = n_cases.pop()
+    speed_ax, power_ax = fig.axes
+    assert speed_ax.get_title() == f"cruise speed: {n - len(fixed)} self-propelled check cases"
+    assert power_ax.get_title() == f"cruise power: {n} check cases"
+    for ax in (speed_ax, power_ax):
+        lo, hi = ax.get_ylim()
+        assert np.log10(hi / lo) < 5  # not 16 decades for an error of ~1e-14 %
+    labels = [h.get_label() for h in speed_ax.get_legend().legend_handles]
+    assert any("10 env cycles/s" in lab for lab in labels)
+    readme = (root / "README.md").read_text()
+    assert f"{n - len(fixed)} self-propelled cases" in readme and f"of the {n}" in readme

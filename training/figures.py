@@ -1,4 +1,6 @@
-"""Figures of ``swimenv evaluate``: learning curve, speed and power traces, gait map.
+"""Figures of ``swimenv evaluate``: learning curve, speed and power traces, gait map; and
+the one colour table of the agents (:data:`AGENT_COLOURS`, :func:`agent_colour`) that every
+figure of the project draws an agent with.
 
 Every figure is drawn on a plain matplotlib ``Figure`` (no pyplot state) and written
 atomically (:func:`training.common.io.atomic_savefig`).
@@ -6,8 +8,10 @@ atomically (:func:`training.common.io.atomic_savefig`).
 
 from __future__ import annotations
 
+import re
+import zlib
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -17,7 +21,48 @@ from training.common.metrics import REFERENCE
 if TYPE_CHECKING:
     from training.evaluate import Evaluation
 
-__all__ = ["plot_gait_map", "plot_learning_curve", "plot_traces"]
+__all__ = [
+    "AGENT_COLOURS",
+    "agent_colour",
+    "plot_gait_map",
+    "plot_learning_curve",
+    "plot_traces",
+    "traces_figure",
+]
+
+#: One colour per agent (or policy) name, the same in every figure: the scaling law's
+#: optimum and the law's own curves orange, the BEM's best gait red, learned policies by
+#: algorithm (``ppo``) or by what they were trained on (``numerical``, ``bem-finetuned``).
+AGENT_COLOURS: dict[str, str] = {
+    REFERENCE: "tab:orange",
+    "bem-best": "tab:red",
+    "ppo": "tab:blue",
+    "numerical": "tab:blue",
+    "experimental": "tab:cyan",
+    "bem+memory": "tab:olive",
+    "bem-finetuned": "tab:purple",
+    "sac": "tab:pink",
+    "td3": "tab:brown",
+    "a2c": "darkblue",
+    "fixed": "tab:green",
+    "random": "tab:gray",
+}
+#: Colours of names outside the table (``ppo-2``, ...), none of them in the table; a name
+#: always gets the same one (by a checksum of the name, not by its order in a figure).
+_OTHER_COLOURS = ("#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02",
+                  "#a6761d", "#17becf")  # fmt: skip
+
+
+def agent_colour(name: str) -> str:
+    """The colour of agent ``name`` in every figure: :data:`AGENT_COLOURS`, or for a name
+    outside it (a second run ``ppo-2``, a ``fixed-1.5-0.4`` label) a fixed one of
+    ``_OTHER_COLOURS`` chosen by the name, so that it too is the same in every figure."""
+    if name in AGENT_COLOURS:
+        return AGENT_COLOURS[name]
+    base = re.sub(r"-[0-9.-]+$", "", name)  # "fixed-1.5-0.4" is the fixed agent
+    if base in AGENT_COLOURS and not re.fullmatch(r"[a-z0-9]+-\d+", name):
+        return AGENT_COLOURS[base]
+    return _OTHER_COLOURS[zlib.crc32(name.encode()) % len(_OTHER_COLOURS)]
 
 
 def _figure(size, layout: str | None = None):
@@ -63,22 +108,28 @@ def plot_learning_curve(run_dir: str | Path, path: str | Path) -> Path | None:
 
 
 def plot_traces(evaluation: Evaluation, path: str | Path) -> Path:
-    """Speed and power traces per target: solid, each agent's simulated cycle means;
-    dotted, the scaling law's prediction for the gait it chose; dashed black, the target
-    speed and the optimal power. The axes hold every curve (none is cut off)."""
+    """Write :func:`traces_figure` to ``path``; returns the path."""
+    path = Path(path)
+    atomic_savefig(traces_figure(evaluation), path)
+    return path
+
+
+def traces_figure(evaluation: Evaluation) -> Any:
+    """Speed and power traces per target: solid, each agent's simulated cycle means (in its
+    :func:`agent_colour`); dotted, the scaling law's prediction for the gait it chose;
+    dashed black, the target speed and the optimal power. The axes hold every curve (none
+    is cut off); the legend sits below the panels, clear of the title."""
     from matplotlib.lines import Line2D
 
-    path = Path(path)
     n = len(evaluation.targets)
-    fig = _figure((3.2 * n + 1.8, 6.4), layout="constrained")
+    fig = _figure((max(3.2 * n + 1.8, 6.0), 6.8), layout="constrained")
     axes = fig.subplots(2, n, squeeze=False)
-    colors = {}
     for j, target in enumerate(evaluation.targets):
         ax_u, ax_p = axes[0, j], axes[1, j]
         u_max, p_max = 1.6 * target, 0.0
-        for i, (name, trs) in enumerate(evaluation.traces.items()):
+        for name, trs in evaluation.traces.items():
             tr = trs[j]
-            c = colors.setdefault(name, f"C{i}")
+            c = agent_colour(name)
             cyc = np.arange(1, tr["speed"].size + 1)
             ax_u.plot(cyc, tr["speed"], color=c, lw=1, label=name)
             ax_u.plot(cyc, tr["predicted_speed"], ":", color=c, lw=1)
@@ -104,14 +155,15 @@ def plot_traces(evaluation: Evaluation, path: str | Path) -> Path:
         Line2D([], [], color="k", ls="--", lw=0.7),
     ]
     labels += ["scaling law, same gait (dotted)", "target U / optimal P (dashed)"]
-    fig.legend(handles, labels, loc="outside right upper", fontsize=7)
+    # below the panels: beside them, the legend of a narrow figure (one or two targets)
+    # reached over the suptitle
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 3), fontsize=7)
     fig.suptitle(
-        f"speed and power per target (settled = last {evaluation.settle} cycles); "
+        f"speed and power per target (settled = last {evaluation.settle} cycles)\n"
         f"{_laws(evaluation.env_kwargs)}",
         fontsize=10,
     )
-    atomic_savefig(fig, path)
-    return path
+    return fig
 
 
 def _finite_max(*arrays) -> float:
@@ -158,7 +210,7 @@ def plot_gait_map(evaluation: Evaluation, path: str | Path, n: int = 81) -> Path
     ax.contour(F, A, U, levels=sorted(evaluation.targets), colors="w", linestyles="--",
                linewidths=0.8)  # fmt: skip
     for j, g in enumerate(evaluation.optimal_gaits):
-        ax.plot(g["frequency"], g["amplitude"], "*", ms=14, mfc="none", mec="r",
+        ax.plot(g["frequency"], g["amplitude"], "*", ms=14, mfc="none", mec=agent_colour(REFERENCE),
                 label="scaling-law optimum" if j == 0 else None)  # fmt: skip
     markers = "osD^vP"
     for i, (name, s) in enumerate(evaluation.summary.items()):
@@ -166,7 +218,7 @@ def plot_gait_map(evaluation: Evaluation, path: str | Path, n: int = 81) -> Path
             continue
         fr = [r["frequency"] for r in s["per_target"]]
         am = [r["amplitude"] for r in s["per_target"]]
-        ax.plot(fr, am, markers[i % len(markers)], ms=6, mfc="none", mec=f"C{i + 1}",
+        ax.plot(fr, am, markers[i % len(markers)], ms=6, mfc="none", mec=agent_colour(name),
                 mew=1.5, label=f"{name} (settled)")  # fmt: skip
     ax.set(
         xlabel="frequency f [Hz]",

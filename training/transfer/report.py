@@ -16,7 +16,7 @@ from training.common.tables import add_row, new_table, print_tables
 from training.transfer.search import interpolants
 from training.transfer.study import law_cruise
 
-__all__ = ["plot_transfer", "print_transfer"]
+__all__ = ["plot_transfer", "policy_name", "print_transfer", "transfer_figure"]
 
 
 def print_transfer(summary: dict[str, Any]) -> None:
@@ -82,19 +82,46 @@ def print_transfer(summary: dict[str, Any]) -> None:
         )
 
 
-def plot_transfer(summary: dict[str, Any], target: float, path: str | Path) -> Path:
-    """PNG: cruise power vs A* at ``target`` for the law and the BEM, gaits marked; k(A*).
+def policy_name(summary: dict[str, Any]) -> str:
+    """A short name of the policy a transfer summary evaluated: its algorithm and run
+    folder, or its label without the content hashes (``ppo/PitchingSwimmer-v0_3`` of
+    ``.../runs/learn_bem/ppo/PitchingSwimmer-v0_3/model.zip:<hash>:<hash>``)."""
+    policy = summary.get("policy") or {}
+    if policy.get("run_dir"):  # its algorithm and run folder: ppo/PitchingSwimmer-v0_1
+        return "/".join(Path(policy["run_dir"]).parts[-2:])
+    label = str(policy.get("label") or "policy")
+    path = label.split(":", 1)[0] if ":" in label else label
+    parts = Path(path).parts
+    if len(parts) > 1:  # a model file: its algorithm and run folder say which one
+        parts = parts[:-1] if parts[-1].endswith(".zip") else parts
+        return "/".join(parts[-2:])
+    return label
+
+
+def plot_transfer(
+    summary: dict[str, Any], target: float, path: str | Path, policy: str | None = None
+) -> Path:
+    """Write :func:`transfer_figure` to ``path`` (PNG); returns the path."""
+    path = Path(path)
+    atomic_savefig(transfer_figure(summary, target, policy), path, dpi=110)
+    return path
+
+
+def transfer_figure(summary: dict[str, Any], target: float, policy: str | None = None) -> Any:
+    """Cruise power vs A* at ``target`` for the law and the BEM, gaits marked; k(A*).
 
     Left: P(A*) = (P/U^3)(A*) U_t^3 of both models (solid where the frequency that holds the
     target is inside the bounds, dotted outside), the BEM grid points, the law optimum, the
-    BEM best and the policy's settled gait on the BEM. Right: k(A*) of both.
+    BEM best and the policy's settled gait on the BEM. Right: k(A*) of both. The title
+    names the policy (``policy``, default :func:`policy_name`) and the BEM preset; the law
+    and the BEM are drawn in the colours of the scaling-optimal agent and the BEM's best
+    gait (:data:`training.figures.AGENT_COLOURS`).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     from swimenv.envs.task import SwimmerConfig
+    from training.figures import AGENT_COLOURS, agent_colour
 
     task = summary["task"]
     config = SwimmerConfig(
@@ -115,25 +142,28 @@ def plot_transfer(summary: dict[str, Any], target: float, path: str | Path) -> P
     fk, fp = interpolants(table)
     fine = np.linspace(amps.min(), amps.max(), 201)
     k_bem, p_bem = fk(fine), fp(fine) * target**3
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+    fig = Figure(figsize=(11, 4.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax, ax2 = fig.subplots(1, 2)
+    law_c, bem_c = agent_colour("scaling-optimal"), agent_colour("bem-best")
 
     def draw(x, k, p, color, name):
         ok = (k * target / config.chord >= f_lo) & (k * target / config.chord <= f_hi)
         ax.plot(x, np.where(ok, p, np.nan) * 1e3, color=color, label=f"{name} (f in bounds)")
         ax.plot(x, np.where(ok, np.nan, p) * 1e3, color=color, ls=":", lw=1)
 
-    draw(grid, k_law, p_law, "C0", "scaling law")
-    draw(fine, k_bem, p_bem, "C3", "BEM (PCHIP)")
-    ax.plot(amps, [r["power_constant_bem"] * target**3 * 1e3 for r in table], "o", color="C3")
+    draw(grid, k_law, p_law, law_c, "scaling law")
+    draw(fine, k_bem, p_bem, bem_c, "BEM (PCHIP)")
+    ax.plot(amps, [r["power_constant_bem"] * target**3 * 1e3 for r in table], "o", color=bem_c)
     g, b, p = row["law_optimum"], row["bem_best"], row["policy"]
-    ax.plot(g["amplitude"], g["power"] * 1e3, "*", ms=14, color="C0", label="law optimum")
+    ax.plot(g["amplitude"], g["power"] * 1e3, "*", ms=14, color=law_c, label="law optimum")
     if b:
-        ax.plot(b["amplitude"], b["power"] * 1e3, "*", ms=14, color="C3", label="BEM best")
+        ax.plot(b["amplitude"], b["power"] * 1e3, "*", ms=14, color=bem_c, label="BEM best")
     ax.plot(
         p["amplitude"],
         p["power"] * 1e3,
         "D",
-        color="k",
+        color=agent_colour(policy) if policy in AGENT_COLOURS else "k",
         label=f"policy on BEM (U/U_t-1 {p['speed_error']:+.1%})",
     )
     ax.set_xlabel("A*")
@@ -143,13 +173,15 @@ def plot_transfer(summary: dict[str, Any], target: float, path: str | Path) -> P
         f"Li {config.lighthill:g})"
     )
     ax.legend(fontsize=8)
-    ax2.plot(grid, k_law, color="C0", label="k law")
-    ax2.plot(fine, k_bem, color="C3", label="k BEM")
-    ax2.plot(amps, [r["k_bem"] for r in table], "o", color="C3")
+    ax2.plot(grid, k_law, color=law_c, label="k law")
+    ax2.plot(fine, k_bem, color=bem_c, label="k BEM")
+    ax2.plot(amps, [r["k_bem"] for r in table], "o", color=bem_c)
     ax2.set_xlabel("A*")
     ax2.set_ylabel("cruise reduced frequency k = f c / U")
     ax2.legend(fontsize=8)
-    path = Path(path)
-    atomic_savefig(fig, path, dpi=110)
-    plt.close(fig)
-    return path
+    fig.suptitle(
+        f"policy {policy or policy_name(summary)} on the BEM ({task.get('resolution', 'default')} "
+        f"preset, {task.get('coefficients', 'numerical')} laws)",
+        fontsize=10,
+    )
+    return fig
