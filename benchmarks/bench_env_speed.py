@@ -73,24 +73,30 @@ def main(argv: list[str] | None = None) -> dict:
     """Measure, print the table and write the JSON; returns the results."""
     args = build_parser().parse_args(argv)
 
+    from tqdm.auto import tqdm
+
+    lag = {"dynamics": "wake_lag", "coefficients": "bem"}
+    figures = {
+        "cartpole_single": lambda: single_rate("CartPole-v1", args.duration),
+        "swimmer_single": lambda: single_rate(swimenv.ENV_ID, args.duration),
+        "cartpole_vector_64": lambda: vector_rate("CartPole-v1", 64, args.duration),
+        **{
+            f"swimmer_vector_{n}": (lambda n=n: vector_rate(swimenv.ENV_ID, n, args.duration))
+            for n in (1, 64, 1024)
+        },
+        "swimmer_single_wake_lag": lambda: single_rate(swimenv.ENV_ID, args.duration, **lag),
+        "swimmer_vector_1024_wake_lag": lambda: vector_rate(
+            swimenv.ENV_ID, 1024, args.duration, **lag
+        ),
+    }
     runs: dict[str, list[float]] = {}
-    for _ in range(args.repeats):  # interleave so load changes hit every figure alike
-        runs.setdefault("cartpole_single", []).append(single_rate("CartPole-v1", args.duration))
-        runs.setdefault("swimmer_single", []).append(single_rate(swimenv.ENV_ID, args.duration))
-        runs.setdefault("cartpole_vector_64", []).append(
-            vector_rate("CartPole-v1", 64, args.duration)
-        )
-        for n in (1, 64, 1024):
-            runs.setdefault(f"swimmer_vector_{n}", []).append(
-                vector_rate(swimenv.ENV_ID, n, args.duration)
-            )
-        lag = {"dynamics": "wake_lag", "coefficients": "bem"}
-        runs.setdefault("swimmer_single_wake_lag", []).append(
-            single_rate(swimenv.ENV_ID, args.duration, **lag)
-        )
-        runs.setdefault("swimmer_vector_1024_wake_lag", []).append(
-            vector_rate(swimenv.ENV_ID, 1024, args.duration, **lag)
-        )
+    # one bar over every measurement (the first vector runs also compile the kernels)
+    with tqdm(total=args.repeats * len(figures), desc="env speed", unit="run") as bar:
+        for _ in range(args.repeats):  # interleave so load changes hit every figure alike
+            for key, measure in figures.items():
+                bar.set_postfix_str(key)
+                runs.setdefault(key, []).append(measure())
+                bar.update(1)
     med = {k: statistics.median(v) for k, v in runs.items()}
     result = {
         "units": "env-steps per second (median of repeats)",

@@ -45,8 +45,13 @@ CASE = {"aspect_ratio": 2.0, "lighthill": 0.1, "amplitude": 0.4, "frequency": 1.
 BEHIND_AGES = (0.25, 0.5, 0.75, 1.0, 1.5)
 
 
-def run_case(cycles: int = 5, steps_per_cycle: int = 30) -> tuple[Swimmer, float, float]:
-    """Run the BEM case for ``cycles`` periods; returns the swimmer, U0 and the wall time."""
+def run_case(
+    cycles: int = 5, steps_per_cycle: int = 30, progress: bool = False
+) -> tuple[Swimmer, float, float]:
+    """Run the BEM case for ``cycles`` periods (``progress``: a bar over the cycles, the
+    first of which also compiles the kernels); returns the swimmer, U0 and the wall time."""
+    from tqdm.auto import tqdm
+
     c = CASE
     u0 = start_speed(c["aspect_ratio"], c["amplitude"], c["lighthill"], c["frequency"], c["chord"])
     sw = Swimmer(
@@ -58,7 +63,7 @@ def run_case(cycles: int = 5, steps_per_cycle: int = 30) -> tuple[Swimmer, float
         initial_speed=u0,
     )
     t0 = time.perf_counter()
-    for _ in range(cycles):
+    for _ in tqdm(range(cycles), desc="BEM wake", unit="cycle", disable=not progress):
         sw.run_cycle(c["frequency"], c["amplitude"])
     return sw, u0, time.perf_counter() - t0
 
@@ -222,7 +227,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> None:
     """Command line: run the case and write the figure."""
     args = build_parser().parse_args(argv)
-    sw, u0, wall = run_case(args.cycles, args.steps_per_cycle)
+    sw, u0, wall = run_case(args.cycles, args.steps_per_cycle, progress=True)
     out = plot(sw, u0, args.cycles, args.out)
     print(f"{args.cycles} cycles in {wall:.1f} s; wrote {out}")
 
