@@ -369,3 +369,17 @@ def test_bem_presets_figure_counts_its_cases_and_keeps_a_sane_axis(monkeypatch):
     assert any("10 env cycles/s" in lab for lab in labels)
     readme = (root / "README.md").read_text()
     assert f"{n - len(fixed)} self-propelled cases" in readme and f"of the {n}" in readme
+
+
+def test_study_figures_name_their_preset_and_case_count(monkeypatch, tmp_path):
+    from pathlib import Path
+
+    import training.fit as fit
+
+    folder = Path(__file__).parents[1] / "benchmarks/results/study_rl"
+    titles = []
+    monkeypatch.setattr(fit, "atomic_savefig", lambda fig, path: titles.append(fig._suptitle))
+    study = fit.fit_sweep(folder, out_dir=tmp_path, plots=True)
+    assert len(titles) == 3 and study["resolution"] == ["rl"]
+    for t in titles:
+        assert f"({study['n_cases']} BEM cases, rl preset)" in t.get_text()

@@ -137,7 +137,8 @@ def _fit(sweep_dir, out: Path, name: str, save, plots: bool) -> dict[str, Any]:
     if save is not None:
         atomic_write_text(save, text)
     if plots:
-        study["figures"] = [str(p) for p in _figures(data, fitted, out)]
+        what = f"{len(records)} BEM cases, {'/'.join(resolution)} preset"
+        study["figures"] = [str(p) for p in _figures(data, fitted, out, what)]
     _print(study, fitted)
     return study
 
@@ -169,7 +170,10 @@ def _print(study: dict[str, Any], fitted: ScalingCoefficients) -> None:
     )
 
 
-def _figures(data: dict[str, np.ndarray], fitted: ScalingCoefficients, out: Path) -> list[Path]:
+def _figures(
+    data: dict[str, np.ndarray], fitted: ScalingCoefficients, out: Path, what: str = ""
+) -> list[Path]:
+    """The study's three figures in ``out``, each titled with ``what`` (cases, preset)."""
     from matplotlib import colormaps
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.colors import LogNorm
@@ -196,7 +200,7 @@ def _figures(data: dict[str, np.ndarray], fitted: ScalingCoefficients, out: Path
         sc = ax.scatter(data["k"], y, c=ar, cmap=cmap, norm=norm, s=18, edgecolors="k", lw=0.3)
         ax.set(xlabel="k = f c / U", ylabel=label)
     fig.colorbar(sc, ax=(a1, a2), label="AR")
-    fig.suptitle("cruise thrust and power coefficients vs reduced frequency")
+    fig.suptitle(f"cruise thrust and power coefficients vs reduced frequency ({what})")
     paths.append(out / "coefficients_vs_k.png")
     atomic_savefig(fig, paths[-1])
 
@@ -213,7 +217,7 @@ def _figures(data: dict[str, np.ndarray], fitted: ScalingCoefficients, out: Path
             ax.plot(lim, lim + sign * 0.05 * full, "k--", lw=0.6)
         ax.set(xlabel=f"scaling prediction of {label}", ylabel=label, xlim=lim, ylim=lim)
     fig.colorbar(sc, ax=(a1, a2), label="AR")
-    fig.suptitle("collapse: slope-one line and +/-5 % of full scale")
+    fig.suptitle(f"collapse: slope-one line and +/-5 % of full scale ({what})")
     paths.append(out / "collapse_dynamic.png")
     atomic_savefig(fig, paths[-1])
 
@@ -229,7 +233,7 @@ def _figures(data: dict[str, np.ndarray], fitted: ScalingCoefficients, out: Path
             ax.axhline(sign * 0.05 * np.abs(pred).max(), color="k", ls="--", lw=0.6)
         ax.set(xlabel="position in the plane (fitted value)", ylabel=label)
     fig.colorbar(sc, ax=(a1, a2), label="AR")
-    fig.suptitle("edge-on view of the thrust and power planes (Appendix C)")
+    fig.suptitle(f"edge-on view of the thrust and power planes, Appendix C ({what})")
     paths.append(out / "planes_edge_on.png")
     atomic_savefig(fig, paths[-1])
     return paths
