@@ -152,12 +152,14 @@ def _plot(traces: list[EpisodeTrace], target: float, path: Path) -> Path:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
+    from training.figures import agent_colour  # one colour per agent in every figure
+
     fig = Figure(figsize=(9, 4), dpi=100)
     FigureCanvasAgg(fig)
     ax_u, ax_p = fig.subplots(1, 2)
     for tr in traces:
         n = np.arange(1, tr.info["speed"].size + 1)
-        (line,) = ax_u.plot(n, tr.info["speed"], label=tr.name)
+        (line,) = ax_u.plot(n, tr.info["speed"], color=agent_colour(tr.name), label=tr.name)
         ax_u.plot(n, tr.info["predicted_speed"], ":", color=line.get_color())
         ax_p.plot(n, 1e3 * tr.info["power"], color=line.get_color())
         ax_p.plot(n, 1e3 * tr.info["predicted_power"], ":", color=line.get_color())
