@@ -8,15 +8,12 @@ turbulent: Green's lag-entrainment method (:mod:`solver.viscous.lag_entrainment`
 or Head's entrainment method with Ludwieg-Tillmann skin friction, integrated by
 ``scipy.integrate.solve_ivp``. Separation (laminar ``lambda <= -0.09`` or turbulent ``H >=
 2.4``) ends the calculation: downstream of it ``Cf = 0`` and ``theta``, ``H`` are NaN, never
-a silently continued solution; a laminar separation may instead be taken as a short bubble
-(transition there, kept only if the turbulent layer stays attached over the bubble's
-length, see :func:`solve_surface`). :func:`squire_young` turns the trailing-edge state of
-both surfaces of a 2D section into a profile drag coefficient; :func:`friction_force`
-integrates the wall shear along ``s``. Turbulent separation: Cebeci & Bradshaw (1977) place
-it, for Head's method, where H reaches 1.8 to 2.4; the default is the upper end
-(``h_separation``, used for both closures). At transition theta is continuous and H restarts
-at 1.4. Michel's criterion is a flat-plate-calibrated correlation: on a NACA 0012 at 0 deg
-it transitions well ahead of an e^9 analysis (see tests/test_boundary_layer.py).
+a silently continued solution; a laminar separation may instead open a short bubble
+(:func:`solve_surface`). :func:`squire_young` turns the trailing-edge state of both surfaces
+of a 2D section into a profile drag, :func:`friction_force` integrates the wall shear along
+``s``. Turbulent separation: Cebeci & Bradshaw (1977) place it, for Head's method, at H =
+1.8 to 2.4; the default is the upper end (``h_separation``, for both closures). At
+transition theta is continuous and H restarts at 1.4 (Michel transitions ahead of e^9).
 
 References: Thwaites, Aeronaut. Q. 1, 245 (1949); Cebeci & Bradshaw, *Momentum Transfer in
 Boundary Layers* (1977); White, *Viscous Fluid Flow* (3rd ed. 2006); Michel, ONERA Rep.
@@ -340,10 +337,10 @@ def solve_surface(
     "head") with theta continuous and H restarted at ``h_transition`` (1.4) up to H =
     ``h_separation`` (2.4). Laminar separation (lambda <= -0.09) before transition ends the
     layer (``on_laminar_separation="stop"``) or, with ``"transition"``, opens a short
-    bubble: Cf = 0 and theta held over its laminar part (:func:`solver.viscous.transition.
-    bubble_length`), transition at its end; kept when the turbulent layer then stays
-    attached at least as far again (the reattachment check), else the layer ends at the laminar
-    separation (flag ``bubble_not_reattached``). Bad input raises ValueError.
+    bubble: no wall shear and H frozen over its laminar part (:func:`solver.viscous.
+    transition.bubble_length`), so theta U_e^(H + 2) is held; transition at its end; kept
+    when the turbulent layer then stays attached at least as far again (the reattachment
+    check), else the layer ends at the laminar separation (``bubble_not_reattached``).
     """
     nu = _check_nu(nu)
     s, u = _check_line(s, u_e)
@@ -396,8 +393,10 @@ def solve_surface(
             if not 1e5 <= re_tr <= 4e7:
                 flags.append("michel_out_of_range")
         bubble = "transition_in_bubble" in flags
-        # in the bubble theta holds its separation value (no shear, the pressure plateau)
         th_tr = float(np.sqrt(max(np.interp(s_lsep if bubble else s_tr, s, lam["theta2"]), 0)))
+        if bubble:  # no wall shear, H frozen: theta U^(H + 2) constant over the laminar part
+            h_b, u_b = float(np.interp(s_lsep, s, lam["H"])), float(ue(s_lsep))
+            th_s, th_tr = th_tr, th_tr * (u_b / float(ue(s_tr))) ** (h_b + 2.0)
         if th_tr <= 0.0:
             raise ValueError("transition where theta = 0 (a trip at a sharp leading edge)")
         turb = s > s_tr
@@ -418,7 +417,8 @@ def solve_surface(
             regime[turb] = TURBULENT
             if bubble:
                 inside = (s > s_lsep) & ~turb
-                theta[inside], h[inside], cf[inside] = th_tr, np.interp(s_lsep, s, lam["H"]), 0.0
+                theta[inside] = th_s * (u_b / u[inside]) ** (h_b + 2.0)
+                h[inside], cf[inside] = h_b, 0.0
         if s_tsep is not None:
             s_sep, kind = s_tsep, "turbulent"
             flags.append("turbulent_separation")

@@ -418,10 +418,13 @@ def march_surface(
     th = math.sqrt(max(th_ev2, 0.0))
     if th <= 0.0:
         raise ValueError("transition where theta = 0 (a trip at a sharp leading edge)")
-    if not math.isnan(s_lsep):
-        for j in range(ev, n):
+    if not math.isnan(s_lsep):  # no wall shear, H frozen: theta U^(H + 2) held
+        for j in range(max(ev, 1), n):
             if s[j] > s_lsep and s[j] <= s_tr:
-                cf[j], theta[j], h[j] = 0.0, th, h_s
+                cf[j], theta[j], h[j] = 0.0, th * (u_s / u_e[j]) ** (h_s + 2.0), h_s
+            if s[j - 1] < s_tr <= s[j]:
+                u_tr = hermite(s[j - 1], s[j], u_e[j - 1], u_e[j], d[j - 1], d[j], s_tr)[0]
+        th *= (u_s / u_tr) ** (h_s + 2.0)
     state, s_sep = _turbulent(s, u_e, d, nu, s_tr, th, ev, closure, cf, theta, h)
     if not math.isnan(s_lsep) and state == SEPARATED and s_sep - s_tr < s_tr - s_lsep:
         for j in range(ev, n):  # no reattachment within the bubble's length: a long bubble
