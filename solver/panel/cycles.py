@@ -8,14 +8,20 @@ optionally correcting the speed between cycles by a Newton step on C_T,net(U).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import warnings
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from solver import validate
-from solver.nondim import net_thrust_coefficient, power_scale, thrust_scale
+from solver.nondim import (
+    dynamic_pressure_force,
+    net_thrust_coefficient,
+    power_scale,
+    thrust_scale,
+)
 from solver.panel.kinematics import CallablePitch, SinusoidalPitch
 
 if TYPE_CHECKING:
@@ -24,6 +30,8 @@ if TYPE_CHECKING:
 __all__ = [
     "CRUISE_MAX_CYCLES",
     "CRUISE_TOL",
+    "CruiseSearch",
+    "CruiseWarning",
     "MAX_SPEED_JUMP",
     "SECANT_MIN_SPEED_CHANGE",
     "SECANT_SLOPE_BOUNDS",
@@ -31,14 +39,19 @@ __all__ = [
     "CycleStats",
     "cycle_stats",
     "derived_coefficients",
+    "diagnose",
+    "mesh_label",
+    "model_slope",
+    "newton_jump",
     "run_cycle",
     "run_to_cruise",
 ]
 
 #: Newton step of the cruise search: the secant slope dC_T,net/dU of the last two cycles
-#: replaces the drag-model slope -2 (C_T,net + Li)/U only when it lies between these
-#: multiples of it (both slopes are negative). Outside, the secant is dominated by the
-#: start-up transient (the wake still remembers the previous speed) and the model is safer.
+#: replaces the model slope -2 (C_T,net + C_D)/U (C_D the cycle's own drag coefficient,
+#: see :func:`model_slope`) only when it lies between these multiples of it (both slopes
+#: are negative). Outside, the secant is dominated by the start-up transient (the wake
+#: still remembers the previous speed) and the model is safer.
 SECANT_SLOPE_BOUNDS = (0.5, 4.0)
 #: The secant needs the two cycles' mean speeds to differ by more than this fraction of U:
 #: a smaller difference is transient noise, and dividing by it gives a meaningless slope.
@@ -212,9 +225,35 @@ def _viscous_means(records: list[dict]) -> dict[str, float]:
     return out
 
 
-def _newton_jump(st: CycleStats, previous: CycleStats, lighthill: float) -> float:
-    """Speed correction [m/s] toward C_T,net = 0 after cycle ``st`` (clipped)."""
-    slope = -2.0 * (st.C_T_net + lighthill) / st.speed  # drag-model dC_T,net/dU
+class CruiseWarning(RuntimeWarning):
+    """A cruise search stopped at ``max_cycles`` without meeting its tolerance."""
+
+
+def model_slope(swimmer: Swimmer, st: CycleStats) -> float:
+    """Model dC_T,net/dU after cycle ``st``: -2 (C_T,net + C_D)/U = -2 T / (1/2 rho S_p U^3).
+
+    The model holds the cycle's mean thrust T fixed and lets its mean drag D (whatever
+    the swimmer's drag model: virtual body, the wing's friction, a rod) scale as U^2, so
+    C_D = D / (1/2 rho S_p U^2) is the cycle's own and not assumed to be Li. Real drags
+    grow as U^1.5-2 (laminar friction to form drag), so the model's slope is at most a
+    third too steep near cruise: its step falls short, never overshoots for the drag's
+    sake. Zero or positive (no thrust) means no Newton step exists.
+    """
+    q = dynamic_pressure_force(swimmer.density, swimmer.s_p, st.speed)
+    return -2.0 * st.thrust / (q * st.speed)
+
+
+def newton_jump(swimmer: Swimmer, st: CycleStats, previous: CycleStats) -> float:
+    """Speed correction [m/s] toward C_T,net = 0 after cycle ``st`` (clipped).
+
+    The slope is :func:`model_slope`, or the secant of the last two cycles where it lies
+    within :data:`SECANT_SLOPE_BOUNDS` of it; no step (0.0) when the mean thrust is not
+    positive (C_T,net then has no root the slope points to), and the step is limited to
+    :data:`MAX_SPEED_JUMP` of U.
+    """
+    slope = model_slope(swimmer, st)
+    if not slope < 0.0:
+        return 0.0
     du_hist = st.speed - previous.speed
     if abs(du_hist) > SECANT_MIN_SPEED_CHANGE * st.speed:
         sec = (st.C_T_net - previous.C_T_net) / du_hist
@@ -223,6 +262,126 @@ def _newton_jump(st: CycleStats, previous: CycleStats, lighthill: float) -> floa
             slope = sec
     du = -st.C_T_net / slope
     return float(np.clip(du, -MAX_SPEED_JUMP * st.speed, MAX_SPEED_JUMP * st.speed))
+
+
+class CruiseSearch:
+    """One self-propelled cruise search of ``swimmer`` at gait (f, A*), a cycle at a time.
+
+    :meth:`advance` plays one cycle and, unless it met ``tol``, corrects the speed by
+    :func:`newton_jump` (with ``accelerate``, from the second cycle on). :func:`run_to_cruise`
+    drives one search; :class:`solver.panel.extrapolated.ExtrapolatedSwimmer` drives its
+    two levels' searches side by side under one progress bar.
+    """
+
+    def __init__(
+        self,
+        swimmer: Swimmer,
+        frequency: float,
+        amplitude: float,
+        tol: float = CRUISE_TOL,
+        accelerate: bool = True,
+    ) -> None:
+        if swimmer.mode != "self_propelled":
+            raise ValueError("run_to_cruise needs mode='self_propelled'")
+        _require_speed(swimmer)
+        self.swimmer, self.frequency, self.amplitude = swimmer, frequency, amplitude
+        self.tol = validate.positive("tol", tol)
+        self.accelerate = bool(accelerate)
+        self.history: list[CycleStats] = []
+        self.jumps: list[float] = []
+        self.converged = False
+
+    @property
+    def stats(self) -> CycleStats | None:
+        """The last cycle's :class:`CycleStats` (None before the first)."""
+        return self.history[-1] if self.history else None
+
+    def advance(self) -> CycleStats:
+        """Play one cycle; jump the speed toward cruise unless this cycle met ``tol``."""
+        st = run_cycle(self.swimmer, self.frequency, self.amplitude)
+        self.history.append(st)
+        if abs(st.C_T_net) <= self.tol:
+            self.converged = True
+            return st
+        du = 0.0
+        if self.accelerate and len(self.history) >= 2:
+            du = newton_jump(self.swimmer, st, self.history[-2])
+            if du != 0.0:
+                self.swimmer.shift_speed(du)
+        self.jumps.append(du)
+        return st
+
+    def result(self) -> CruiseResult:
+        """The :class:`CruiseResult` so far."""
+        return CruiseResult(self.converged, len(self.history), self.stats, self.history,
+                            self.jumps)  # fmt: skip
+
+    def diagnosis(self) -> str:
+        """Why the search has not met ``tol`` (one clause, for the warning)."""
+        return diagnose(self.history, self.jumps)
+
+
+#: Cycles of the recent trend :func:`diagnose` reads.
+_TREND_CYCLES = 5
+
+
+def diagnose(history: Sequence[CycleStats], jumps: Sequence[float]) -> str:
+    """The cause of an unfinished cruise search, read from its cycles and speed jumps."""
+    st = history[-1]
+    if st.thrust <= 0.0:
+        return (
+            f"the gait's mean thrust is not positive (T = {st.thrust:.4g} N): it has no "
+            "cruise at a positive speed"
+        )
+    k = min(_TREND_CYCLES, len(jumps))
+    recent = [(j, h.speed) for j, h in zip(jumps[-k:], history[-k:], strict=True)]
+    limit = [abs(j) >= (1 - 1e-9) * MAX_SPEED_JUMP * u for j, u in recent]
+    if k >= 3 and all(limit) and len({np.sign(j) for j, _ in recent}) == 1:
+        return (
+            f"the speed ran away: the last {k} speed jumps all hit the step limit "
+            f"({MAX_SPEED_JUMP:.0%} of U) the same way, U {history[-k].speed:.4g} -> "
+            f"{st.speed:.4g} m/s"
+        )
+    net = [h.C_T_net for h in history[-_TREND_CYCLES:]]
+    flips = sum(a * b < 0 for a, b in zip(net, net[1:], strict=False))
+    if len(net) >= 3 and flips >= len(net) - 1:
+        return "C_T,net changes sign every cycle: the speed oscillates about the cruise"
+    if len(net) >= 2 and abs(net[-1]) < abs(net[0]):
+        return (
+            f"|C_T,net| is still falling ({abs(net[0]):.2e} -> {abs(net[-1]):.2e} over the "
+            f"last {len(net)} cycles): more cycles (max_cycles) may reach the tolerance"
+        )
+    return f"|C_T,net| does not fall ({', '.join(f'{v:.2e}' for v in net)} in the last cycles)"
+
+
+def warn_not_converged(label: str, searches: Sequence[CruiseSearch]) -> None:
+    """Emit a :class:`CruiseWarning` naming each unconverged search's state and cause."""
+    parts = [
+        f"{name}: |C_T,net| = {abs(s.stats.C_T_net):.3g} > tol {s.tol:.3g} at U = "
+        f"{s.stats.speed:.5g} m/s after {len(s.history)} cycles; {s.diagnosis()}"
+        for name, s in ((mesh_label(s.swimmer), s) for s in searches)
+        if not s.converged and s.stats is not None
+    ]
+    if parts:
+        warnings.warn(
+            f"{label} did not converge (result.converged is False, its last cycle is no "
+            f"cruise): {'; '.join(parts)}",
+            CruiseWarning,
+            stacklevel=3,
+        )
+
+
+def mesh_label(swimmer: Swimmer) -> str:
+    """The swimmer's panel mesh as ``"n_chord x n_span"`` (labels of bars and warnings)."""
+    res = swimmer.numerics.resolution
+    return f"{res.n_chord}x{res.n_span}"
+
+
+def cruise_bar(label: str, progress: bool):
+    """The tqdm bar of one cruise search: no total (the cycle count is not known ahead)."""
+    from tqdm.auto import tqdm  # an optional display dependency, loaded only to show a bar
+
+    return tqdm(total=None, disable=not progress, desc=label, leave=False, unit="cycle")
 
 
 def run_to_cruise(
@@ -237,37 +396,21 @@ def run_to_cruise(
     """Self-propelled cycles until the cycle-mean |C_T,net| <= ``tol`` (paper's criterion).
 
     Starts from the swimmer's current speed (``initial_speed`` for a fresh one: ValueError
-    without it). With ``accelerate`` the mean speed is
-    corrected between cycles by a Newton step on C_T,net(U) (slope from the last two
-    cycles when they are resolved, else the drag-model slope -2 (C_T,net + Li)/U, see
-    :data:`SECANT_SLOPE_BOUNDS`), applied without an impulse (``Swimmer.shift_speed``); a
-    cycle that meets ``tol`` is always a plain cycle of the paper's dynamics, so the
-    stopping state is a true cruise state. ``progress`` shows a tqdm bar.
+    without it). With ``accelerate`` the mean speed is corrected between cycles by a Newton
+    step on C_T,net(U) (:func:`newton_jump`: the slope of the swimmer's own drag, or the
+    secant of the last two cycles when it is resolved), applied without an impulse
+    (``Swimmer.shift_speed``); a cycle that meets ``tol`` is always a plain cycle of the
+    paper's dynamics, so the stopping state is a true cruise state. A search that ends at
+    ``max_cycles`` returns ``converged=False`` and emits a :class:`CruiseWarning` naming
+    the cause. ``progress`` shows a tqdm bar labelled with the mesh.
     """
-    if swimmer.mode != "self_propelled":
-        raise ValueError("run_to_cruise needs mode='self_propelled'")
-    _require_speed(swimmer)
-    from tqdm.auto import tqdm
-
-    hist, jumps = [], []
-    bar = tqdm(total=max_cycles, disable=not progress, desc="cruise", leave=False)
-    st = None
-    converged = False
-    try:
-        for _ in range(max_cycles):
-            st = run_cycle(swimmer, frequency, amplitude)
-            hist.append(st)
+    search = CruiseSearch(swimmer, frequency, amplitude, tol, accelerate)
+    max_cycles = validate.integer("max_cycles", max_cycles, lo=1)
+    label = f"cruise ({mesh_label(swimmer)})"
+    with cruise_bar(label, progress) as bar:
+        while len(search.history) < max_cycles and not search.converged:
+            st = search.advance()
             bar.update(1)
             bar.set_postfix(U=f"{st.speed:.5g}", CTnet=f"{st.C_T_net:.2e}")
-            if abs(st.C_T_net) <= tol:
-                converged = True
-                break
-            if accelerate and len(hist) >= 2:
-                du = _newton_jump(st, hist[-2], swimmer.lighthill)
-                swimmer.shift_speed(du)
-                jumps.append(du)
-            else:
-                jumps.append(0.0)
-    finally:
-        bar.close()
-    return CruiseResult(converged, len(hist), st, hist, jumps)
+    warn_not_converged(label, [search])
+    return search.result()

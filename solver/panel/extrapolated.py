@@ -27,6 +27,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from solver import validate
 from solver.panel import cycles
 from solver.panel.cycles import CruiseResult, CycleStats
 from solver.panel.geometry import Resolution
@@ -248,16 +249,37 @@ class ExtrapolatedSwimmer:
         accelerate: bool = True,
         progress: bool = True,
     ) -> CruiseResult:
-        """Each level to its own cruise (:func:`solver.panel.cycles.run_to_cruise`), combined.
+        """Each level to its own cruise (:class:`solver.panel.cycles.CruiseSearch`), combined.
 
-        ``converged`` when both levels are; ``cycles`` is the larger count; ``history``
-        and ``speed_jumps`` pair the levels' cycles index by index (the shorter level's
-        last cycle repeated, its missing jumps zero) and extrapolate them.
+        The two levels' searches advance side by side, a cycle each until each meets
+        ``tol``, under one progress bar labelled with the preset and its meshes that shows
+        the extrapolated speed. ``converged`` when both levels are (else a
+        :class:`solver.panel.cycles.CruiseWarning` names the level and its cause);
+        ``cycles`` is the larger count; ``history`` and ``speed_jumps`` pair the levels'
+        cycles index by index (the shorter level's last cycle repeated, its missing jumps
+        zero) and extrapolate them.
         """
-        res = [
-            cycles.run_to_cruise(lv, frequency, amplitude, tol, max_cycles, accelerate, progress)
-            for lv in self.levels
+        max_cycles = validate.integer("max_cycles", max_cycles, lo=1)
+        searches = [
+            cycles.CruiseSearch(lv, frequency, amplitude, tol, accelerate) for lv in self.levels
         ]
+        label = f"cruise {self.preset.name} ({' | '.join(map(cycles.mesh_label, self.levels))})"
+        order = self.preset.speed_order
+        with cycles.cruise_bar(label, progress) as bar:
+            for _ in range(max_cycles):
+                running = [s for s in searches if not s.converged]
+                if not running:
+                    break
+                for s in running:
+                    s.advance()
+                c, f = (s.stats for s in searches)
+                bar.update(1)
+                bar.set_postfix(
+                    U=f"{self._extrapolate(c.speed, f.speed, order):.5g}",
+                    CTnet=f"{max(abs(c.C_T_net), abs(f.C_T_net)):.2e}",
+                )
+        cycles.warn_not_converged(label, searches)
+        res = [s.result() for s in searches]
         n = max(r.cycles for r in res)
         hist = [
             self.combine(res[0].history[min(i, res[0].cycles - 1)],
@@ -265,7 +287,6 @@ class ExtrapolatedSwimmer:
             for i in range(n)
         ]  # fmt: skip
         jumps = [[*r.speed_jumps, *[0.0] * (n - len(r.speed_jumps))] for r in res]
-        order = self.preset.speed_order
         return CruiseResult(
             converged=all(r.converged for r in res),
             cycles=n,

@@ -1,0 +1,190 @@
+"""Robustness of the physics surfaces: the cruise search, its progress, the wake-memory
+data, and the numerics and seeding inputs that used to be accepted silently."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from solver.bem import Resolution, Swimmer, make_swimmer
+from solver.panel import cycles
+from solver.panel.cycles import CruiseWarning, CycleStats
+
+C = 0.1
+#: The friction-only swimmer of the reproduction: rl preset, AR 2, f 1 Hz, A* 0.313, m* 1,
+#: the wing's own skin friction as its only drag (Li = 0), started at 0.3 m/s.
+FRICTION_ONLY = dict(mass_ratio=1.0, chord=C, initial_speed=0.3, drag_model="skin_friction")
+#: Its cruise stepped plainly cycle by cycle (no speed jumps, loaded 2-core box, 60 cycles):
+#: 0.33329 m/s at cycle 53-59 (|C_T,net| < 1.1e-5), still creeping up by ~1e-5 m/s a cycle.
+STEPPED_CRUISE = 0.3333
+
+
+# -- the cruise search uses the drag model it runs ---------------------------------------
+def test_friction_only_cruise_converges_where_plain_stepping_goes():
+    """With Li = 0 and skin friction the old Newton slope -2 (C_T,net + Li)/U pointed the
+    wrong way and the search ran to 2.2 m/s; the slope of the cycle's own drag converges."""
+    sw = make_swimmer(2.0, 0.0, resolution="rl", **FRICTION_ONLY)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CruiseWarning)
+        res = sw.run_to_cruise(1.0, 0.313, tol=1e-5, max_cycles=40, progress=False)
+    assert res.converged and res.cycles < 20
+    assert res.stats.speed == pytest.approx(STEPPED_CRUISE, rel=0.01)
+    assert max(abs(j) for j in res.speed_jumps) < 0.1 * STEPPED_CRUISE
+
+
+def test_lighthill_is_not_the_slope_of_a_friction_swimmer():
+    """The skin-friction model ignores Li: so must the cruise search's step."""
+    kw = dict(FRICTION_ONLY, resolution=Resolution(6, 3, 2, chordwise="half_cosine"))
+    runs = [
+        Swimmer(2.0, li, steps_per_cycle=12, free_wake_cycles=1.0, **kw).run_to_cruise(
+            1.0, 0.313, tol=1e-4, max_cycles=12, progress=False
+        )
+        for li in (0.0, 0.1)
+    ]
+    assert runs[0].speed_jumps == runs[1].speed_jumps
+    assert runs[0].converged and runs[0].stats.speed < 1.0
+
+
+def _stats(speed: float, c_t_net: float, thrust: float = 0.01) -> CycleStats:
+    nan = float("nan")
+    return CycleStats(0, 1.0, 0.3, 20, speed, speed, speed, thrust, thrust, 0.01, nan, nan,
+                      nan, nan, nan, c_t_net, 0.0, 0)  # fmt: skip
+
+
+def test_diagnosis_names_a_runaway_a_slow_transient_and_no_thrust():
+    u = 0.3 * 1.2 ** np.arange(6)
+    runaway = [_stats(v, -0.5) for v in u]
+    jumps = [cycles.MAX_SPEED_JUMP * v for v in u]
+    assert "ran away" in cycles.diagnose(runaway, jumps)
+    slow = [_stats(0.3, 1e-3 / (i + 1)) for i in range(6)]
+    assert "still falling" in cycles.diagnose(slow, [0.0] * 6)
+    flip = [_stats(0.3, (-1) ** i * 1e-3) for i in range(6)]
+    assert "oscillates" in cycles.diagnose(flip, [0.0] * 6)
+    assert "thrust is not positive" in cycles.diagnose([_stats(0.3, -1.0, -0.01)], [0.0])
+
+
+def test_an_unconverged_search_warns_with_its_cause():
+    sw = Swimmer(2.0, 0.1, chord=C, initial_speed=0.2, resolution=Resolution(6, 3, 2),
+                 steps_per_cycle=12, free_wake_cycles=1.0)  # fmt: skip
+    with pytest.warns(CruiseWarning, match=r"cruise \(6x3\) did not converge.*after 2 cycles; "):
+        res = sw.run_to_cruise(1.0, 0.4, tol=1e-9, max_cycles=2, progress=False)
+    assert not res.converged and res.cycles == 2
+    with pytest.raises(ValueError, match="max_cycles"):
+        sw.run_to_cruise(1.0, 0.4, max_cycles=0, progress=False)
+    with pytest.raises(ValueError, match="tol"):
+        sw.run_to_cruise(1.0, 0.4, tol=-1.0, progress=False)
+
+
+# -- one labelled progress bar per cruise, showing the extrapolated speed ----------------
+def test_the_rl_cruise_shows_one_labelled_bar_with_the_extrapolated_speed(monkeypatch):
+    bars = []
+
+    class Bar:
+        def __init__(self, label, progress):
+            self.label, self.updates, self.postfix = label, 0, {}
+            bars.append(self)
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+        def update(self, n):
+            self.updates += n
+
+        def set_postfix(self, **kw):
+            self.postfix = kw
+
+    monkeypatch.setattr(cycles, "cruise_bar", Bar)
+    sw = make_swimmer(2.0, 0.1, chord=C, initial_speed=0.2, resolution="rl")
+    res = sw.run_to_cruise(1.0, 0.4, tol=1e-3, max_cycles=8, progress=True)
+    (bar,) = bars
+    assert bar.label == "cruise rl (12x6 | 16x8)"
+    assert bar.updates == res.cycles
+    assert float(bar.postfix["U"]) == pytest.approx(res.stats.speed, rel=1e-4)
+
+
+# -- numerics that used to be accepted silently ------------------------------------------
+@pytest.mark.parametrize("te", [1.0 + 1e-9, 1.5, 1e6, float("inf")])
+def test_a_kutta_panel_longer_than_one_step_of_wake_is_refused(te):
+    from solver.panel.numerics import Numerics
+
+    with pytest.raises(ValueError, match=r"te_factor must .*(\(0, 1\].*carries about U dt|fin)"):
+        Numerics(te_factor=te)
+    with pytest.raises(ValueError, match="te_factor"):
+        Swimmer(2.0, 0.1, initial_speed=0.2, te_factor=te)
+
+
+def test_the_kutta_panel_range_keeps_the_validated_values():
+    from solver.panel.numerics import TE_PANEL_FACTOR, Numerics
+
+    for te in (0.01, 0.1, TE_PANEL_FACTOR, 1.0):
+        assert Numerics(te_factor=te).te_factor == te
+
+
+def test_a_free_wake_longer_than_the_kept_wake_is_refused():
+    from solver.panel.numerics import Numerics
+
+    with pytest.raises(ValueError, match=r"free_wake_cycles = 5.0 exceeds wake_cycles = 2.0"):
+        Numerics(free_wake_cycles=5.0, wake_cycles=2.0)
+    with pytest.raises(ValueError, match="free_wake_cycles"):
+        Swimmer(2.0, 0.1, initial_speed=0.2, free_wake_cycles=12.0)  # wake_cycles 10
+    assert Numerics(free_wake_cycles=2.0, wake_cycles=2.0).wake_params(C).free_steps == 100
+    assert Numerics(free_wake_cycles=20.0, wake_cycles=None).wake_cycles is None
+
+
+# -- transfer cache records go through the case files' schema ------------------------------
+_CRUISE_KW = dict(aspect_ratio=2.0, lighthill=0.1, chord=C, resolution="coarse",
+                  steps_per_cycle=8)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [("k", "abc"), ("speed", -0.2), ("power", None), ("cycles", 1.5), ("converged", "yes"),
+     ("status", "done"), ("stats", [1]), ("wall_time_s", "1 s"), ("first_cruise", {"a": "b"})],
+)  # fmt: skip
+def test_a_bad_cruise_cache_record_is_recomputed_with_a_warning(tmp_path, field, value):
+    from training.common.cases import CacheRecordWarning
+    from training.transfer.study import bem_cruise
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", CruiseWarning)  # two cycles: no cruise, on purpose
+        good = bem_cruise(0.3, 1.5, _CRUISE_KW, 5e-2, 2, tmp_path, False, 1)
+        (path,) = tmp_path.glob("cruise_*.json")
+        import json
+
+        rec = json.loads(path.read_text())
+        rec[field] = value
+        path.write_text(json.dumps(rec))
+        with pytest.warns(CacheRecordWarning, match=rf"{path.name} ignored and recomputed: "):
+            again = bem_cruise(0.3, 1.5, _CRUISE_KW, 5e-2, 2, tmp_path, False, 1)
+    assert not again["cached"] and again["speed"] == good["speed"]
+    assert bem_cruise(0.3, 1.5, _CRUISE_KW, 5e-2, 2, tmp_path, False, 1)["cached"]
+
+
+def test_a_bad_episode_cache_record_is_rerun_with_a_warning(tmp_path):
+    import json
+
+    from agents import FixedGaitAgent
+    from swimenv.envs.task import SwimmerConfig
+    from training.common.cases import CacheRecordWarning, episode_record_problems
+    from training.transfer.policy import policy_episode
+
+    agent = FixedGaitAgent(SwimmerConfig(), 2.0, 0.3)
+    first = policy_episode(agent, 0.3, {}, cycles=3, settle=1, label="fixed", cache_dir=tmp_path)
+    assert episode_record_problems(first) == []
+    (path,) = tmp_path.glob("episode_*.json")
+    empty = {"speed": [], "frequency": [], "amplitude": []}
+    for bad in ({"traces": {"speed": ["x"]}}, {"settled": {"speed": "abc"}}, {"target": 0},
+                {"failure": 3}, {"traces": empty}):  # fmt: skip
+        path.write_text(json.dumps({**first, **bad}))
+        with pytest.warns(CacheRecordWarning, match="ignored and recomputed"):
+            again = policy_episode(agent, 0.3, {}, cycles=3, settle=1, label="fixed",
+                                   cache_dir=tmp_path)  # fmt: skip
+        assert not again["cached"] and again["settled"] == first["settled"]
+    path.write_text("{not json")
+    with pytest.warns(CacheRecordWarning, match="unreadable"):
+        policy_episode(agent, 0.3, {}, cycles=3, settle=1, label="fixed", cache_dir=tmp_path)
