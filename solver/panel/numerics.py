@@ -21,6 +21,7 @@ __all__ = [
     "CORE_CHORDS",
     "FAR_FACTOR_MIN",
     "MIN_STEPS_PER_CYCLE",
+    "TE_FACTOR_MAX",
     "TE_PANEL_FACTOR",
     "WAKE_CYCLES_MAX",
     "WAKE_FAR_FACTOR",
@@ -31,6 +32,14 @@ __all__ = [
 #: Attached (Kutta) panel length in units of U dt (Katz & Plotkin sec. 13.8 use 0.2-0.3,
 #: the Moored-group BEM 0.4): long enough to keep the first shed row off the trailing edge.
 TE_PANEL_FACTOR = 0.4
+#: Largest te_factor: the attached panel is the sheet shed during one step, which the flow
+#: carries about U dt, and every shed row sits the panel's length behind the trailing edge.
+#: Longer, the wing no longer feels its newest wake (the near wake is pushed downstream
+#: and the lift deficit it causes fades toward the quasi-steady loads). Measured (AR 2,
+#: 12 x 6 half-cosine, 20 steps, fixed U = 0.25 m/s, f = 1 Hz, A* = 0.4, third cycle):
+#: thrust 0.0396 / 0.0488 / 0.0632 N at te_factor 0.1 / 0.4 / 0.99, then 0.0722 at 1.5,
+#: 0.0888 at 3 and 0.123 N (2.5 times the default's) at 1e6.
+TE_FACTOR_MAX = 1.0
 #: Krasny core of the wake roll-up in chords (the default of ``Numerics.core``).
 CORE_CHORDS = 0.05
 #: Multipole switch (panel diameters) for wake-on-body potentials and body-on-wake source
@@ -80,11 +89,13 @@ class Numerics:
     time (None: the largest divisor of the period up to a quarter of it), rows older than
     ``wake_cycles`` periods dropped (``free_wake_cycles=None`` keeps the whole wake free,
     ``wake_cycles=None`` never drops). ``single_precision``: float32 roll-up Biot-Savart
-    with float64 sums. ``te_factor``: attached Kutta panel length in U dt. ``far_factor``:
-    multipole switch of the body matrix (>= 2), ``wake_far_factor`` of the wake couplings
-    (>= 1.5; panel diameters, see ``FAR_FACTOR_MIN``). ``kutta``: the Kutta condition of
+    with float64 sums. ``te_factor``: attached Kutta panel length in U dt, in (0, 1] (see
+    ``TE_FACTOR_MAX``). ``far_factor``: multipole switch of the body matrix (>= 2),
+    ``wake_far_factor`` of the wake couplings (>= 1.5; panel diameters, see
+    ``FAR_FACTOR_MIN``). ``kutta``: the Kutta condition of
     :func:`solver.panel.body.kutta_operator` (None: ``"extrapolated"`` for half-cosine
-    chordwise spacing, else ``"panel"``).
+    chordwise spacing, else ``"panel"``). ``free_wake_cycles`` may not exceed
+    ``wake_cycles``.
     """
 
     resolution: str | Resolution = "coarse"
@@ -107,7 +118,24 @@ class Numerics:
         for name in ("free_wake_cycles", "wake_cycles"):
             validate.optional(validate.in_range, name, getattr(self, name), 0.0, WAKE_CYCLES_MAX)
         validate.optional(validate.integer, "merge_rows", self.merge_rows, lo=1)
-        validate.positive("te_factor", self.te_factor)
+        te = validate.positive("te_factor", self.te_factor)
+        if te > TE_FACTOR_MAX:
+            raise ValueError(
+                f"te_factor must lie in (0, {TE_FACTOR_MAX:g}], got {self.te_factor!r}: the "
+                "attached Kutta panel is the wake sheet shed during one step, which the flow "
+                "carries about U dt; a longer panel pushes the near wake away from the "
+                "trailing edge and inflates the thrust toward the quasi-steady value"
+            )
+        if (
+            self.free_wake_cycles is not None
+            and self.wake_cycles is not None
+            and self.free_wake_cycles > self.wake_cycles
+        ):
+            raise ValueError(
+                f"free_wake_cycles = {self.free_wake_cycles!r} exceeds wake_cycles = "
+                f"{self.wake_cycles!r}: rows older than wake_cycles periods are dropped, so "
+                "the free wake cannot be longer; raise wake_cycles (or None: never drop)"
+            )
         validate.in_range("far_factor", self.far_factor, FAR_FACTOR_MIN, lo_closed=True)
         validate.in_range(
             "wake_far_factor", self.wake_far_factor, WAKE_FAR_FACTOR_MIN, lo_closed=True

@@ -7,13 +7,19 @@ object whose ``key`` names the file and agrees with its inputs, a known ``status
 cruise, finite numbers for every result (positive speed, a whole number of cycles). A file
 that fails raises :class:`CaseFileError` naming the file and what is wrong; the sweep
 reruns such a case, the fit skips it and says so.
+
+The transfer study's cache records (``<out>/cache/cruise_*.json``, ``episode_*.json``) are
+checked the same way by :func:`read_cache_record`: a record that is not valid for its kind
+(:func:`cruise_record_problems`, :func:`episode_record_problems`) is ignored with a
+:class:`CacheRecordWarning` naming the file and what is wrong, and its work is redone.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+import warnings
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -22,8 +28,12 @@ __all__ = [
     "INPUTS",
     "RESULTS",
     "SOLVERS",
+    "CacheRecordWarning",
     "CaseFileError",
     "case_key",
+    "cruise_record_problems",
+    "episode_record_problems",
+    "read_cache_record",
     "read_case",
     "scan_cases",
     "validate_record",
@@ -139,3 +149,140 @@ def scan_cases(folder: str | Path) -> tuple[list[dict[str, Any]], list[tuple[Pat
         except CaseFileError as exc:
             bad.append((path, str(exc)))
     return records, bad
+
+
+# -- the transfer study's cache records ---------------------------------------------------
+class CacheRecordWarning(UserWarning):
+    """A cache record that is not valid for its kind was ignored (its work is redone)."""
+
+
+#: Numbers of a cruise record at cruise ("ok"): finite, and positive where marked.
+CRUISE_NUMBERS = {"amplitude": True, "frequency": True, "speed": True, "power": True,
+                  "k": True, "power_constant": True, "thrust": False, "drag": False,
+                  "efficiency": False, "C_T_net": False}  # fmt: skip
+#: Settled means an episode record must have (numbers; NaN is stored as null).
+EPISODE_SETTLED = ("speed", "power", "frequency", "amplitude", "predicted_speed",
+                   "predicted_power")  # fmt: skip
+
+
+def _count(value: Any, lo: int) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value >= lo
+
+
+def _common_problems(rec: Any) -> list[str]:
+    if not isinstance(rec, Mapping):
+        return [f"holds a JSON {type(rec).__name__}, not an object (a record)"]
+    out = []
+    if not isinstance(rec.get("inputs"), Mapping):
+        out.append("no 'inputs' object")
+    wall = rec.get("wall_time_s")
+    if not (_number(wall) and wall >= 0):
+        out.append(f"wall_time_s {wall!r} is not a duration")
+    return out
+
+
+def cruise_record_problems(rec: Any) -> list[str]:
+    """What is wrong with a transfer cruise record (``training.transfer.study.bem_cruise``):
+    a status ``"ok"`` record needs its cruise numbers finite (speed, power, k and P/U^3
+    positive), ``converged`` a bool, ``cycles`` a positive count and ``stats`` an object; a
+    ``"failed"`` one its error message. Empty when it is valid."""
+    out = _common_problems(rec)
+    if not isinstance(rec, Mapping):
+        return out
+    status = rec.get("status")
+    for name in ("amplitude", "frequency"):
+        if not (_number(rec.get(name)) and rec[name] > 0):
+            out.append(f"{name} {rec.get(name)!r} is not a positive finite number")
+    if status == "ok":
+        for name, positive in CRUISE_NUMBERS.items():
+            v = rec.get(name)
+            if not (_number(v) and (v > 0 or not positive)):
+                kind = "positive finite" if positive else "finite"
+                out.append(f"{name} {v!r} is not a {kind} number")
+        if not isinstance(rec.get("converged"), bool):
+            out.append(f"converged {rec.get('converged')!r} is not true or false")
+        if not _count(rec.get("cycles"), 1):
+            out.append(f"cycles {rec.get('cycles')!r} is not a positive count")
+        if not isinstance(rec.get("stats"), Mapping):
+            out.append("no 'stats' object")
+        first = rec.get("first_cruise", {})
+        if not (isinstance(first, Mapping) and all(_number(v) for v in first.values())):
+            out.append(f"first_cruise {first!r} is not an object of numbers")
+    elif status == "failed":
+        if not isinstance(rec.get("error"), str):
+            out.append("a failed cruise without its error message")
+    else:
+        out.append(f"status {status!r} is neither 'ok' nor 'failed'")
+    return out
+
+
+def _number_or_null(value: Any) -> bool:
+    return value is None or _number(value)
+
+
+def episode_record_problems(rec: Any) -> list[str]:
+    """What is wrong with a transfer episode record (``training.transfer.policy``): a
+    positive ``target``, ``traces`` of equally long non-empty lists of numbers (or null)
+    with speed, frequency and amplitude among them, ``settled`` means, a numeric
+    ``speed_error`` (or null) and ``failure`` null or a message. Empty when it is valid."""
+    out = _common_problems(rec)
+    if not isinstance(rec, Mapping):
+        return out
+    if not (_number(rec.get("target")) and rec["target"] > 0):
+        out.append(f"target {rec.get('target')!r} is not a positive finite number")
+    traces = rec.get("traces")
+    if not isinstance(traces, Mapping):
+        out.append("no 'traces' object")
+    else:
+        lists = [v for v in traces.values() if isinstance(v, list)]
+        if len(lists) != len(traces) or not all(all(_number_or_null(x) for x in v) for v in lists):
+            out.append("traces are not lists of numbers")
+        elif len({len(v) for v in lists}) != 1 or not lists[0]:
+            out.append("traces are empty or of different lengths")
+        missing = [k for k in ("speed", "frequency", "amplitude") if k not in traces]
+        out += [f"no {k!r} trace" for k in missing]
+    settled = rec.get("settled")
+    if not isinstance(settled, Mapping):
+        out.append("no 'settled' object")
+    else:
+        out += [
+            f"settled {k} {settled.get(k)!r} is not a number"
+            for k in EPISODE_SETTLED
+            if not (k in settled and _number_or_null(settled[k]))
+        ]
+    if not _number_or_null(rec.get("speed_error", "missing")):
+        out.append(f"speed_error {rec.get('speed_error')!r} is not a number")
+    if not (rec.get("failure") is None or isinstance(rec.get("failure"), str)):
+        out.append(f"failure {rec.get('failure')!r} is neither null nor a message")
+    return out
+
+
+def read_cache_record(
+    path: str | Path, inputs: Any, problems: Callable[[Any], list[str]]
+) -> dict[str, Any] | None:
+    """The cache record at ``path`` when it exists, was made for ``inputs`` (already in
+    their JSON form) and ``problems`` finds nothing wrong; else None, with a
+    :class:`CacheRecordWarning` naming the file and the fault when the file exists but is
+    unreadable or invalid (a record of other inputs is a different cache entry: silent)."""
+    path = Path(path)
+    try:
+        rec = json.loads(path.read_bytes().decode("utf-8"))
+    except FileNotFoundError:
+        return None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        _ignored(path, [f"unreadable ({type(exc).__name__})"])
+        return None
+    if isinstance(rec, Mapping) and rec.get("inputs") != inputs:
+        return None
+    found = problems(rec)
+    if found:
+        _ignored(path, found)
+        return None
+    return dict(rec)
+
+
+def _ignored(path: Path, problems: list[str]) -> None:
+    shown = "; ".join(problems[:4]) + ("; ..." if len(problems) > 4 else "")
+    warnings.warn(
+        f"cache record {path} ignored and recomputed: {shown}", CacheRecordWarning, stacklevel=3
+    )

@@ -14,8 +14,9 @@ from pathlib import Path
 from typing import Any
 
 import swimenv
+from training.common.cases import episode_record_problems, read_cache_record
 from training.common.episode import TRACE_KEYS, run_episode
-from training.common.io import atomic_write_json, jsonable, read_json
+from training.common.io import atomic_write_json, jsonable
 from training.common.metrics import settled_means, speed_error
 from training.transfer.study import cache_key
 
@@ -68,8 +69,8 @@ def policy_episode(
     path = None
     if cache_dir is not None and label is not None:
         path = Path(cache_dir) / f"{cache_key('episode', **inputs)}.json"
-        cached = read_json(path)
-        if cached is not None and cached.get("inputs") == jsonable(inputs):
+        cached = read_cache_record(path, jsonable(inputs), episode_record_problems)
+        if cached is not None:
             return {**cached, "cached": True}
     from tqdm.auto import tqdm
 

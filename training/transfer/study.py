@@ -16,7 +16,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from training.common.io import atomic_write_json, jsonable, read_json
+from training.common.cases import cruise_record_problems, read_cache_record
+from training.common.io import atomic_write_json, jsonable
 from training.common.metrics import law_error
 
 __all__ = ["bem_cruise", "cache_key", "cruise_table", "invariance_check", "law_cruise"]
@@ -48,7 +49,9 @@ def bem_cruise(
     time. With ``settle_cycles`` > 0 the swimmer, once at cruise, swims that many more free
     cycles and is brought to cruise again (the reported state; the drift from the first
     cruise is in ``first_cruise``). With ``cache_dir`` a record already on disk for the same
-    inputs is returned as is.
+    inputs is returned as is when it is a valid cruise record
+    (:func:`training.common.cases.read_cache_record`; an invalid one is recomputed with a
+    warning).
     """
     from solver.bem import SimulationError, make_swimmer
     from solver.cruise import start_speed
@@ -64,8 +67,8 @@ def bem_cruise(
     path = None
     if cache_dir is not None:
         path = Path(cache_dir) / f"{cache_key('cruise', **inputs)}.json"
-        cached = read_json(path)
-        if cached is not None and cached.get("inputs") == jsonable(inputs):
+        cached = read_cache_record(path, jsonable(inputs), cruise_record_problems)
+        if cached is not None:
             return {**cached, "cached": True}
     start = time.perf_counter()
     rec: dict[str, Any] = {
