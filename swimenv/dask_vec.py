@@ -7,6 +7,13 @@ call per sub-env), ``step_wait`` gathers them; a finished sub-env is reset insid
 step (SB3's convention: ``infos[i]["terminal_observation"]``). A sub-env whose worker
 dies ends its episode as a failure (``infos[i]["failure"]`` names the worker and the
 error; reward: the env's failure reward) and continues in a fresh actor on a live worker.
+A sub-env whose call does not come back within ``step_timeout`` seconds (a stopped or
+hung worker, whether it stopped during the step or between steps) is treated the same
+way: ``infos[i]["failure"]`` says it timed out, its actor is abandoned, the worker is no
+longer given sub-envs, and a fresh actor starts on another worker. Connecting to
+``scheduler`` is bounded by ``connect_timeout`` even when the address answers TCP but is
+no dask scheduler (a silent server, a web server), and a closed env refuses every call
+at once.
 
     from swimenv.dask_vec import DaskVecEnv
     venv = DaskVecEnv(4, backend="bem")                         # own LocalCluster
@@ -24,7 +31,6 @@ from __future__ import annotations
 import asyncio
 import logging
 import os
-import pickle
 import time
 import uuid
 from collections import Counter
@@ -34,141 +40,38 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from swimenv import MAX_EPISODE_STEPS
+from swimenv.dask_actor import SubEnv as _SubEnv
+from swimenv.dask_cluster import WORKER_ENV, local_cluster, probe_scheduler, seconds
 from swimenv.envs.task import FAILURE_KEY, INFO_KEYS, as_actions
 
-__all__ = ["WORKER_ENV", "DaskVecEnv", "local_cluster", "make_dask_vec_env"]
+__all__ = [
+    "STEP_TIMEOUT_S",
+    "WORKER_ENV",
+    "DaskVecEnv",
+    "local_cluster",
+    "make_dask_vec_env",
+    "probe_scheduler",
+]
 
 log = logging.getLogger(__name__)
 
-#: Environment of the LocalCluster's worker processes (set before numba is imported).
-WORKER_ENV = {"NUMBA_NUM_THREADS": "1"}
 #: How often a wait for an actor checks that the actor still exists [s].
 _POLL_S = 1.0
-
-
-def _sub_env_class() -> type:
-    """The actor class, made inside a function so that dask pickles it by value.
-
-    By reference, every worker would import this module to unpickle it, and with it
-    Stable-Baselines3 and torch (~2 s and ~240 MB per worker) for a class that needs
-    neither. Its methods use modules only (numpy, pickle, or imported inside them)
-    for the same reason: a function of this module would be pickled by reference.
-    """
-
-    class SubEnv:
-        """One swimmer env on a dask worker; every call returns ``(ok, value)`` so that
-        the client tells the env's own errors (``ok`` False) from a lost worker."""
-
-        def __init__(
-            self, env_kwargs: dict[str, Any], max_episode_steps: int | None, warm_up: bool
-        ) -> None:
-            import dataclasses
-
-            import gymnasium as gym
-
-            import swimenv
-
-            # the spec's own limit replaced, so that None means no limit (as in SB3 adapters)
-            spec = dataclasses.replace(
-                gym.spec(swimenv.ENV_ID), max_episode_steps=max_episode_steps
-            )
-            if warm_up:  # a throwaway env's reset and cycle load every kernel (_start)
-                env = gym.make(spec, **env_kwargs)
-                env.reset(seed=0)
-                env.step(np.zeros(env.action_space.shape, env.action_space.dtype))
-                env.close()
-            self.env = gym.make(spec, **env_kwargs)
-
-        def _run(self, function, *args):
-            try:
-                return True, function(*args)
-            except Exception as exc:  # handed to the client, which raises it
-                import traceback
-
-                text = traceback.format_exc()
-                try:
-                    pickle.dumps(exc)
-                except Exception:
-                    exc = RuntimeError(f"{type(exc).__name__}: {exc}")
-                return False, (exc, text)
-
-        def describe(self):
-            import numba
-
-            env = self.env
-            return True, dict(
-                observation_space=env.observation_space,
-                action_space=env.action_space,
-                failure_reward=-float(env.unwrapped.config.speed_weight),  # as the env's
-                numba_threads=numba.config.NUMBA_NUM_THREADS,
-            )
-
-        def reset(self, seed: int | None, options: dict | None):
-            return self._run(lambda: self.env.reset(seed=seed, options=options))
-
-        def step(self, action: np.ndarray):
-            def run():
-                obs, reward, terminated, truncated, info = self.env.step(action)
-                done = bool(terminated or truncated)
-                reset_info = None
-                if done:  # SB3's same-step autoreset
-                    info["terminal_observation"] = obs
-                    info["TimeLimit.truncated"] = bool(truncated and not terminated)
-                    obs, reset_info = self.env.reset()
-                return obs, float(reward), done, info, reset_info
-
-            return self._run(run)
-
-        def get_attr(self, name: str):
-            return self._run(self.env.get_wrapper_attr, name)
-
-        def set_attr(self, name: str, value: Any):
-            return self._run(self.env.set_wrapper_attr, name, value)
-
-        def env_method(self, name: str, args: tuple, kwargs: dict):
-            return self._run(lambda: self.env.get_wrapper_attr(name)(*args, **kwargs))
-
-        def wrapper_names(self):
-            def run():
-                import gymnasium as gym
-
-                names, env = set(), self.env
-                while isinstance(env, gym.Wrapper):
-                    names.update((c.__module__, c.__qualname__) for c in type(env).__mro__)
-                    env = env.env
-                return names
-
-            return self._run(run)
-
-        def close(self):
-            return self._run(self.env.close)
-
-    # pickle tries a class by reference first and imports the module named here to
-    # look for it (distributed does, for the type of every task result): naming the
-    # package, which the sub-env imports anyway, keeps this module off the workers
-    SubEnv.__module__ = "swimenv"
-    return SubEnv
-
-
-_SubEnv = _sub_env_class()
+#: The default ``step_timeout`` [s]: far above a BEM cycle (0.1 s at the rl preset, seconds
+#: at the finest) and above a worker's first-cycle kernel compile (~1.5 min on 2 loaded
+#: cores), far below "for ever".
+STEP_TIMEOUT_S = 300.0
+#: How long :meth:`DaskVecEnv.close` waits for all the actors' ``close`` together [s].
+_CLOSE_WAIT_S = 5.0
 
 
 class _WorkerLost(Exception):
     """An actor's worker died or stopped answering (the message says which and why)."""
 
 
-def local_cluster(n_workers: int):
-    """A LocalCluster of ``n_workers`` single-threaded worker processes that run numba
-    with one thread (:data:`WORKER_ENV`); its nanny restarts a worker that dies."""
-    from dask.distributed import LocalCluster
-
-    return LocalCluster(
-        n_workers=n_workers,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=":0",  # a free port: several clusters may run (client.dashboard_link)
-        env=dict(WORKER_ENV),
-    )
+class _TimedOut(_WorkerLost):
+    """An actor's call did not come back within the step timeout (a stopped or hung
+    worker): its actor is abandoned, and its worker given no more sub-envs."""
 
 
 class DaskVecEnv(VecEnv):
@@ -183,9 +86,12 @@ class DaskVecEnv(VecEnv):
     through the scheduler). Sub-envs are spread over the workers, one per worker where
     there are enough. ``max_episode_steps`` truncates episodes (None: never). A dead
     worker's sub-env is replaced on a live one; ``respawn_wait`` s are given to a
-    restarting worker, ``respawn_timeout`` s to find any. ``infos[i]`` has the env's info
-    keys as floats and ``failure`` (None or why the episode ended), like
-    :class:`swimenv.sb3.SwimmerVecEnv`.
+    restarting worker, ``respawn_timeout`` s to find any. A call (step, reset, attribute)
+    that has not come back ``step_timeout`` s (default :data:`STEP_TIMEOUT_S`; None: wait
+    for ever) after it was sent ends that sub-env's episode as a failure like a dead
+    worker's, its actor abandoned on a worker given no more sub-envs. ``infos[i]`` has the
+    env's info keys as floats and ``failure`` (None or why the episode ended), like
+    :class:`swimenv.sb3.SwimmerVecEnv`. After :meth:`close` every call is a RuntimeError.
     """
 
     def __init__(
@@ -200,14 +106,21 @@ class DaskVecEnv(VecEnv):
         worker_timeout: float = 60.0,
         respawn_wait: float = 10.0,
         respawn_timeout: float = 60.0,
+        step_timeout: float | None = STEP_TIMEOUT_S,
         **env_kwargs: Any,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         if scheduler is not None and client is not None:
             raise ValueError("pass scheduler or client, not both")
+        connect_timeout = seconds(connect_timeout, "connect_timeout")
+        worker_timeout = seconds(worker_timeout, "worker_timeout")
+        self.respawn_wait = seconds(respawn_wait, "respawn_wait")
+        self.respawn_timeout = seconds(respawn_timeout, "respawn_timeout")
+        self.step_timeout = seconds(step_timeout, "step_timeout", allow_none=True)
         self.env_kwargs, self.max_episode_steps = dict(env_kwargs), max_episode_steps
-        self.respawn_wait, self.respawn_timeout = respawn_wait, respawn_timeout
+        self._stuck: set[str] = set()  # workers whose calls timed out: given no sub-envs
+        self._sent_at = time.monotonic()
         self.cluster, self.closed = None, False
         self.client, self._own_client = self._connect(
             num_envs, scheduler, client, n_workers, connect_timeout
@@ -231,6 +144,7 @@ class DaskVecEnv(VecEnv):
             # no timeout: after a code change the first actor compiles the kernels (minutes)
             workers = [live[i % len(live)] for i in range(num_envs)]
             self._start(list(range(num_envs)), workers, None, warm_up=True)
+            self._sent_at = time.monotonic()
             spec = self._unwrap(0, self._wait(0, self._actors[0].describe()))
         except BaseException:
             self.close()
@@ -249,18 +163,36 @@ class DaskVecEnv(VecEnv):
         if scheduler is None:
             self.cluster = local_cluster(n_workers or min(num_envs, os.cpu_count() or 1))
             return Client(self.cluster, direct_to_workers=True), True
+        hint = (
+            f"Start one (`dask scheduler`, then workers with `NUMBA_NUM_THREADS=1 dask "
+            f"worker {scheduler} --nthreads 1`), check the address, or leave scheduler=None "
+            "to start a LocalCluster"
+        )
+        start = time.monotonic()
+        from distributed.comm.addressing import parse_address
+
         try:
-            return Client(scheduler, timeout=timeout, direct_to_workers=True), True
+            scheme = parse_address(scheduler)[0]
+        except (ValueError, TypeError) as exc:
+            raise ValueError(f"scheduler {scheduler!r} is not a dask address: {exc}") from None
+        if scheme == "tcp":  # the bounded probe first (other schemes need their security)
+            try:
+                probe_scheduler(scheduler, timeout)
+            except ConnectionError as exc:
+                raise ConnectionError(f"{exc}. {hint}") from None
+        left = max(timeout - (time.monotonic() - start), 1.0)
+        try:
+            return Client(scheduler, timeout=left, direct_to_workers=True), True
         except (OSError, TimeoutError) as exc:
             raise ConnectionError(
                 f"no dask scheduler answered at {scheduler!r} within {timeout} s "
-                f"({type(exc).__name__}: {exc}). Start one (`dask scheduler`, then workers "
-                f"with `NUMBA_NUM_THREADS=1 dask worker {scheduler} --nthreads 1`), check "
-                "the address, or leave scheduler=None to start a LocalCluster"
+                f"({type(exc).__name__}: {exc}). {hint}"
             ) from exc
 
     def _live_workers(self) -> list[str]:
-        return sorted(self.client.scheduler_info(n_workers=-1)["workers"])
+        """The workers that can take sub-envs: those the scheduler knows, less the stuck."""
+        known = self.client.scheduler_info(n_workers=-1)["workers"]
+        return sorted(w for w in known if w not in self._stuck)
 
     def _start(self, indices: list[int], workers: list[str], timeout, warm_up=False) -> None:
         """Create the actors of sub-envs ``indices`` on ``workers`` (loosely: another
@@ -302,14 +234,24 @@ class DaskVecEnv(VecEnv):
             return exc  # for _wait to report
 
     def _wait(self, i: int, future: Any) -> tuple[bool, Any]:
-        """The ``(ok, value)`` of an actor call; _WorkerLost if its worker is gone."""
+        """The ``(ok, value)`` of an actor call; _WorkerLost if its worker is gone,
+        _TimedOut when it has not come back ``step_timeout`` s after the calls were sent."""
         address = self._actors[i]._address
         if isinstance(future, Exception):
             raise _WorkerLost(f"dask worker {address} died: {type(future).__name__}: {future}")
+        limit = self.step_timeout
+        deadline = None if limit is None else self._sent_at + limit
         while True:
             done = future.done()  # then what it raises is its outcome, not our timeout
+            wait = _POLL_S if deadline is None else min(_POLL_S, deadline - time.monotonic())
+            if wait <= 0 and not done:
+                self._stuck.add(address)
+                raise _TimedOut(
+                    f"dask worker {address} timed out: no answer within step_timeout="
+                    f"{limit:g} s (a stopped or hung worker); its actor is abandoned"
+                )
             try:
-                return future.result(timeout=_POLL_S)
+                return future.result(timeout=max(wait, 1e-3))
             except (Exception, asyncio.CancelledError) as exc:
                 # the env's own errors come back as (False, ...): anything raised is dask's
                 if done or not isinstance(exc, TimeoutError):
@@ -337,11 +279,13 @@ class DaskVecEnv(VecEnv):
         self.client.cancel([self._handles[i] for i in indices])
         start = time.monotonic()
         # a nanny restarts a killed worker in ~1 s (new address): give it respawn_wait s,
-        # so that the replacement does not share a core with another sub-env
+        # so that the replacement does not share a core with another sub-env; a stuck
+        # (stopped) worker is not restarted, so it is not waited for
+        expected = self._n_live - len(dead & self._stuck)
         while True:
             live = [w for w in self._live_workers() if w not in dead]
             waited = time.monotonic() - start
-            if live and (len(live) >= self._n_live or waited > self.respawn_wait):
+            if live and (len(live) >= expected or waited > self.respawn_wait):
                 break
             if waited > self.respawn_timeout:
                 raise RuntimeError(
@@ -358,19 +302,30 @@ class DaskVecEnv(VecEnv):
             workers.append(worker)
         try:
             self._start(indices, workers, self.respawn_timeout)
+            self._sent_at = time.monotonic()
             futures = [self._send(i, "reset", seeds[k], options[k]) for k, i in enumerate(indices)]
             return [self._unwrap(i, self._wait(i, futures[k])) for k, i in enumerate(indices)]
         except _WorkerLost as exc:
             raise RuntimeError(f"the replacement of sub-envs {indices} failed: {exc}") from exc
 
     # -------------------------------------------------------------------- the VecEnv API
+    def _check_open(self) -> None:
+        if self.closed:
+            raise RuntimeError("this DaskVecEnv is closed: make a new one")
+
+    def _send_all(self, method: str, args: list[tuple]) -> list[Any]:
+        """One call of ``method`` per sub-env (``args[i]`` its arguments), timed from now."""
+        self._sent_at = time.monotonic()
+        return [self._send(i, method, *a) for i, a in enumerate(args)]
+
     def reset(self) -> np.ndarray:
         """Reset every sub-env, with the seeds given to :meth:`seed` (sub-env i: seed + i)."""
+        self._check_open()
         seeds, options = self._seeds, [o or None for o in self._options]
         if any(s is not None for s in seeds):  # replacements' seeds follow the given ones
             self._respawn_rng = np.random.default_rng([s for s in seeds if s is not None])
         self._pending = None
-        futures = [self._send(i, "reset", seeds[i], options[i]) for i in range(self.num_envs)]
+        futures = self._send_all("reset", [(seeds[i], options[i]) for i in range(self.num_envs)])
         results, lost = self._gather(futures)
         if lost:
             fresh = self._replace(list(lost), [seeds[i] for i in lost], [options[i] for i in lost])
@@ -401,13 +356,15 @@ class DaskVecEnv(VecEnv):
         ValueError for another shape or non-real values; the step raises
         :class:`gymnasium.error.ResetNeeded` before the first :meth:`reset`.
         """
+        self._check_open()
         actions = as_actions(actions, (self.num_envs, 2))
-        self._pending = [self._send(i, "step", actions[i]) for i in range(self.num_envs)]
+        self._pending = self._send_all("step", [(a,) for a in actions])
 
     def step_wait(self):
         """Gather the cycle of every sub-env; finished ones are reset in the same step,
         and a sub-env whose worker was lost ends its episode as a failure and continues
-        in a fresh actor."""
+        in a fresh actor (so does one that times out: ``step_timeout``)."""
+        self._check_open()
         if self._pending is None:
             raise RuntimeError("step_wait() without step_async()")
         futures, self._pending = self._pending, None
@@ -434,10 +391,13 @@ class DaskVecEnv(VecEnv):
         if self.closed:
             return
         self.closed = True
-        futures = [self._send(i, "close") for i, a in enumerate(self._actors) if a]
+        # a stuck worker's actor is not asked: it would not answer
+        live = [i for i, a in enumerate(self._actors) if a and a._address not in self._stuck]
+        futures = [self._send(i, "close") for i in live]
+        deadline = time.monotonic() + _CLOSE_WAIT_S
         for future in futures:
             try:
-                future.result(timeout=5)
+                future.result(timeout=max(deadline - time.monotonic(), 1e-3))
             except (Exception, asyncio.CancelledError):
                 pass  # a lost worker has nothing left to close (nor a future to wait on)
         handles = [h for h in self._handles if h is not None]
@@ -449,7 +409,9 @@ class DaskVecEnv(VecEnv):
             self.cluster.close()
 
     def _call(self, method: str, indices: VecEnvIndices, *args: Any) -> list[Any]:
+        self._check_open()
         chosen = list(self._get_indices(indices))
+        self._sent_at = time.monotonic()
         futures = [self._send(i, method, *args) for i in chosen]
         out = []
         for i, future in zip(chosen, futures, strict=True):

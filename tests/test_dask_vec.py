@@ -183,8 +183,8 @@ def test_a_killed_worker_ends_its_episode_and_training_goes_on(client, monkeypat
         venv.reset()
         actions = _actions(6, 2)
         for action in actions[:2]:
-            last_obs, _, dones, _ = venv.step(action)
-            assert not dones.any()
+            last_obs, _, dones, step_infos = venv.step(action)
+            assert not dones.any(), [info["failure"] for info in step_infos]
         dead = venv.addresses[0]
         pid = client.run(os.getpid)[dead]
         os.kill(pid, signal.SIGKILL)

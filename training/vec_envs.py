@@ -175,7 +175,10 @@ def check_init_from(
     sides for a mismatch."""
     from agents.learned import find_model
 
-    zip_path, norm_path = find_model(init_from)
+    try:
+        zip_path, norm_path = find_model(init_from)
+    except FileNotFoundError as exc:
+        raise FileNotFoundError(f"--init-from {init_from}: {exc}") from None
     data = _zip_data(zip_path)
     module = (data.get("policy_class") or {}).get("__module__") if isinstance(
         data.get("policy_class"), dict) else None  # fmt: skip
