@@ -69,11 +69,12 @@ def set_blas_threads(n: int) -> dict[str, int]:
 def pinned_threads() -> Iterator[None]:
     """One BLAS and one torch thread here and in the worker processes started inside (the
     variables of :data:`THREAD_VARIABLES`); the previous settings come back on exit."""
+    import scipy.linalg  # noqa: F401  (scipy's own OpenBLAS, the panel method's LU: load it)
     import torch
 
     saved_env = {k: os.environ.get(k) for k in THREAD_VARIABLES}
     saved_torch = torch.get_num_threads()
-    os.environ.update({k: "1" for k in THREAD_VARIABLES})
+    os.environ.update({k: "1" for k in THREAD_VARIABLES})  # for the libraries loaded later
     saved_blas = set_blas_threads(1)
     torch.set_num_threads(1)
     try:
