@@ -4,9 +4,10 @@ Run: ``python benchmarks/bench_boundary_layer.py [--calls 3000]``. Prints a tabl
 writes ``benchmarks/results/boundary_layer_speed.json``. The stations are the panel
 centroids of the upper surface of a 2D NACA 0012 at 0 deg from the steady panel solver
 (as tests/test_boundary_layer.py builds it; 20 and 106 panels a side give 20 and 100
-stations to x/c = 0.99), at three Reynolds numbers: 3e5 (laminar separation), 3e6 (Michel
-transition, turbulent to the trailing edge) and 3e6 tripped at x/c = 0.05 (a long
-turbulent march). ``march_surface`` is timed alone (outputs preallocated) and through
+stations to x/c = 0.99), with the default model (White's Thwaites fit, e^9 transition,
+Green's lag-entrainment): 3e5 (laminar separation; and as a short bubble, transition behind
+it), 3e6 (e^N transition, turbulent to the trailing edge) and 3e6 tripped at x/c = 0.05 (a
+long turbulent march). ``march_surface`` is timed alone (outputs preallocated) and through
 ``solve_surface_nb`` (input checks and allocation); every figure is the median of single
 calls after a warm-up (numba compilation excluded), scipy's of fewer calls.
 """
@@ -23,7 +24,7 @@ import numpy as np
 from outputs import add_out_argument
 
 from solver.boundary_layer import naca0012_edge_velocity, solve_surface
-from solver.boundary_layer_nb import march_surface, solve_surface_nb
+from solver.boundary_layer_nb import march_surface, options_codes, solve_surface_nb
 from training.common.io import atomic_write_json
 
 CHORD = 0.1
@@ -48,22 +49,32 @@ def median_us(fun, calls: int) -> float:
     return float(np.median(times) * 1e6)
 
 
-def bench_case(x: np.ndarray, s: np.ndarray, u: np.ndarray, re: float, trip_xc, calls: int):
+def bench_case(
+    x: np.ndarray, s: np.ndarray, u: np.ndarray, re: float, trip_xc, calls: int, bubble: bool
+):
     """Timings and agreement of the kernel and scipy on one surface line."""
     nu = CHORD / re
+    lsep = "transition" if bubble else "stop"
+    codes = options_codes("white", "e_n", 9.0, "green", lsep)
     trip = None if trip_xc is None else float(np.interp(trip_xc * CHORD, x, s))
     t = np.inf if trip is None else trip
     cf, theta, h = np.empty_like(s), np.empty_like(s), np.empty_like(s)
-    state, s_tr, s_sep = march_surface(s, u, nu, t, cf, theta, h)
-    bl = solve_surface(s, u, nu, trip=trip)
+    state, s_tr, s_sep = march_surface(s, u, nu, t, cf, theta, h, *codes)
+    bl = solve_surface(s, u, nu, trip=trip, on_laminar_separation=lsep)
     ok = np.isfinite(bl.theta) & (bl.theta > 0.0)
-    kernel = median_us(lambda: march_surface(s, u, nu, t, cf, theta, h), calls)
-    wrapper = median_us(lambda: solve_surface_nb(s, u, nu, trip), calls // 3)
-    scipy_us = median_us(lambda: solve_surface(s, u, nu, trip=trip), max(5, calls // 300))
+    kernel = median_us(lambda: march_surface(s, u, nu, t, cf, theta, h, *codes), calls)
+    wrapper = median_us(
+        lambda: solve_surface_nb(s, u, nu, trip, on_laminar_separation=lsep), calls // 3
+    )
+    scipy_us = median_us(
+        lambda: solve_surface(s, u, nu, trip=trip, on_laminar_separation=lsep),
+        max(5, calls // 300),
+    )
     return {
         "n_stations": int(s.size),
         "re": re,
         "trip_x_over_c": trip_xc,
+        "bubble": bubble,
         "state": int(state),
         "x_transition_over_c": float(np.interp(s_tr, s, x) / CHORD) if s_tr == s_tr else None,
         "x_separation_over_c": float(np.interp(s_sep, s, x) / CHORD) if s_sep == s_sep else None,
@@ -90,11 +101,13 @@ def main(argv: list[str] | None = None) -> dict:
     lines = [naca0012_upper(20), naca0012_upper(106)]  # 20 and 100 stations
     rows = []
     for x, s, u in lines:
-        for re, trip_xc in ((3e5, None), (3e6, None), (3e6, 0.05)):
-            rows.append(bench_case(x, s, u, re, trip_xc, args.calls))
+        for re, trip_xc, bubble in ((3e5, None, False), (3e5, None, True), (3e6, None, False),
+                                    (3e6, 0.05, False)):  # fmt: skip
+            rows.append(bench_case(x, s, u, re, trip_xc, args.calls, bubble))
     print("n    Re     trip  state  kernel us  wrapper us  scipy us  speedup  |dtheta|/theta")
     for r in rows:
         trip = "-" if r["trip_x_over_c"] is None else f"{r['trip_x_over_c']:.2f}"
+        trip = "bub" if r["bubble"] else trip
         print(
             f"{r['n_stations']:<4d} {r['re']:.0e}  {trip:>4s}  {r['state']:5d}  "
             f"{r['kernel_us']:9.1f}  {r['wrapper_us']:10.1f}  {r['scipy_us']:8.0f}  "
