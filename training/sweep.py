@@ -9,7 +9,9 @@ deterministic). A case on disk counts as done only when its solver, resolution, 
 cycle and tolerance are those asked: other settings are an error (use a new ``--out``, or
 ``--overwrite`` to rerun them); a case file that is not a valid record
 (:mod:`training.common.cases`) is rerun with a warning naming it. ``<out>/results.csv`` is
-the table of all finished cases.
+the table of all finished cases. Every input is checked before the first case runs (a bad
+value is an error, not a failed record), and ``--out`` is locked while the sweep writes: a
+second sweep into it is refused, naming the running one's pid.
 
     swimenv sweep --out runs/study --backend bem --resolution rl
     swimenv sweep --out runs/quick --backend surrogate --aspect-ratio 1 2 --lighthill 0.1
