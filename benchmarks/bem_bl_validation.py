@@ -112,6 +112,8 @@ def summary(resolution: str, model: str = "michel") -> dict[str, Any]:
     paths = sorted((OUT / "cases").glob(f"{resolution}_*.json"))
     rows = [json.loads(p.read_text()) for p in paths]
     rows = [r for r in rows if r.get("boundary_layer", "michel") == model]
+    if not rows:  # never overwrite a committed summary with an empty one
+        raise SystemExit(f"no {resolution}/{model} cases under {OUT / 'cases'}: run them first")
     rows.sort(key=lambda r: (r["rod"], r["amplitude"], r["frequency"]))
     result = {
         "case": "Ayancik et al. (2019) appendix A: AR 2 NACA 0012, c 0.1 m, LE pitching, "
@@ -125,7 +127,7 @@ def summary(resolution: str, model: str = "michel") -> dict[str, Any]:
     name = "bl_validation" if resolution == "rl" else f"bl_validation_{resolution}"
     name += "" if model == "michel" else f"_{model}"
     atomic_write_json(OUT / f"{name}.json", result)
-    _plot(rows, OUT / f"{name}.png", resolution)
+    _plot(rows, OUT / f"{name}.png", resolution, model)
     print(f"{'rod':>4} {'A*':>6} {'f':>4} {'U [m/s]':>8} {'P [mW]':>8} {'Re':>7} {'sep up':>6} "
           f"{'conv':>5}")  # fmt: skip
     for r in rows:
@@ -135,7 +137,7 @@ def summary(resolution: str, model: str = "michel") -> dict[str, Any]:
     return result
 
 
-def _plot(rows: list[dict[str, Any]], path: Path, resolution: str) -> None:
+def _plot(rows: list[dict[str, Any]], path: Path, resolution: str, model: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -154,7 +156,9 @@ def _plot(rows: list[dict[str, Any]], path: Path, resolution: str) -> None:
     ax_u.set(xlabel="f [Hz]", ylabel="U [m/s]", title="swimming speed")
     ax_p.set(xlabel="f [Hz]", ylabel="P [mW]", title="power", yscale="log")
     ax_u.legend(fontsize=7)
-    fig.suptitle(f"AR 2 wing on its own skin friction (BEM {resolution} + boundary layer)")
+    bl = {"michel": "Michel transition, Head, stopped at separation",
+          "en_bubble": "e^9 transition, Green, short bubbles"}[model]  # fmt: skip
+    fig.suptitle(f"AR 2 wing on its own skin friction (BEM {resolution}; boundary layer: {bl})")
     fig.tight_layout()
     atomic_savefig(fig, path, dpi=110)
     plt.close(fig)
@@ -162,35 +166,65 @@ def _plot(rows: list[dict[str, Any]], path: Path, resolution: str) -> None:
 
 def step_cost(repeats: int = 5, cycles: int = 8) -> dict[str, Any]:
     """Cycles/s of the BEM at the rl preset (AR 2, A* 0.4, 1 Hz, after a warm-up) with
-    the virtual body and with the boundary layer, interleaved repeats, medians. Both at the
-    same held speed (0.25 m/s): a free swimmer on its friction alone swims faster, and the
-    BEM's cost per cycle depends on the flow (the wake's near field), not only on the model."""
+    the virtual body and with the boundary layer (e^9, Green, short bubbles), interleaved
+    repeats, medians and bests. Both at the same held speed (0.25 m/s): a free swimmer on its
+    friction alone swims faster, and the BEM's cost per cycle depends on the flow (the wake's
+    near field), not only on the model. On loaded shared cores the two rates scatter by more
+    than the difference, so the cost reported (``boundary_layer_cost``) is the time inside
+    the boundary layer's call over the rest of the same cycles, measured directly."""
     import statistics
 
+    import solver.panel.viscous as viscous
     from solver.bem import make_swimmer
 
     rates: dict[str, list[float]] = {"virtual_body": [], "skin_friction": []}
+    bl = BL_MODELS["en_bubble"]
     swimmers = {m: make_swimmer(ASPECT_RATIO, 0.1, mode="fixed_velocity", speed=0.25,
-                                resolution="rl", drag_model=m) for m in rates}  # fmt: skip
+                                resolution="rl", drag_model=m,
+                                **(bl if m == "skin_friction" else {})) for m in rates}  # fmt: skip
     for sw in swimmers.values():
         for _ in range(4):
             sw.run_cycle(1.0, 0.4)
+    inner, spent = viscous.friction_loads_nb, [0.0]
+
+    def timed(*args: Any, **kwargs: Any) -> Any:
+        start = time.perf_counter()
+        try:
+            return inner(*args, **kwargs)
+        finally:
+            spent[0] += time.perf_counter() - start
+
+    shares = []
     for _ in range(repeats):
         for m, sw in swimmers.items():
+            viscous.friction_loads_nb = timed if m == "skin_friction" else inner
+            spent[0] = 0.0
             start = time.perf_counter()
             for _ in range(cycles):
                 sw.run_cycle(1.0, 0.4)
-            rates[m].append(cycles / (time.perf_counter() - start))
+            wall = time.perf_counter() - start
+            rates[m].append(cycles / wall)
+            if m == "skin_friction":
+                shares.append(spent[0] / (wall - spent[0]))
+    viscous.friction_loads_nb = inner
     med = {m: statistics.median(v) for m, v in rates.items()}
-    out = {"cycles_per_s": med, "runs": rates,
-           "boundary_layer_cost": med["virtual_body"] / med["skin_friction"] - 1.0,
+    best = {m: max(v) for m, v in rates.items()}
+    out = {"cycles_per_s": med, "best_cycles_per_s": best, "runs": rates,
+           "boundary_layer": bl,
+           "boundary_layer_cost": statistics.median(shares), "friction_shares": shares,
+           "rate_ratio_cost": med["virtual_body"] / med["skin_friction"] - 1.0,
+           "rate_ratio_cost_best": best["virtual_body"] / best["skin_friction"] - 1.0,
+           "note": "boundary_layer_cost: the time inside the boundary layer's call over the "
+                   "rest of the same cycles (median of the repeats); rate_ratio_cost: the "
+                   "ratio of the two swimmers' cycle rates, noise-dominated on loaded cores",
            "goal": "<= 0.10 (the boundary layer adds at most 10 % to a cycle)",
-           "machine": {"cpus": os.cpu_count()}}  # fmt: skip
+           "machine": {"cpus": os.cpu_count(), "load_average": os.getloadavg()}}  # fmt: skip
     atomic_write_json(OUT / "step_cost.json", out)
     print(
         f"rl preset: {med['virtual_body']:.2f} cycles/s virtual body, "
         f"{med['skin_friction']:.2f} with the boundary layer "
-        f"(+{100 * out['boundary_layer_cost']:.1f} % per step)"
+        f"(rate ratio {100 * out['rate_ratio_cost']:+.1f} %); the boundary layer's own call "
+        f"adds {100 * out['boundary_layer_cost']:.1f} % to the rest of the step"
     )
     return out
 
