@@ -38,11 +38,16 @@ quasi-steady cycle bit for bit (tests/test_wake_memory.py).
 
 The coefficients are identified per aspect ratio by ``swimenv fit-wake`` and shipped in
 ``solver/data/wake_memory.json``; :func:`load_wake_memory` interpolates them linearly in
-log(AR) between the shipped aspect ratios and refuses any AR outside them.
+log(AR) between the shipped aspect ratios and refuses any AR outside them, and refuses
+coefficients that create energy on the env's gait box (:func:`energy_violations`: a cycle
+may hand back the added-mass and wake energy stored before it, no more; the BEM itself
+returns energy on a slow cycle after a fast one, so negative power there is physical). A
+cycle whose memory impulses push the speed below zero fails like a reversal.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from dataclasses import dataclass
@@ -61,14 +66,17 @@ from solver.surrogate import _PK_C, _PK_P, FAIL_REVERSED, PARALLEL_MIN_BATCH, on
 from solver.surrogate_ode import _C, _M, _RHO, _SP
 
 __all__ = [
+    "ADDED_INERTIA",
     "DATA_FILE",
     "MEMORY_FIELDS",
     "WAKE_STATE",
     "WakeMemory",
+    "energy_violations",
     "fresh_wake",
     "load_wake_memory",
     "one_cycle_memory",
     "regressors",
+    "released_energy",
     "run_cycles_memory_into",
 ]
 
@@ -115,7 +123,8 @@ class WakeMemory:
     def __post_init__(self) -> None:
         for key in ("aspect_ratio", *MEMORY_FIELDS):
             value = getattr(self, key)
-            if not (isinstance(value, int | float) and math.isfinite(value)):
+            number = isinstance(value, int | float) and not isinstance(value, bool)
+            if not (number and math.isfinite(value)):
                 raise ValueError(f"wake memory {key} must be a finite number, got {value!r}")
             if abs(value) > COEFF_MAX:
                 raise ValueError(f"wake memory {key} = {value!r} exceeds |{COEFF_MAX:g}|")
@@ -130,6 +139,78 @@ class WakeMemory:
     def as_array(self) -> np.ndarray:
         """The coefficients as the kernels take them (``MEMORY_FIELDS`` order)."""
         return np.array([float(getattr(self, k)) for k in MEMORY_FIELDS])
+
+
+#: Added-mass moment of inertia of a thin plate pitching about its leading edge, per
+#: rho c^4 s (strip theory, pi rho b^4 (1/8 + a^2) per span with b = c/2, a = -1): the
+#: fluid's kinetic energy 1/2 I theta'^2 at a cycle boundary is what a gait switch can
+#: hand back to the wing; a finite wing carries less, so this is an upper bound.
+ADDED_INERTIA = 9.0 * math.pi / 128.0
+#: Gait grid of :func:`energy_violations` (every switch between two of its gaits): the
+#: env's default gait box, where ``swimenv fit-wake`` identifies the memory (beyond it
+#: the memory is an extrapolation).
+ENERGY_FREQUENCIES = (0.5, 1.0, 1.5, 2.0, 2.5)
+ENERGY_AMPLITUDES = (0.2, 0.3, 0.4, 0.5, 0.6)
+#: Slack of the energy check, as a fraction of the cycle's |P| + |T U|: the cycle means
+#: (mean T times mean U) are not the mean of their product.
+ENERGY_SLACK = 0.02
+
+
+def released_energy(chord: float, span: float, density: float, f_prev, a_prev, f, a):
+    """Added-mass kinetic energy [J] a switch from gait (f_prev, A*_prev) to (f, A*) releases
+    at the cycle boundary (theta = 0, rate 2 pi f asin(A*/2)), zero or positive."""
+    inertia = ADDED_INERTIA * density * chord**4 * span
+    rate = lambda f_, a_: 2.0 * np.pi * f_ * np.arcsin(np.asarray(a_) / 2.0)  # noqa: E731
+    return np.maximum(0.5 * inertia * (rate(f_prev, a_prev) ** 2 - rate(f, a) ** 2), 0.0)
+
+
+def energy_violations(
+    memory: WakeMemory, lighthill: float = 0.1, mass_ratio: float = 1.0, chord: float = 0.1
+) -> list[str]:
+    """The gait switches at which ``memory`` creates energy: every switch between two gaits
+    of the grid (``ENERGY_FREQUENCIES`` x ``ENERGY_AMPLITUDES``), a fresh wake's first cycle
+    at the law's cruise speed of the first gait and then the second gait, both with memory.
+
+    A cycle may hand back at most the energy E stored in the fluid before it: the added-mass
+    energy the switch released (:func:`released_energy`) plus the previous cycle's wake
+    energy (its lost work (P - T U) / f). So its mean power P >= -f E (the panel method
+    itself returns energy there: power below zero on the slow cycle of a fast/slow
+    alternation), and its useful work is no more than what went in, T U <= P + f E
+    (efficiency <= 1 from a fresh wake). Each violation is described by its gaits, P,
+    T U and f E; empty when the memory is physical on the grid.
+    """
+    from solver.cruise import start_speed  # the law's cruise; cruise imports the laws only
+
+    model = solver.surrogate.SurrogateModel(memory.aspect_ratio, lighthill, mass_ratio, chord)
+    gaits = [(f, a) for f in ENERGY_FREQUENCIES for a in ENERGY_AMPLITUDES]
+    first = np.array([g for g in gaits for _ in gaits])
+    second = np.array([g for _ in gaits for g in gaits])
+    n = first.shape[0]
+    cruise = [start_speed(memory.aspect_ratio, a, lighthill, f, chord) for f, a in gaits]
+    u = np.repeat(cruise, len(gaits))  # the first gait's cruise, per switch
+    packed, tabs = model.packed()
+    mem, wake = memory.as_array(), fresh_wake(n)
+    batch = CycleBatch.empty(n, model.n_sub + 1)
+    out = []
+    span = memory.aspect_ratio * chord
+    prev, wake_energy = (np.full(n, -1.0), np.full(n, -1.0)), np.zeros(n)
+    for (f, a), u0 in ((first.T, u), (second.T, None)):
+        u0 = batch.values[:, 0].copy() if u0 is None else u0
+        # the serial kernel: the env compiles it anyway (the parallel one is a long compile)
+        _memory_serial(u0, f.copy(), a.copy(), packed, tabs, mem, wake, batch.values,
+                       batch.speed_trace)  # fmt: skip
+        v = batch.values
+        e = np.where(prev[0] > 0, released_energy(chord, span, model.density, *prev, f, a), 0.0)
+        p, tu = v[:, 6], v[:, 4] * v[:, 1]
+        fe = f * (e + wake_energy)
+        slack = ENERGY_SLACK * (np.abs(p) + np.abs(tu))
+        bad = np.isfinite(v).all(axis=1) & ((p < -fe - slack) | (tu > p + fe + slack))
+        for j in np.nonzero(bad)[0][:3]:
+            gait = f"f {f[j]:g} Hz, A* {a[j]:g}"
+            after = "" if prev[0][j] < 0 else f" after f {prev[0][j]:g} Hz, A* {prev[1][j]:g}"
+            out.append(f"{gait}{after}: P {p[j]:.4g} W, T U {tu[j]:.4g} W, f E {fe[j]:.4g} W")
+        prev, wake_energy = (f, a), np.maximum(p - tu, 0.0) / f  # left in the wake [J]
+    return out
 
 
 def fresh_wake(n: int) -> np.ndarray:
@@ -168,20 +249,40 @@ def load_wake_memory(aspect_ratio: float, path: str | Path | None = None) -> Wak
     t = min(max(t, 0.0), 1.0)
     values = {k: (1 - t) * table[lo][k] + t * table[hi][k] for k in MEMORY_FIELDS}
     source = f"{path.name}: {data.get('source', '')} (AR {lo:g}-{hi:g}, log-AR interpolation)"
-    return WakeMemory(ar, **values, source=source)
+    memory = WakeMemory(ar, **values, source=source)
+    bad = _energy_violations_cached(ar, tuple(memory.as_array()))
+    if bad:
+        raise ValueError(
+            f"wake-memory data {path} at AR {ar:g} creates energy at {len(bad)} gait switches "
+            f"(a cycle hands back more than the added-mass and wake energy before it), e.g. "
+            f"{bad[0]}: {fix}"
+        )
+    return memory
+
+
+@functools.lru_cache(maxsize=64)
+def _energy_violations_cached(aspect_ratio: float, coefficients: tuple) -> tuple[str, ...]:
+    memory = WakeMemory(aspect_ratio, *coefficients)
+    return tuple(energy_violations(memory))
 
 
 def _table(data: Any, path: Path) -> dict[float, dict[str, float]]:
     blocks = data.get("aspect_ratios") if isinstance(data, dict) else None
     if not isinstance(blocks, dict) or not blocks:
         raise ValueError(f"wake-memory data {path} has no 'aspect_ratios' table")
-    table = {}
+    table, keys = {}, {}
     for key, block in blocks.items():
         try:
             memory = WakeMemory(float(key), **{k: block[k] for k in MEMORY_FIELDS})
         except (KeyError, TypeError, ValueError) as exc:
             raise ValueError(f"wake-memory data {path}, AR {key}: {exc}") from None
+        if memory.aspect_ratio in table:
+            raise ValueError(
+                f"wake-memory data {path}: AR keys {keys[memory.aspect_ratio]!r} and {key!r} "
+                "name the same aspect ratio; keep one block per AR"
+            )
         table[memory.aspect_ratio] = {k: getattr(memory, k) for k in MEMORY_FIELDS}
+        keys[memory.aspect_ratio] = key
     return table
 
 
@@ -261,6 +362,15 @@ def one_cycle_memory(i, u0, f, a, model, tabs, mem, wake, out, trace):
     n = trace.shape[1] - 1
     for j in range(n + 1):
         trace[i, j] += kick * (j / n - 0.5)
+    if out[i, 0] < 0.0 or out[i, 2] < 0.0:
+        # the impulses pushed the speed below zero inside the cycle (a light swimmer
+        # after a large gait switch): the same failure as a reversal in the integrator
+        for j in range(out.shape[1]):
+            out[i, j] = np.nan
+        for j in range(trace.shape[1]):
+            trace[i, j] = np.nan
+        trace[i, 0] = FAIL_REVERSED
+        return
     v = f * a * p[_C]
     inv_k = out[i, 1] / (f * p[_C])
     wake[i, 0] = v + (wake[i, 0] - v) * np.exp(-mem[_BT] * inv_k)

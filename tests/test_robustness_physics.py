@@ -188,3 +188,104 @@ def test_a_bad_episode_cache_record_is_rerun_with_a_warning(tmp_path):
     path.write_text("{not json")
     with pytest.warns(CacheRecordWarning, match="unreadable"):
         policy_episode(agent, 0.3, {}, cycles=3, settle=1, label="fixed", cache_dir=tmp_path)
+
+
+# -- wake-memory data: validated physically, not only by magnitude -----------------------
+def _memory_file(tmp_path, blocks):
+    import json
+
+    from solver.wake_memory import DATA_FILE
+
+    data = json.loads(DATA_FILE.read_text())
+    data["aspect_ratios"] = blocks
+    path = tmp_path / "memory.json"
+    path.write_text(json.dumps(data))
+    return path, data
+
+
+def _shipped_block(ar="2"):
+    import json
+
+    from solver.wake_memory import DATA_FILE
+
+    return dict(json.loads(DATA_FILE.read_text())["aspect_ratios"][ar])
+
+
+def test_wake_memory_refuses_booleans_and_duplicate_aspect_ratios(tmp_path):
+    from solver.wake_memory import load_wake_memory
+
+    path, _ = _memory_file(tmp_path, {"2": {**_shipped_block(), "a1": True}})
+    with pytest.raises(ValueError, match=r"AR 2: wake memory a1 must be a finite number"):
+        load_wake_memory(2.0, path)
+    path, _ = _memory_file(tmp_path, {"2": _shipped_block(), "2.0": _shipped_block()})
+    with pytest.raises(ValueError, match=r"AR keys '2' and '2.0' name the same aspect ratio"):
+        load_wake_memory(2.0, path)
+
+
+@pytest.mark.parametrize(
+    "edit", [{"b1": 155.5}, {"a2": 10.0}, {"b5": -50.0}, {"b4": 100.0}, {"a1": 5.0}]
+)
+def test_wake_memory_that_creates_energy_is_refused(tmp_path, edit):
+    """Inside the magnitude bound, coefficient sets that hand back more energy than the
+    fluid held (negative power past the added-mass release, efficiency > 1) are refused."""
+    from solver.wake_memory import load_wake_memory
+
+    path, _ = _memory_file(tmp_path, {"2": {**_shipped_block(), **edit}, "4": _shipped_block("4")})
+    with pytest.raises(ValueError, match=r"creates energy at \d+ gait switches"):
+        load_wake_memory(2.0, path)
+
+
+@pytest.mark.parametrize("ar", [1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 10.0])
+def test_the_shipped_wake_memory_is_physical_across_its_range(ar):
+    from solver.wake_memory import WakeMemory, energy_violations, load_wake_memory
+
+    assert energy_violations(load_wake_memory(ar)) == []
+    assert energy_violations(WakeMemory.zero(ar)) == []
+
+
+#: The fast/slow alternation f 2.5 Hz, A* 0.6 <-> 0.5 Hz, 0.2 on the BEM (rl preset, AR 2,
+#: Li 0.1, m* 1, from the law's cruise speed of the fast gait; loaded 2-core box, 14 s):
+#: every slow cycle has negative mean power, -0.00764 / -0.00756 / -0.00757 / -0.00752 W
+#: (thrust -0.023 to -0.012 N), the fast cycles 0.70-0.81 W. The wing is driven by the
+#: added-mass energy its fast pitching left in the fluid (1/2 I theta'^2 ~ 0.05 J in strip
+#: theory, of which ~0.015 J come back over the 2 s slow cycle).
+BEM_SLOW_CYCLE_POWER = -0.0076
+
+
+def test_the_memory_returns_energy_where_the_bem_does_and_no_more_than_was_stored():
+    from solver.cruise import start_speed
+    from solver.surrogate import SurrogateModel
+    from solver.wake_memory import load_wake_memory, released_energy
+    from swimenv.backends.surrogate import SurrogateBackend
+
+    be = SurrogateBackend(SurrogateModel(2.0, 0.1, 1.0, C), 1, load_wake_memory(2.0))
+    be.reset(np.array([start_speed(2.0, 0.6, 0.1, 2.5, C)]))
+    fast, slow = (2.5, 0.6), (0.5, 0.2)
+    released = float(released_energy(C, 2.0 * C, 1000.0, *fast, *slow))
+    for f, a in [fast, fast, fast, *[slow, fast] * 3]:
+        out = be.run_cycle(np.array([f]), np.array([a]))
+        assert out.failure[0] is None
+        power = out.cycle.values[0, 6]
+        if (f, a) == slow:
+            assert power < 0 and power == pytest.approx(BEM_SLOW_CYCLE_POWER, rel=0.5)
+            assert -power / f < released
+
+
+@pytest.mark.parametrize("mass_ratio", [0.01, 0.05])
+def test_a_light_swimmer_pushed_backwards_by_the_memory_fails_like_a_reversal(mass_ratio):
+    from solver.cruise import start_speed
+    from solver.surrogate import FAIL_REVERSED, FAILURE_REASONS, SurrogateModel
+    from solver.wake_memory import load_wake_memory
+    from swimenv.backends.surrogate import SurrogateBackend
+
+    be = SurrogateBackend(SurrogateModel(2.0, 0.1, mass_ratio, C), 1, load_wake_memory(2.0))
+    be.reset(np.array([start_speed(2.0, 0.2, 0.1, 0.5, C)]))
+    failures = []
+    for f, a in [(0.5, 0.2), (2.5, 0.6)] * 3:
+        out = be.run_cycle(np.array([f]), np.array([a]))
+        v = out.cycle.values[0]
+        assert out.failure[0] is not None or (v[0] > 0 and v[2] > 0)  # never unflagged
+        failures.append(out.failure[0])
+        if out.failure[0] is not None:  # a new episode, as the env would start
+            be.reset(np.array([0.05]))
+    assert FAILURE_REASONS[FAIL_REVERSED] in failures
