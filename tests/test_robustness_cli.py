@@ -121,6 +121,14 @@ HOSTILE_ARGS = [
     ("transfer --out {link}", "symbolic link"),
     # fit
     ("fit --sweep x --out {file}", "is a file"),
+    # compare
+    ("compare --aspect-ratio -1", "[1, 1000]"),
+    ("compare --lighthill 0", "--lighthill"),
+    ("compare --frequency 0", "--frequency"),
+    ("compare --amplitude 3", "(0, 1.9]"),
+    ("compare --tol 0", "--tol"),
+    ("compare --max-cycles 0", "--max-cycles"),
+    ("compare --out {file}", "is a file"),
 ]
 
 
@@ -399,6 +407,7 @@ def test_lock_of_a_dead_process_is_taken_over(tmp_path):
      (["sweep", "--backend", "bem", "--mass-ratio", "0.05"], "mass_ratio"),
      (["sweep", "--steps-per-cycle", "30"], "steps_per_cycle=20 only"),
      (["fit-wake", "--steps-per-cycle", "30"], "steps_per_cycle=20 only"),
+     (["compare", "--steps-per-cycle", "30"], "steps_per_cycle=20 only"),
      (["fit-wake", "--responses", "no_such.json"], "no such responses file"),
      (["fit", "--sweep", "no_such_sweep"], "no such sweep folder"),
      (["fit", "--sweep", ".", "--name", "../escape"], "a file name")],

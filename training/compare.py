@@ -377,20 +377,38 @@ def register(subparsers) -> None:
         subparsers, "compare",
         "surrogate vs BEM on the same gaits (cruise errors, sequences, speed ratio)", __doc__,
     )  # fmt: skip
-    p.add_argument("--out", default="runs/compare", help="output folder")
-    p.add_argument("--aspect-ratio", type=float, nargs="+", default=list(DEFAULT_ASPECT_RATIOS),
+    from swimenv.envs.config import AR_RANGE, BEM_AMPLITUDE_MAX, FREQUENCY_MAX, LIGHTHILL_MAX
+    from training.common.cli import MAX_CYCLES, float_arg, int_arg, output_dir_arg
+
+    p.add_argument("--out", type=output_dir_arg, default="runs/compare", help="output folder")
+    p.add_argument("--aspect-ratio", type=float_arg(*AR_RANGE), nargs="+",
+                   default=list(DEFAULT_ASPECT_RATIOS),
                    help="AR = span/chord, one or more")  # fmt: skip
-    p.add_argument("--lighthill", type=float, default=0.1, help="Lighthill number Li")
-    p.add_argument("--frequency", type=float, nargs="+", default=[1.0, 2.0], help="f [Hz] grid")
-    p.add_argument("--amplitude", type=float, nargs="+", default=[0.2, 0.4, 0.6], help="A* grid")
+    p.add_argument("--lighthill", type=float_arg(0, LIGHTHILL_MAX, lo_open=True), default=0.1,
+                   help="Lighthill number Li")  # fmt: skip
+    p.add_argument("--frequency", type=float_arg(0, FREQUENCY_MAX, lo_open=True), nargs="+",
+                   default=[1.0, 2.0], help="f [Hz] grid")  # fmt: skip
+    p.add_argument("--amplitude", type=float_arg(0, BEM_AMPLITUDE_MAX, lo_open=True),
+                   nargs="+", default=[0.2, 0.4, 0.6], help="A* grid")  # fmt: skip
     add_bem_numerics(p)
-    p.add_argument("--tol", type=float, default=1e-4, help="cruise criterion |C_T,net| <= tol")
-    p.add_argument("--max-cycles", type=int, default=40, help="BEM cruise cycle limit")
+    p.add_argument("--tol", type=float_arg(0, 1, lo_open=True, hi_open=True), default=1e-4,
+                   help="cruise criterion |C_T,net| <= tol")  # fmt: skip
+    p.add_argument("--max-cycles", type=int_arg(1, MAX_CYCLES), default=40,
+                   help="BEM cruise cycle limit")  # fmt: skip
     p.add_argument("--no-sequences", action="store_true", help="grid only")
     p.set_defaults(func=_main)
 
 
 def _main(args: argparse.Namespace) -> int:
+    from training.common.cli import check_bem_numerics
+    from training.common.io import output_lock
+
+    check_bem_numerics(args.resolution, args.steps_per_cycle)  # before any BEM cycle
+    with output_lock(args.out, "swimenv compare"):
+        return _compare(args)
+
+
+def _compare(args: argparse.Namespace) -> int:
     compare(
         out_dir=args.out,
         aspect_ratios=tuple(args.aspect_ratio),
