@@ -50,9 +50,10 @@ class SwimmerVecEnv(VecEnv):
         self._actions: np.ndarray | None = None
 
     def reset(self) -> np.ndarray:
-        """Reset every sub-env; uses the seed given to :meth:`seed`, if any."""
-        seed = self._seeds[0] if self._seeds and self._seeds[0] is not None else None
-        obs, _ = self.venv.reset(seed=seed)
+        """Reset every sub-env; after :meth:`seed` (seed s) sub-env i is seeded with s + i,
+        as in SB3's own VecEnvs: its episodes are those of a single env reset with s + i."""
+        seeded = bool(self._seeds) and all(s is not None for s in self._seeds)
+        obs, _ = self.venv.reset(seed=[int(s) for s in self._seeds] if seeded else None)
         self._reset_seeds()
         return obs
 

@@ -289,3 +289,44 @@ def test_a_light_swimmer_pushed_backwards_by_the_memory_fails_like_a_reversal(ma
         if out.failure[0] is not None:  # a new episode, as the env would start
             be.reset(np.array([0.05]))
     assert FAILURE_REASONS[FAIL_REVERSED] in failures
+
+
+# -- SB3 seeding: sub-env i is seeded with seed + i, as in SB3's own VecEnvs ---------------
+def test_swimmer_vec_env_seeds_like_sb3_dummy_vec_env():
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    import swimenv
+    from swimenv.sb3 import SwimmerVecEnv
+
+    kw = dict(target_changes=2, target_horizon=6)
+    ours = SwimmerVecEnv(num_envs=3, max_episode_steps=6, **kw)
+    theirs = DummyVecEnv(
+        [lambda: gym.make(swimenv.ENV_ID, max_episode_steps=6, **kw) for _ in range(3)]
+    )
+    for venv in (ours, theirs):
+        venv.seed(7)
+    obs = [ours.reset(), theirs.reset()]
+    np.testing.assert_allclose(obs[0], obs[1], rtol=1e-6)
+    assert len({tuple(o) for o in obs[0]}) == 3  # three different episodes
+    action = np.tile([0.3, -0.2], (3, 1))
+    for _ in range(8):  # across the target switches and the time-limit resets
+        steps = [venv.step(action) for venv in (ours, theirs)]
+        np.testing.assert_allclose(steps[0][0], steps[1][0], rtol=1e-5, atol=1e-7)
+        np.testing.assert_array_equal(steps[0][2], steps[1][2])
+    ours.close()
+    theirs.close()
+
+
+def test_the_vector_env_takes_one_seed_per_sub_env_or_one_for_the_batch():
+    from swimenv.envs.vector import PitchingSwimmerVectorEnv
+
+    venv = PitchingSwimmerVectorEnv(num_envs=2)
+    batch, _ = venv.reset(seed=3)
+    again, _ = venv.reset(seed=3)
+    np.testing.assert_array_equal(batch, again)
+    per_env, _ = venv.reset(seed=[3, 4])
+    assert not np.array_equal(per_env, batch)
+    for bad in ([3], [3, -1], [3, 1.5], [True, 2]):
+        with pytest.raises(ValueError, match="list of 2 non-negative ints"):
+            venv.reset(seed=bad)

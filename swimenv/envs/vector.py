@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 from gymnasium.error import ResetNeeded
+from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
@@ -94,6 +95,7 @@ class PitchingSwimmerVectorEnv(VectorEnv):
         self._switches = np.zeros((self.num_envs, self.config.target_changes), dtype=np.int64)
         self._needs_reset = np.zeros(self.num_envs, dtype=bool)
         self._ready = False  # set by reset: step before reset is a ResetNeeded
+        self._rngs: list[np.random.Generator] | None = None  # per-sub-env (list seeds)
         self._obs = np.zeros((self.num_envs, N_OBS), dtype=np.float32)
         self._all = np.ones(self.num_envs, dtype=bool)
         self._no_failure = np.full(self.num_envs, None, dtype=object)
@@ -103,9 +105,16 @@ class PitchingSwimmerVectorEnv(VectorEnv):
 
     def _start(self, mask: np.ndarray) -> None:
         n = int(mask.sum())
-        target, speed = self.task.sample_start(self.np_random, n)
-        self._target[mask] = target
-        self._switches[mask] = self.task.sample_switches(self.np_random, n)
+        if self._rngs is None:
+            target, speed = self.task.sample_start(self.np_random, n)
+            self._target[mask] = target
+            self._switches[mask] = self.task.sample_switches(self.np_random, n)
+        else:  # sub-env i draws from its own generator, as a single env seeded alike
+            target, speed = np.empty(n), np.empty(n)
+            for j, i in enumerate(np.nonzero(mask)[0]):
+                (target[j],), (speed[j],) = self.task.sample_start(self._rngs[i], 1)
+                self._switches[i] = self.task.sample_switches(self._rngs[i], 1)[0]
+            self._target[mask] = target
         full = np.zeros(self.num_envs)
         full[mask] = speed
         self.backend.reset(full, mask)
@@ -114,9 +123,22 @@ class PitchingSwimmerVectorEnv(VectorEnv):
         self._obs[mask] = self.task.observation(speed, target, zeros, zeros, np.zeros((n, 2)))
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
-        """Reset every sub-env (``seed`` seeds the one batch generator)."""
+        """Reset every sub-env. An int ``seed`` seeds the one batch generator; a list of
+        ``num_envs`` seeds gives sub-env i its own generator seeded with ``seed[i]``, so it
+        draws the episodes of a single env reset with that seed (Stable-Baselines3 seeds
+        sub-env i with seed + i); None continues the current generator(s)."""
         if isinstance(seed, list | tuple):
-            seed = seed[0] if seed else None  # one generator drives the whole batch
+            if len(seed) != self.num_envs or not all(
+                isinstance(s, int | np.integer) and not isinstance(s, bool) and s >= 0 for s in seed
+            ):
+                raise ValueError(
+                    f"seed must be an int or a list of {self.num_envs} non-negative ints, "
+                    f"got {seed!r}"
+                )
+            self._rngs = [seeding.np_random(int(s))[0] for s in seed]
+            seed = int(seed[0])
+        elif seed is not None:
+            self._rngs = None  # one generator drives the whole batch
         super().reset(seed=seed)
         self._start(self._all)
         self._ready = True
@@ -156,7 +178,15 @@ class PitchingSwimmerVectorEnv(VectorEnv):
         else:
             info[FAILURE_KEY] = self._no_failure.copy()
         self._steps += 1
-        self.task.switch_targets(self.np_random, self._steps, self._switches, self._target, obs)
+        if self._rngs is None:
+            self.task.switch_targets(self.np_random, self._steps, self._switches, self._target, obs)
+        else:
+            due = (self._switches == self._steps[:, None]).any(axis=1)
+            for i in np.nonzero(due)[0]:
+                s = slice(i, i + 1)
+                self.task.switch_targets(
+                    self._rngs[i], self._steps[s], self._switches[s], self._target[s], obs[s]
+                )
         if self.max_episode_steps is not None:
             truncated = self._steps >= self.max_episode_steps
         else:
