@@ -31,7 +31,7 @@ from rich.markup import escape
 import swimenv
 from agents import ScalingOptimalAgent
 from training.common.cli import add_subcommand
-from training.common.episode import TRACE_KEYS
+from training.common.episode import TRACE_KEYS, Episode, EpisodeBars
 from training.common.episode import run_episode as _run_episode
 from training.common.io import atomic_savez, atomic_write_json, jsonable, prepare_output_dir
 from training.common.metrics import (
@@ -72,40 +72,14 @@ def run_episode(
     keys in :data:`TRACE_KEYS` plus ``reward`` (and ``failure`` when the episode ended on
     one); stops at the episode end or ``cycles``; ``on_cycle(info)`` runs after each cycle
     (see :func:`training.common.episode.run_episode`)."""
-    ep = _run_episode(env, agent, seed, cycles, on_cycle=on_cycle)
+    return _as_dict(_run_episode(env, agent, seed, cycles, on_cycle=on_cycle))
+
+
+def _as_dict(ep: Episode) -> dict:
     out: dict[str, Any] = {**ep.traces, "reward": ep.rewards}
     if ep.failure is not None:
         out["failure"] = ep.failure
     return out
-
-
-class _Progress:
-    """Progress of an evaluation: a bar over its episodes and, inside it, one over the
-    cycles of the episode being swum (with its speed), so that a BEM evaluation of minutes
-    shows where it is. Disabled: no output at all."""
-
-    def __init__(self, enabled: bool, episodes: int, desc: str) -> None:
-        from tqdm.auto import tqdm
-
-        self._tqdm, self.enabled = tqdm, bool(enabled)
-        self.outer = tqdm(total=episodes, desc=desc, unit="episode", disable=not enabled)
-
-    def episode(self, env, agent, seed: int, cycles: int, label: str) -> dict:
-        """Run one episode (:func:`run_episode`) under a cycle bar labelled ``label``."""
-        with self._tqdm(total=cycles, desc=label, unit="cycle", leave=False,
-                        disable=not self.enabled) as bar:  # fmt: skip
-
-            def tick(info: dict[str, Any]) -> None:
-                bar.update(1)
-                bar.set_postfix(U=f"{info['speed']:.4g}", refresh=False)
-
-            tr = run_episode(env, agent, seed, cycles, on_cycle=tick)
-        self.outer.update(1)
-        return tr
-
-    def close(self) -> None:
-        """Close the episode bar."""
-        self.outer.close()
 
 
 @dataclass
@@ -164,7 +138,7 @@ def evaluate_targets(
     traces: dict[str, list[dict]] = {name: [] for name in agents}
     rows: dict[str, list[dict]] = {name: [] for name in agents}
     gaits = []
-    bars = _Progress(progress, len(targets) * len(agents), "evaluate (targets)")
+    bars = EpisodeBars(len(targets) * len(agents), "evaluate (targets)", progress)
     for j, target in enumerate(targets):
         env = gym.make(swimenv.ENV_ID, target_speed=float(target), **kwargs)
         if isinstance(reference, ScalingOptimalAgent):
@@ -172,7 +146,7 @@ def evaluate_targets(
             gaits.append({**g.__dict__, "St": float(g.St)})
         settled = {}
         for name, agent in agents.items():
-            tr = bars.episode(env, agent, seed + j, cycles, f"{name} U_t={target:.3g} m/s")
+            tr = _as_dict(bars.run(env, agent, seed + j, cycles, f"{name} U_t={target:.3g} m/s"))
             traces[name].append(tr)
             last = slice(-settle, None)
             settled[name] = {
@@ -247,11 +221,11 @@ def evaluate_tracking(
     agents = _with_reference(agents, env)
     out: dict[str, Any] = {"target_changes": int(target_changes), "episodes": int(episodes)}
     per_agent: dict[str, dict[str, Any]] = {}
-    bars = _Progress(progress, episodes * len(agents), "evaluate (tracking)")
+    bars = EpisodeBars(episodes * len(agents), "evaluate (tracking)", progress)
     for name, agent in agents.items():
         err, energy, dist, law_u, law_p = [], [], [], [], []
         for ep in range(episodes):
-            tr = bars.episode(env, agent, seed + ep, cycles, f"{name} episode {ep + 1}")
+            tr = _as_dict(bars.run(env, agent, seed + ep, cycles, f"{name} episode {ep + 1}"))
             err.append(np.mean(np.abs(speed_error(tr["speed"], tr["target_speed"]))))
             energy.append(np.sum(tr["power"] / tr["frequency"]))
             dist.append(np.sum(tr["speed"] / tr["frequency"]))

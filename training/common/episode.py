@@ -2,7 +2,8 @@
 
 ``demo``, ``evaluate`` and ``transfer`` all run episodes through :func:`run_episode`; it
 records per-cycle info values, the rewards and the failure (``info["failure"]`` of a
-terminated episode), and may call back after each cycle (e.g. for a progress bar).
+terminated episode), and may call back after each cycle (e.g. for a progress bar);
+:class:`EpisodeBars` runs a series of episodes under progress bars.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["TRACE_KEYS", "Episode", "run_episode"]
+__all__ = ["TRACE_KEYS", "Episode", "EpisodeBars", "run_episode"]
 
 #: The info keys of a cycle recorded by default: speed, target, power, gait and the
 #: scaling-law prediction for the gait.
@@ -88,3 +89,34 @@ def run_episode(
     return Episode(
         traces, np.array(rewards), bool(terminated), bool(truncated), failure, dict(info)
     )
+
+
+class EpisodeBars:
+    """Progress of a series of episodes: a bar over the episodes and, inside it, one over
+    the cycles of the episode being swum (with its speed), so that minutes of BEM work
+    show where they are. ``enabled`` False: no output at all."""
+
+    def __init__(self, episodes: int, desc: str, enabled: bool = True) -> None:
+        from tqdm.auto import tqdm  # a display dependency, loaded only to show bars
+
+        self._tqdm, self.enabled = tqdm, bool(enabled)
+        self.outer = tqdm(total=episodes, desc=desc, unit="episode", disable=not enabled)
+
+    def run(self, env: Any, agent: Any, seed: int | None, cycles: int, label: str,
+            **kwargs: Any) -> Episode:  # fmt: skip
+        """:func:`run_episode` under a cycle bar labelled ``label`` (``kwargs`` go to it)."""
+        with self._tqdm(total=cycles, desc=label, unit="cycle", leave=False,
+                        disable=not self.enabled) as bar:  # fmt: skip
+
+            def tick(info: dict[str, Any]) -> None:
+                bar.update(1)
+                if "speed" in info:
+                    bar.set_postfix(U=f"{float(info['speed']):.4g}", refresh=False)
+
+            ep = run_episode(env, agent, seed, cycles, on_cycle=tick, **kwargs)
+        self.outer.update(1)
+        return ep
+
+    def close(self) -> None:
+        """Close the episode bar."""
+        self.outer.close()
