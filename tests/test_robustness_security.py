@@ -139,6 +139,31 @@ def test_only_the_projects_env_ids_are_accepted_from_a_run_folder(base_run, tmp_
     assert not {"this", "antigravity"} & (set(sys.modules) - before)  # nothing imported
 
 
+# ------------------------------------------------------------------ stored settings
+HOSTILE_SETTINGS = [("torch_threads", 0), ("torch_threads", -4), ("torch_threads", "x"),
+                    ("torch_threads", True), ("eval_freq", -5), ("eval_freq", 1.5),
+                    ("save_freq", -1), ("save_freq", 10**11), ("n_eval_episodes", 0),
+                    ("verbose", 9), ("progress_bar", "yes"), ("vec_env", "evil"),
+                    ("scheduler", 5), ("seed", -1), ("seed", 2**40)]  # fmt: skip
+
+
+@pytest.mark.parametrize(("key", "value"), HOSTILE_SETTINGS, ids=repr)
+def test_stored_settings_are_checked_as_the_command_line_checks_them(base_run, tmp_path, key,
+                                                                      value):  # fmt: skip
+    run_dir = _copy(base_run, tmp_path)
+    _set(run_dir, **({"seed": value} if key == "seed" else {"settings": {key: value}}))
+    with pytest.raises(ValueError, match=key) as err:
+        train(resume=run_dir, n_timesteps=512, trust=True)
+    assert "config.yml" in str(err.value)
+
+
+def test_stored_threads_beyond_this_machine_are_lowered(base_run, tmp_path, capsys):
+    run_dir = _copy(base_run, tmp_path)
+    _set(run_dir, settings={"torch_threads": 100_000})
+    train(resume=run_dir, n_timesteps=384, trust=True, **QUIET)
+    assert "torch_threads 100000 lowered" in capsys.readouterr().err
+
+
 # ------------------------------------------------------------------ symlinks
 LINKED = ["monitor.csv", "tb", "checkpoints", "model.zip", "vecnormalize.pkl", "config.yml",
           "train.json", "evaluations.npz", "best_model.zip", "checkpoints/ZIP", "tb/run_1",

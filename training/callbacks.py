@@ -14,6 +14,8 @@
   ``monitor.csv`` is an append-only log flushed row by row, not rewritten atomically: a
   kill can tear at most its last line, which the next resume removes.
 
+* :func:`progress_bar` counts the env steps a ``learn`` call really runs, never past them.
+
 Every file is written inside the run folder only: each destination goes through
 :func:`training.run_folder.check_inside` (no symbolic link on the way, resolved under the
 folder) before it is opened.
@@ -31,7 +33,7 @@ import numpy as np
 from training.common.io import atomic_path
 from training.run_folder import check_inside
 
-__all__ = ["AtomicCheckpoint", "ContinuedEval", "monitor", "save_checkpoint"]
+__all__ = ["AtomicCheckpoint", "ContinuedEval", "monitor", "progress_bar", "save_checkpoint"]
 
 
 def save_checkpoint(model: Any, folder: Path, steps: int, replay: bool) -> Path:
@@ -182,3 +184,29 @@ def monitor(venv: Any, path: Path, resumed: bool) -> Any:
     wrapped.t_start = t_start
     wrapped.results_writer = ResultsWriter(str(path), override_existing=False)
     return wrapped
+
+
+def progress_bar(total: int) -> Any:
+    """A progress bar over ``total`` env steps that never counts past its total."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class ProgressBar(BaseCallback):
+        def _on_training_start(self) -> None:
+            import warnings
+
+            from tqdm import TqdmExperimentalWarning
+            from tqdm.rich import tqdm
+
+            warnings.filterwarnings("ignore", category=TqdmExperimentalWarning)
+
+            self.pbar = tqdm(total=total)
+
+        def _on_step(self) -> bool:
+            self.pbar.update(min(self.training_env.num_envs, total - self.pbar.n))
+            return True
+
+        def _on_training_end(self) -> None:
+            self.pbar.refresh()
+            self.pbar.close()
+
+    return ProgressBar()

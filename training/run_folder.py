@@ -33,6 +33,7 @@ __all__ = [
     "RunFolder",
     "check_env_id",
     "check_inside",
+    "check_settings",
     "discard_run",
     "refuse_symlinks",
     "latest_checkpoint",
@@ -230,7 +231,48 @@ def read_config(run_dir: str | Path) -> dict[str, Any]:
     if not isinstance(config.get("settings") or {}, dict):
         raise ValueError(f"{path}: 'settings' must be a mapping")
     check_env_id(config["env_id"], path)
+    if not 0 <= config["seed"] < 2**32:
+        raise ValueError(f"{path}: 'seed' must lie in [0, 2**32), got {config['seed']}")
+    config["settings"] = check_settings(config.get("settings") or {}, path)
     return config
+
+
+#: The stored settings a run folder may hold: (kind, lowest, highest) of each number.
+_SETTING_RANGES = {
+    "eval_freq": (0, 10**10),
+    "save_freq": (0, 10**10),
+    "n_eval_episodes": (1, 10_000),
+    "torch_threads": (1, None),
+    "verbose": (0, 2),
+}
+
+
+def check_settings(settings: dict[str, Any], source: str | Path) -> dict[str, Any]:
+    """The stored settings of a ``config.yml`` (``source``), checked as the command line
+    checks them: frequencies, episode count and verbosity integers in range, ``torch_threads``
+    at least 1 (``swimenv-train --resume`` lowers more than this machine's cores to them:
+    the run may come from a larger machine), ``progress_bar`` a boolean, ``vec_env`` a known
+    choice, ``scheduler`` an address string or None. ValueError naming the file and entry."""
+    out = dict(settings)
+    for key, (lo, hi) in _SETTING_RANGES.items():
+        if key not in out:
+            continue
+        value = out[key]
+        if isinstance(value, bool) or not isinstance(value, int) or value < lo or (
+                hi is not None and value > hi):  # fmt: skip
+            where = f"[{lo}, {hi}]" if hi is not None else f">= {lo}"
+            raise ValueError(f"{source}: setting {key!r} must be an integer in {where}, "
+                             f"got {value!r}")  # fmt: skip
+    if "progress_bar" in out and not isinstance(out["progress_bar"], bool):
+        raise ValueError(f"{source}: setting 'progress_bar' must be true or false")
+    from training.vec_envs import VEC_ENVS
+
+    if "vec_env" in out and out["vec_env"] not in VEC_ENVS:
+        raise ValueError(f"{source}: setting 'vec_env' must be one of {VEC_ENVS}, "
+                         f"got {out['vec_env']!r}")  # fmt: skip
+    if out.get("scheduler") is not None and not isinstance(out["scheduler"], str):
+        raise ValueError(f"{source}: setting 'scheduler' must be an address or null")
+    return out
 
 
 def resume_run(run_dir: str | Path, n_timesteps: int | None = None) -> RunFolder:

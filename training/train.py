@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import time
 from dataclasses import dataclass
@@ -130,32 +131,6 @@ def planned_timesteps(model: Any, remaining: int) -> int:
     return int(math.ceil(remaining / chunk) * chunk)
 
 
-def _progress_callback(total: int):
-    """A progress bar over ``total`` env steps that never counts past its total."""
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class ProgressBar(BaseCallback):
-        def _on_training_start(self) -> None:
-            import warnings
-
-            from tqdm import TqdmExperimentalWarning
-            from tqdm.rich import tqdm
-
-            warnings.filterwarnings("ignore", category=TqdmExperimentalWarning)
-
-            self.pbar = tqdm(total=total)
-
-        def _on_step(self) -> bool:
-            self.pbar.update(min(self.training_env.num_envs, total - self.pbar.n))
-            return True
-
-        def _on_training_end(self) -> None:
-            self.pbar.refresh()
-            self.pbar.close()
-
-    return ProgressBar()
-
-
 # ------------------------------------------------------------------- phases of train()
 #: The run settings besides the hyperparameters, with their defaults: stored in
 #: ``config.yml`` (``settings``) and reused by ``--resume`` unless given again.
@@ -198,6 +173,11 @@ def _prepare_run(algo, env_id, env_kwargs, hyperparams, n_timesteps, runs_root, 
               "defaults where not given", file=sys.stderr)  # fmt: skip
     options = {**DEFAULT_SETTINGS, **{k: stored[k] for k in DEFAULT_SETTINGS if k in stored},
                **given}  # fmt: skip
+    cores = os.cpu_count() or 1
+    if options["torch_threads"] > cores:  # stored on a larger machine (or by someone else)
+        print(f"swimenv-train: torch_threads {options['torch_threads']} lowered to this "
+              f"machine's {cores} cores", file=sys.stderr)  # fmt: skip
+        options["torch_threads"] = cores
     if "scheduler" not in given:
         # an address in a run folder is whoever wrote it's: a scheduler there could run code
         # in this process, so it is contacted only when the user gives it again (as --trust)
@@ -338,10 +318,12 @@ def _callbacks(run: RunFolder, eval_env, n_envs: int, eval_freq, n_eval_episodes
 def _learn(model, remaining: int, callbacks: list, progress_bar: bool, fresh: bool):
     from stable_baselines3.common.callbacks import CallbackList
 
+    from training.callbacks import progress_bar
+
     start, cpu_start = time.perf_counter(), time.process_time()
     if remaining:
         if progress_bar:
-            callbacks = [*callbacks, _progress_callback(planned_timesteps(model, remaining))]
+            callbacks = [*callbacks, progress_bar(planned_timesteps(model, remaining))]
         model.learn(
             remaining,
             callback=CallbackList(callbacks),
