@@ -55,6 +55,10 @@ HOSTILE_ARGS = [
     ("train --hyperparams n_envs:0", "n_envs"),
     ("train --hyperparams use_sde:maybe", "true or false"),
     ("train --hyperparams noequals", "key:value"),
+    ("train --hyperparams policy:CnnPolicy", "MlpPolicy"),
+    ("train --hyperparams policy_kwargs:dict(net_arch=[0])", "layer widths"),
+    ("train --hyperparams policy_kwargs:dict(log_std_init=1e9)", "log_std_init"),
+    ("train --hyperparams policy_kwargs:__import__('os')", "not allowed"),
     ("train --env-kwargs novalue", "key:value"),
     ("train --runs {file}", "is a file"),
     # learn
@@ -94,6 +98,7 @@ HOSTILE_ARGS = [
     ("sweep --tol 2", "--tol"),
     ("sweep --max-cycles 0", "--max-cycles"),
     ("sweep --workers 0", "--workers"),
+    ("sweep --workers 100000", "cores"),
     ("sweep --resolution bogus", "invalid choice"),
     ("sweep --steps-per-cycle 2", "[8, 2000]"),
     ("sweep --out {file}", "is a file"),

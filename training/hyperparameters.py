@@ -159,6 +159,13 @@ def _number(key: str, value: Any) -> float:
 
 def _check_value(key: str, value: Any) -> None:
     """ValueError naming ``key`` and its allowed values unless ``value`` is one."""
+    if key == "policy":
+        if value != "MlpPolicy":  # the observation is a flat vector
+            raise ValueError(f"hyperparameter policy: expected 'MlpPolicy', got {value!r}")
+        return
+    if key == "policy_kwargs":
+        _check_policy_kwargs(parse_data_expr(value, key) if isinstance(value, str) else value)
+        return
     if key in _BOOLS:
         if not isinstance(value, bool):
             raise ValueError(f"hyperparameter {key}: expected true or false, got {value!r}")
@@ -202,6 +209,39 @@ def _check_value(key: str, value: Any) -> None:
         what = f"a number in {'(' if lo_open else '['}{lo:g}, {hi:g}]"
     if not ok:
         raise ValueError(f"hyperparameter {key} must be {what}, got {value!r}")
+
+
+#: Largest layer width of ``net_arch``.
+MAX_LAYER = 4096
+
+
+def _check_policy_kwargs(kwargs: Any) -> None:
+    """ValueError unless ``policy_kwargs`` is a mapping whose ``net_arch`` (if any) is a
+    list of layer widths, or a dict of such lists (``pi``, ``vf``, ``qf``), each an integer
+    in [1, MAX_LAYER], and whose ``log_std_init`` (if any) is finite."""
+    if not isinstance(kwargs, dict):
+        raise ValueError(f"hyperparameter policy_kwargs: expected dict(...), got {kwargs!r}")
+    arch = kwargs.get("net_arch")
+    if arch is not None:
+        lists = list(arch.values()) if isinstance(arch, dict) else [arch]
+        for layers in lists:
+            if not isinstance(layers, list | tuple) or not all(
+                isinstance(w, int) and not isinstance(w, bool) and 1 <= w <= MAX_LAYER
+                for w in layers
+            ):
+                raise ValueError(
+                    f"hyperparameter policy_kwargs: net_arch must list layer widths in [1, "
+                    f"{MAX_LAYER}] (or a dict of such lists), got {arch!r}"
+                )
+    if "log_std_init" in kwargs:
+        value = kwargs["log_std_init"]
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float)
+            or not (-20 <= value <= 20)
+        ):
+            raise ValueError(f"hyperparameter policy_kwargs: log_std_init must be a number in "
+                             f"[-20, 20], got {value!r}")  # fmt: skip
 
 
 def check_hyperparams(hyperparams: dict[str, Any], algo: str | None = None) -> None:

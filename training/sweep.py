@@ -43,6 +43,7 @@ from training.common.cli import (
     float_arg,
     int_arg,
     output_dir_arg,
+    threads_arg,
 )
 from training.common.io import atomic_path, output_lock, read_json
 from training.sweep_case import (
@@ -289,8 +290,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-cycles", type=int_arg(1, MAX_CYCLES), default=200,
                    help="give up after this many cycles")  # fmt: skip
     p.add_argument("--scheduler", default=None, help="dask scheduler ADDRESS (default: local)")
-    p.add_argument("--workers", type=int_arg(1, 1024), default=None,
-                   help="local workers (default: cores)")  # fmt: skip
+    p.add_argument("--workers", type=threads_arg, default=None,
+                   help="local workers, one case each (default: cores)")  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument(
         "--overwrite", action="store_true",

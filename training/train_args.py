@@ -77,7 +77,7 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
         dest="torch_threads",
         type=threads_arg,
         default=None,
-        help=f"torch threads, 1 to this machine's cores (default: 1{again})",
+        help=f"torch threads, 1 to max(8, cores) (default: 1{again})",
     )
     parser.add_argument(
         "--init-from",

@@ -25,6 +25,7 @@ __all__ = [
     "check_bem_numerics",
     "float_arg",
     "int_arg",
+    "max_threads",
     "output_dir_arg",
     "plain",
     "positive_int",
@@ -195,10 +196,18 @@ timesteps_arg = int_arg(1, MAX_TIMESTEPS, "more is days of training on the surro
 
 
 def threads_arg(text: str) -> int:
-    """An argparse ``type`` for a thread count: 1 to the cores of this machine (more
-    threads only wait for each other, and 10^5 of them crash the process)."""
+    """An argparse ``type`` for a thread or worker count: 1 to :func:`max_threads` (more
+    only wait for each other on this machine's cores, and 10^5 threads crash the
+    process)."""
     cores = os.cpu_count() or 1
-    return int_arg(1, cores, f"this machine has {cores} cores")(text)
+    return int_arg(1, max_threads(), f"this machine has {cores} cores")(text)
+
+
+def max_threads() -> int:
+    """The largest thread or worker count an option accepts: the cores, or 8 on a
+    smaller machine (a small oversubscription is harmless, and a command line written on
+    one machine keeps working on a smaller one)."""
+    return max(os.cpu_count() or 1, 8)
 
 
 threads_arg.__name__ = "integer"
