@@ -11,14 +11,12 @@ bubble. Downstream of a separation Cf = 0 and theta, H are NaN.
 
 The edge velocity between stations is the scipy version's: the monotone cubic (PCHIP)
 interpolant of the station values, rebuilt here with scipy's slope formulas, so the two
-agree on the same stations however coarse (8-30 panel centroids a surface) instead of
-differing by a discretisation (the trapezoid rule on the stations, tried on the 20-panel
-NACA 0012, put theta 55 % off scipy's at the second station past the stagnation point, 0.3 %
-downstream). int U^5 ds takes the same 4-point Gauss-Legendre rule per
-interval, lambda the interpolant's slope at the stations, and the turbulent equations a
-classical RK4 march on the interpolant with fixed substeps (at most ``_STEP_THETA``
-momentum thicknesses and ``1 / _MIN_SUB`` of a station interval each) where scipy runs
-an adaptive RK45 at rtol 1e-7: they agree to < 1e-4 in theta
+agree on the same stations however coarse (8-30 panel centroids a surface; the trapezoid
+rule on the stations put theta 55 % off scipy's near a stagnation point). int U^5 ds
+takes the same 4-point Gauss-Legendre rule per interval, lambda the interpolant's slope at
+the stations, the turbulent equations a classical RK4 march with fixed substeps (at most
+``_STEP_THETA`` momentum thicknesses, ``_STEP_THETA_GREEN`` for Green, and ``1 / _MIN_SUB``
+of an interval) where scipy runs an adaptive RK45: < 1e-4 apart in theta
 (tests/test_boundary_layer_nb.py, benchmarks/bench_boundary_layer.py).
 """
 
@@ -70,6 +68,9 @@ _GW = tuple(float(v) for v in np.polynomial.legendre.leggauss(4)[1])
 # interval (the cubic U_e of coarse stations). Measured against a 0.5-theta, 200-per-
 # interval reference: 3e-5 in theta, 5e-7 in turbulent separation; 100 theta gave 1.3e-4.
 _STEP_THETA = 50.0
+# Green's lag equation relaxes faster (behind a trip near the leading edge): 10 theta holds
+# theta within 1e-4 of scipy on 20 NACA 0012 stations; 50 theta gave 1.4e-2
+_STEP_THETA_GREEN = 10.0
 _MIN_SUB = 2
 _LN10 = math.log(10.0)
 
@@ -264,7 +265,8 @@ def _turbulent(s, u_e, d, nu, s_tr, th, ev, closure, cf, theta, h):  # fmt: skip
                 th, hh, hermite(seg[0], seg[1], seg[2], seg[3], seg[4], seg[5], x)[0], nu
             )
         length = s[j] - x
-        dx_max = min((s[j] - s[j - 1]) / _MIN_SUB, _STEP_THETA * th)
+        step = _STEP_THETA_GREEN if closure == 1 else _STEP_THETA
+        dx_max = min((s[j] - s[j - 1]) / _MIN_SUB, step * th)
         m = max(1, int(math.ceil(length / dx_max)))
         dx = length / m
         for k in range(m):

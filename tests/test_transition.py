@@ -146,3 +146,18 @@ def test_bad_options(kw):
     vk = {"closure": "turbulent_closure", "on_laminar_separation": "laminar_separation"}
     with pytest.raises(ValueError):
         ViscousModel(**{vk.get(k, k): v for k, v in kw.items()})
+
+
+@pytest.mark.parametrize("nc", [20, 106])
+def test_green_twin_behind_an_early_trip(nc):
+    # the lag equation's transient behind a trip at x/c 0.05 on coarse stations: the kernel's
+    # fixed RK4 substeps (10 theta) against scipy's adaptive RK45; measured <= 1e-4
+    x, s, u = naca0012_edge_velocity(nc)
+    for re in (1e6, 3e6):
+        trip = float(np.interp(0.005, x, s))
+        a = solve_surface(s, u, 0.1 / re, trip=trip)
+        b = solve_surface_nb(s, u, 0.1 / re, trip=trip)
+        assert a.attached and b.state == 1
+        m = np.isfinite(a.theta) & (a.theta > 0)
+        assert np.max(np.abs(b.theta[m] / a.theta[m] - 1.0)) < 2e-4
+        assert np.max(np.abs(b.h[m] / a.H[m] - 1.0)) < 2e-4
