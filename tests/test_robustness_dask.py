@@ -175,8 +175,14 @@ def test_connect_timeout_holds_for_an_address_that_is_no_scheduler(kind):
 def test_a_real_scheduler_passes_the_probe():
     from swimenv.dask_vec import probe_scheduler
 
-    with local_cluster(0) as cluster:
-        assert probe_scheduler(cluster.scheduler_address, 5)["type"] == "Scheduler"
+    with local_cluster(1) as cluster:
+        address = cluster.scheduler_address
+        assert probe_scheduler(address, 5)["type"] == "Scheduler"
+        venv = _within(lambda: DaskVecEnv(1, scheduler=address, connect_timeout=5, **SURROGATE))
+        try:
+            assert venv.reset().shape == (1, 6)
+        finally:
+            venv.close()
 
 
 NAMES = ["step_timeout", "connect_timeout", "worker_timeout", "respawn_wait", "respawn_timeout"]
