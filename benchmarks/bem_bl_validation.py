@@ -170,11 +170,12 @@ def step_cost(repeats: int = 5, cycles: int = 8) -> dict[str, Any]:
     repeats, medians and bests. Both at the same held speed (0.25 m/s): a free swimmer on its
     friction alone swims faster, and the BEM's cost per cycle depends on the flow (the wake's
     near field), not only on the model. On loaded shared cores the two rates scatter by more
-    than the difference, so the cost reported (``boundary_layer_cost``) is the time inside
-    the boundary layer's call over the rest of the same cycles, measured directly."""
+    than the difference, so the cost reported (``boundary_layer_cost``) is measured directly:
+    the time in the drag model's step code over the rest of the same cycles, with the
+    boundary layer minus with the virtual body."""
     import statistics
 
-    import solver.panel.viscous as viscous
+    import solver.panel.stepper as stepper
     from solver.bem import make_swimmer
 
     rates: dict[str, list[float]] = {"virtual_body": [], "skin_friction": []}
@@ -185,7 +186,7 @@ def step_cost(repeats: int = 5, cycles: int = 8) -> dict[str, Any]:
     for sw in swimmers.values():
         for _ in range(4):
             sw.run_cycle(1.0, 0.4)
-    inner, spent = viscous.friction_loads_nb, [0.0]
+    inner, spent = stepper.viscous_loads, [0.0]
 
     def timed(*args: Any, **kwargs: Any) -> Any:
         start = time.perf_counter()
@@ -194,19 +195,19 @@ def step_cost(repeats: int = 5, cycles: int = 8) -> dict[str, Any]:
         finally:
             spent[0] += time.perf_counter() - start
 
-    shares = []
+    stepper.viscous_loads = timed  # the drag model's whole step code, in both swimmers
+    share: dict[str, list[float]] = {m: [] for m in rates}
     for _ in range(repeats):
         for m, sw in swimmers.items():
-            viscous.friction_loads_nb = timed if m == "skin_friction" else inner
             spent[0] = 0.0
             start = time.perf_counter()
             for _ in range(cycles):
                 sw.run_cycle(1.0, 0.4)
             wall = time.perf_counter() - start
             rates[m].append(cycles / wall)
-            if m == "skin_friction":
-                shares.append(spent[0] / (wall - spent[0]))
-    viscous.friction_loads_nb = inner
+            share[m].append(spent[0] / (wall - spent[0]))
+    stepper.viscous_loads = inner
+    shares = [f - v for f, v in zip(share["skin_friction"], share["virtual_body"], strict=True)]
     med = {m: statistics.median(v) for m, v in rates.items()}
     best = {m: max(v) for m, v in rates.items()}
     out = {"cycles_per_s": med, "best_cycles_per_s": best, "runs": rates,
@@ -214,16 +215,17 @@ def step_cost(repeats: int = 5, cycles: int = 8) -> dict[str, Any]:
            "boundary_layer_cost": statistics.median(shares), "friction_shares": shares,
            "rate_ratio_cost": med["virtual_body"] / med["skin_friction"] - 1.0,
            "rate_ratio_cost_best": best["virtual_body"] / best["skin_friction"] - 1.0,
-           "note": "boundary_layer_cost: the time inside the boundary layer's call over the "
-                   "rest of the same cycles (median of the repeats); rate_ratio_cost: the "
-                   "ratio of the two swimmers' cycle rates, noise-dominated on loaded cores",
+           "note": "boundary_layer_cost: the time in the drag model's step code over the rest "
+                   "of the same cycles, skin friction minus virtual body (median of the "
+                   "repeats); rate_ratio_cost: the ratio of the two swimmers' cycle rates, "
+                   "noise-dominated on loaded cores",
            "goal": "<= 0.10 (the boundary layer adds at most 10 % to a cycle)",
            "machine": {"cpus": os.cpu_count(), "load_average": os.getloadavg()}}  # fmt: skip
     atomic_write_json(OUT / "step_cost.json", out)
     print(
         f"rl preset: {med['virtual_body']:.2f} cycles/s virtual body, "
         f"{med['skin_friction']:.2f} with the boundary layer "
-        f"(rate ratio {100 * out['rate_ratio_cost']:+.1f} %); the boundary layer's own call "
+        f"(rate ratio {100 * out['rate_ratio_cost']:+.1f} %); the boundary layer's step code "
         f"adds {100 * out['boundary_layer_cost']:.1f} % to the rest of the step"
     )
     return out
