@@ -479,3 +479,16 @@ def test_read_only_install_falls_back_to_a_temporary_numba_cache(tmp_path):
     warning = [line for line in done.stderr.splitlines() if "numba" in line]
     assert len(warning) == 1 and "swimenv: warning:" in warning[0]
     assert any(tmp.glob("swimenv-numba-cache-*"))
+
+
+def test_a_file_system_without_locks_warns_and_goes_on(tmp_path, monkeypatch, capsys):
+    import fcntl
+
+    def no_locks(fd, op):
+        raise OSError(errno.ENOLCK, "No locks available")
+
+    monkeypatch.setattr(fcntl, "flock", no_locks)
+    with output_lock(tmp_path / "nfs") as folder:
+        atomic_write_text(folder / "x.txt", "ok")
+    assert "cannot be locked (No locks available)" in capsys.readouterr().err
+    assert (tmp_path / "nfs" / "x.txt").read_text() == "ok"

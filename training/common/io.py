@@ -14,6 +14,7 @@ import errno
 import json
 import os
 import socket
+import sys
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -264,6 +265,12 @@ def output_lock(folder: str | Path, what: str = "this output folder") -> Iterato
                 f"{folder} is in use by {who} ({what}): wait for it to finish or give "
                 "another folder"
             ) from None
+        except OSError as exc:  # a file system without locks (some network mounts)
+            os.close(fd)
+            print(f"warning: {folder} cannot be locked ({_cause(exc)}): make sure no other "
+                  "command writes into it meanwhile", file=sys.stderr)  # fmt: skip
+            yield folder
+            return
         # the holder before us may have removed the file after we opened it: lock anew
         try:
             same = os.fstat(fd).st_ino == os.stat(lock, follow_symlinks=False).st_ino
