@@ -4,7 +4,13 @@ A write goes to a temporary file in the destination folder, which then replaces 
 destination with :func:`os.replace` (atomic on POSIX), so a reader, or a rerun after a
 crash, sees either the old file or the whole new one, never a part. The file gets the mode
 an ordinary ``open(path, "w")`` would give it (``0o666`` less the umask), not the ``0o600``
-of :func:`tempfile.mkstemp`.
+of :func:`tempfile.mkstemp`. A destination that cannot take the file (read-only, full,
+``ulimit -f``, a file where a folder is needed) is one :class:`OutputPathError` naming the
+path and the cause, the temporary file removed.
+
+Before a command computes anything it checks its output folder with
+:func:`prepare_output_dir` and holds it with :func:`output_lock`, so a bad path fails at
+once and two commands never write into one folder together.
 """
 
 from __future__ import annotations
