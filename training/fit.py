@@ -266,10 +266,10 @@ def _main(args: argparse.Namespace) -> int:
 
 
 if __name__ == "__main__":
-    import sys
+    from training.cli import run_command
 
     parser = argparse.ArgumentParser(prog="python -m training.fit")
     sub = parser.add_subparsers(dest="command", required=True)
     register(sub)
     args = parser.parse_args(["fit", *sys.argv[1:]])
-    sys.exit(args.func(args))
+    sys.exit(run_command("python -m training.fit", args.func, args))
