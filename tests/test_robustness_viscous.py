@@ -53,3 +53,23 @@ def test_large_amplitude_step_is_a_flagged_failure_or_finite(laminar_separation)
     else:
         assert np.isfinite(info["friction_drag"])
     env.close()
+
+
+#: env keywords of the boundary layer with hostile values: each a ValueError naming the choice
+BAD_ENV_KWARGS = [
+    {"n_crit": 0.0}, {"n_crit": -9.0}, {"n_crit": float("nan")}, {"n_crit": float("inf")},
+    {"n_crit": "nine"}, {"transition": "e9"}, {"transition": ""}, {"transition": 1},
+    {"turbulent_closure": "k-omega"}, {"turbulent_closure": "Green"},
+    {"laminar_separation": "reattach"}, {"laminar_separation": True},
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("kw", BAD_ENV_KWARGS, ids=lambda k: repr(k)[:40])
+def test_bad_boundary_layer_env_keywords(kw):
+    from swimenv.envs.config import SwimmerConfig
+
+    key = next(iter(kw))
+    with pytest.raises(ValueError, match=key.split("_")[-1]):
+        SwimmerConfig(backend="bem", drag_model="skin_friction", **kw)
+    with pytest.raises(ValueError, match="backend='bem' only"):  # the surrogate has none
+        SwimmerConfig(**kw)
