@@ -136,6 +136,42 @@ def test_a_rerun_reuses_the_complete_stage_and_resumes_an_interrupted_one(tmp_pa
     assert len(list((runs / "ppo").iterdir())) == 2  # no new folder for a rerun
 
 
+def test_a_complete_finetune_is_found_by_its_start_run_from_another_directory(
+    tmp_path, monkeypatch
+):
+    """The fine-tune stores its start run as given (relative to where it ran): a rerun from
+    another directory still finds it, and never one started from another run."""
+    import yaml
+
+    import training.train as train_module
+    from training.learn_bem import FINETUNE_CONF, _entry
+    from training.learn_bem_stages import train_stage
+
+    runs = tmp_path / "work" / "runs"
+    entry = _entry(FINETUNE_CONF, None, {"aspect_ratio": 3.0, "lighthill": 0.08}, None)
+    for n, start in ((2, None), (3, "runs/ppo/PitchingSwimmer-v0_1"),
+                     (4, "runs/ppo/PitchingSwimmer-v0_2")):  # fmt: skip
+        folder = runs / "ppo" / f"PitchingSwimmer-v0_{n}"
+        folder.mkdir(parents=True)
+        config = {"algo": "ppo", "env_id": "swimenv/PitchingSwimmer-v0", "seed": 0,
+                  "hyperparams": entry, "settings": {"init_from": start}}  # fmt: skip
+        (folder / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
+        (folder / "model.zip").write_bytes(b"zip")
+        (folder / "train.json").write_text(json.dumps({"timesteps": 3072, "wall_time_s": 9.0}))
+
+    def no_training(*args, **kwargs):
+        raise AssertionError("a complete stage was trained again")
+
+    monkeypatch.setattr(train_module, "train", no_training)
+    monkeypatch.chdir(tmp_path)  # not the directory the runs were started from
+    res, how = train_stage("c", runs, 0, entry,
+                           {"init_from": runs / "ppo" / "PitchingSwimmer-v0_2"})  # fmt: skip
+    assert how == "reused" and res.run_dir.name == "PitchingSwimmer-v0_4"
+    assert res.timesteps == 3072 and res.wall_time == 9.0
+    with pytest.raises(AssertionError, match="trained again"):  # another start: trains
+        train_stage("c", runs, 0, entry, {"init_from": runs / "ppo" / "PitchingSwimmer-v0_9"})
+
+
 def test_the_finetune_checkpoints_within_its_budget(monkeypatch, tmp_path):
     import training.learn_bem_stages as stages
     from training.learn_bem import _stages

@@ -131,7 +131,9 @@ def find_runs(runs_root: Path, want: dict[str, Any], init_from: Path | None) -> 
         stored = (config.get("settings") or {}).get("init_from")
         if (init_from is None) != (stored is None):
             continue
-        if init_from is not None and Path(stored).resolve() != Path(init_from).resolve():
+        # the start run lies in the same root: its folder name names it (a stored relative
+        # path is relative to the directory the run was started from)
+        if init_from is not None and Path(str(stored)).name != Path(init_from).name:
             continue
         suffix = run_dir.name.rsplit("_", 1)[-1]
         found.append((int(suffix) if suffix.isdigit() else 0, run_dir))
