@@ -16,9 +16,10 @@ C = 0.1
 #: The friction-only swimmer of the reproduction: rl preset, AR 2, f 1 Hz, A* 0.313, m* 1,
 #: the wing's own skin friction as its only drag (Li = 0), started at 0.3 m/s.
 FRICTION_ONLY = dict(mass_ratio=1.0, chord=C, initial_speed=0.3, drag_model="skin_friction")
-#: Its cruise stepped plainly cycle by cycle (no speed jumps, loaded 2-core box, 60 cycles):
-#: 0.33329 m/s at cycle 53-59 (|C_T,net| < 1.1e-5), still creeping up by ~1e-5 m/s a cycle.
-STEPPED_CRUISE = 0.3333
+#: Its cruise stepped plainly cycle by cycle, both levels (no speed jumps, 100 cycles):
+#: 0.33229 m/s at cycle 58, 0.33262 at 73, 0.33278 at 98 (|C_T,net| 1.6e-6), still creeping
+#: up by ~2e-6 m/s a cycle.
+STEPPED_CRUISE = 0.3328
 
 
 # -- the cruise search uses the drag model it runs ---------------------------------------
@@ -32,6 +33,18 @@ def test_friction_only_cruise_converges_where_plain_stepping_goes():
     assert res.converged and res.cycles < 20
     assert res.stats.speed == pytest.approx(STEPPED_CRUISE, rel=0.01)
     assert max(abs(j) for j in res.speed_jumps) < 0.1 * STEPPED_CRUISE
+
+
+@pytest.mark.slow
+def test_the_stepped_friction_only_cruise_is_the_reference():
+    """Plain cycles (no speed jumps) of the same swimmer settle where the search stops."""
+    sw = make_swimmer(2.0, 0.0, resolution="rl", **FRICTION_ONLY)
+    with pytest.warns(CruiseWarning):  # plain stepping does not reach 1e-7 in 100 cycles
+        res = sw.run_to_cruise(1.0, 0.313, tol=1e-7, max_cycles=100, accelerate=False,
+                               progress=False)  # fmt: skip
+    speeds = [h.speed for h in res.history[-8:]]
+    assert max(speeds) - min(speeds) < 2e-4 * STEPPED_CRUISE  # settled
+    assert np.mean(speeds) == pytest.approx(STEPPED_CRUISE, rel=1e-3)
 
 
 def test_lighthill_is_not_the_slope_of_a_friction_swimmer():
