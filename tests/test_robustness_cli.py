@@ -492,3 +492,16 @@ def test_a_file_system_without_locks_warns_and_goes_on(tmp_path, monkeypatch, ca
         atomic_write_text(folder / "x.txt", "ok")
     assert "cannot be locked (No locks available)" in capsys.readouterr().err
     assert (tmp_path / "nfs" / "x.txt").read_text() == "ok"
+
+
+def test_sweep_to_an_unreachable_scheduler_is_one_error_before_any_file(tmp_path):
+    import dask
+
+    from training.sweep import Case, run_sweep
+
+    out = tmp_path / "s"
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        with pytest.raises(ValueError, match="cannot reach the dask scheduler tcp://127.0.0.1:9"):
+            run_sweep([Case(2.0, 0.3, 1.0, 0.1)], out, backend="surrogate",
+                      scheduler="tcp://127.0.0.1:9")  # fmt: skip
+    assert list(out.iterdir()) == []

@@ -207,8 +207,31 @@ def run_sweep(
                       scheduler, n_workers, progress, retry_failed, overwrite)  # fmt: skip
 
 
+def _connect(scheduler: str):
+    """A dask Client of the scheduler at ``scheduler``; ValueError (one line) when none
+    answers there, raised before the sweep writes anything."""
+    from dask.distributed import Client
+
+    try:
+        return Client(scheduler)
+    except (OSError, TimeoutError) as exc:  # an address with no scheduler behind it
+        why = " ".join(str(exc).split())
+        raise ValueError(f"cannot reach the dask scheduler {scheduler}: {why}") from None
+
+
 def _sweep(cases, out, backend, resolution, steps_per_cycle, tol, max_cycles, scheduler,
            n_workers, progress, retry_failed, overwrite) -> list[dict[str, Any]]:  # fmt: skip
+    remote = _connect(scheduler) if scheduler is not None else None
+    try:
+        return _run_pending(cases, out, backend, resolution, steps_per_cycle, tol, max_cycles,
+                            remote, n_workers, progress, retry_failed, overwrite)  # fmt: skip
+    finally:
+        if remote is not None:
+            remote.close()
+
+
+def _run_pending(cases, out, backend, resolution, steps_per_cycle, tol, max_cycles, remote,
+                 n_workers, progress, retry_failed, overwrite) -> list[dict[str, Any]]:  # fmt: skip
     from dask.distributed import Client, LocalCluster, as_completed
     from tqdm.auto import tqdm
 
@@ -230,12 +253,13 @@ def _sweep(cases, out, backend, resolution, steps_per_cycle, tol, max_cycles, sc
     )
     if pending:
         cluster = None
-        if scheduler is None:
+        if remote is None:
             workers = n_workers or os.cpu_count() or 1
             cluster = LocalCluster(
                 n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
             )
-        with Client(scheduler or cluster) as client:
+        client = remote or Client(cluster)
+        try:
             futures = client.map(
                 _run_and_write, pending, out_dir=str(out), options=options, pure=False
             )
@@ -246,8 +270,10 @@ def _sweep(cases, out, backend, resolution, steps_per_cycle, tol, max_cycles, sc
                 bar.set_postfix_str(f"{rec['key']} {rec['status']}")
                 bar.update()
             bar.close()
-        if cluster is not None:
-            cluster.close()
+        finally:
+            if cluster is not None:
+                client.close()
+                cluster.close()
     write_table(out)
     return [done[c.key] for c in cases if c.key in done]
 
