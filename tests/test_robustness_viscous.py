@@ -37,21 +37,32 @@ def test_one_and_zero_panel_surfaces(opts):
     assert np.all(np.isfinite(cf)) and np.all(cf >= 0.0)
 
 
+#: (f [Hz], A*) at and near the corners of an action box reaching A* 1.9
+GAITS = [(0.5, 1.9), (2.5, 1.9), (2.5, 1.5), (2.5, 1.0), (1.5, 1.9), (2.5, 0.2)]
+
+
 @pytest.mark.slow
+@pytest.mark.parametrize("resolution", ["rl", "coarse"])
 @pytest.mark.parametrize("laminar_separation", ["stop", "bubble"])
-def test_large_amplitude_step_is_a_flagged_failure_or_finite(laminar_separation):
-    # skin friction, amplitude_range (0.2, 1.9), one step at f 2.5 Hz, A* 1.9 (the corner
-    # of the action box): a ZeroDivisionError escaped env.step before; now a flagged
-    # failure (the speed reverses under this motion) or finite friction
+@pytest.mark.parametrize("gait", GAITS, ids=str)
+def test_large_amplitude_step_is_a_flagged_failure_or_finite(resolution, laminar_separation, gait):
+    # skin friction, amplitude_range (0.2, 1.9): one step at f 2.5 Hz, A* 1.9 let a
+    # ZeroDivisionError escape env.step (the stagnation point beside the trailing edge left
+    # a one-panel surface); now every gait is a flagged failure (at rl the speed reverses
+    # at A* 1.9, f >= 1.5 Hz) or finite friction (24 cases, measured)
+    f, a = gait
     env = gym.make("swimenv/PitchingSwimmer-v0", backend="bem", drag_model="skin_friction",
-                   amplitude_range=(0.2, 1.9), laminar_separation=laminar_separation)  # fmt: skip
+                   amplitude_range=(0.2, 1.9), frequency_range=(0.5, 2.5),
+                   resolution=resolution, laminar_separation=laminar_separation)  # fmt: skip
     env.reset(seed=0)
-    _, reward, terminated, _, info = env.step(np.array([1.0, 1.0], dtype=np.float32))
+    action = np.array([(f - 0.5) - 1.0, 2.0 * (a - 0.2) / 1.7 - 1.0], dtype=np.float32)
+    _, reward, terminated, _, info = env.step(action)
     assert np.isfinite(reward)
-    if "failure" in info:
-        assert terminated and isinstance(info["failure"], str)
+    if info.get("failure"):
+        assert terminated and "BEM solver failure" in info["failure"]
     else:
-        assert np.isfinite(info["friction_drag"])
+        assert np.isfinite(info["friction_drag"]) and info["friction_drag"] > 0.0
+        assert 0.0 <= info["separated_fraction"] <= 1.0
     env.close()
 
 
