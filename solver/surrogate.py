@@ -29,6 +29,7 @@ import solver.nondim
 import solver.scaling
 import solver.surrogate_ode
 from solver import validate
+from solver.compile_notice import install as install_compile_notice
 from solver.cycle_result import CYCLE_FIELDS, CycleBatch
 from solver.nondim import body_drag, mass_from_ratio, planform_area
 from solver.numba_cache import depend_on
@@ -36,12 +37,15 @@ from solver.scaling import NUMERICAL, ScalingCoefficients, _gamma_of_q, get_coef
 from solver.surrogate_ode import (
     _C,
     _M,
+    ERROR_MODEL,
     FASTMATH,
     X_MAX,
     dp5_power,
     dp5_step,
     net_force,
+    net_force_call,
     power,
+    power_call,
     trbdf2_step,
 )
 
@@ -131,11 +135,6 @@ def _fail(i, code, out, trace):
     trace[i, 0] = code
 
 
-#: numba's "numpy" error model: a float division by zero gives inf/NaN (which the step
-#: logic rejects) instead of a checked raise; the checks cost 20 % of a cycle.
-ERROR_MODEL = "numpy"
-
-
 @nb.njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def one_cycle(
     i: int,
@@ -175,9 +174,9 @@ def one_cycle(
     tol_abs = TOL * u_ref
     du = FD_STEP_CHORDS * u_ref
     u = u0
-    t_u, d_u = net_force(u, f, a, p, c, psi, w_max)
+    t_u, d_u = net_force_call(u, f, a, p, c, psi, w_max)
     k = (t_u - d_u) * inv_m
-    p_u = power(u, f, a, p, c, gtab)
+    p_u = power_call(u, f, a, p, c, gtab)
     s_u = s_t = s_d = s_p = 0.0
     u_min = u_max = u0
     trace[i, 0] = u0
@@ -221,7 +220,7 @@ def one_cycle(
                 ratio = np.inf
             if ratio <= 1.0 and (u1 < 0.0 or u_mid < 0.0):
                 # an accurate step below zero: real only if thrust at rest is <= 0
-                t_0, _ = net_force(0.0, f, a, p, c, psi, w_max)
+                t_0, _ = net_force_call(0.0, f, a, p, c, psi, w_max)
                 if t_0 <= 0.0:
                     code = FAIL_REVERSED
                     break
@@ -250,7 +249,7 @@ def one_cycle(
                 fac = FAC_MIN if ratio == np.inf else SAFETY * ratio**-exponent
                 h = hs * min(max(fac, FAC_MIN), 1.0)
                 if not stiff:
-                    t_b, d_b = net_force(u + du, f, a, p, c, psi, w_max)
+                    t_b, d_b = net_force_call(u + du, f, a, p, c, psi, w_max)
                     if -((t_b - d_b) * inv_m - k) / du * hs > STIFF_ON:
                         stiff = True  # retry the same step implicitly
                         h = hs
@@ -317,7 +316,8 @@ def _cycles_serial(u0, f, a, n_sub, p, c, psi, gtab, w_max, out, trace):
 @nb.njit(cache=True, parallel=True)
 def _cycles_parallel(u0, f, a, n_sub, p, c, psi, gtab, w_max, out, trace):
     for i in nb.prange(u0.size):
-        one_cycle(i, u0[i], f[i], a[i], n_sub, p, c, psi, gtab, w_max, out, trace)
+        # as int64 (the threaded index is unsigned): the serial kernel's specialisation
+        one_cycle(np.int64(i), u0[i], f[i], a[i], n_sub, p, c, psi, gtab, w_max, out, trace)
     return _count_nonfinite(out)
 
 
@@ -431,3 +431,5 @@ class SurrogateModel:
 
 # the kernels above inline the law twins: recompile them when those files change
 depend_on(globals(), solver.surrogate_ode, solver.scaling, solver.nondim)
+# their first use compiles them: say so while it lasts
+install_compile_notice()

@@ -31,7 +31,15 @@ from solver.nondim import body_drag_nb, thrust_scale_nb
 from solver.numba_cache import depend_on
 from solver.scaling import power_law_x_nb, thrust_law_nb
 
-__all__ = ["dp5_power", "dp5_step", "net_force", "power", "trbdf2_step"]
+__all__ = [
+    "dp5_power",
+    "dp5_step",
+    "net_force",
+    "net_force_call",
+    "power",
+    "power_call",
+    "trbdf2_step",
+]
 
 #: Largest x = 1/k tabulated (k >= 1e-3, three decades below the paper's cruise range);
 #: faster swimming is clamped there, where the thrust law is already strongly negative.
@@ -45,6 +53,9 @@ Q_GAMMA_ONE = 1e12
 #: cycle gives the same bits whichever kernel inlines it (serial, threaded, the env's
 #: fused step; tests/test_env_api.py checks that).
 FASTMATH = False
+#: numba's "numpy" error model: a float division by zero gives inf/NaN (which the step
+#: logic rejects) instead of a checked raise; the checks cost 20 % of a cycle.
+ERROR_MODEL = "numpy"
 
 # indices into the packed parameter vector handed to the kernels
 _RHO, _SP, _C, _LI, _M, _AM, _CIRC, _INVAM, _AR = range(9)
@@ -97,6 +108,27 @@ def power(u, f, a, p, c, gtab):
     return p[_RHO] * p[_SP] * (f * p[_C]) ** 3 * a * a * x_cp
 
 
+# Compile time: numba's inline="always" copies a function's IR into every call site, and the
+# copies cost front-end time (type inference, lowering) that grows with their number; a
+# plain call compiles the function once but keeps its call and reference-counting overhead
+# (numba does not inline across compiled functions). So the laws are inlined only where a
+# common cycle evaluates them (the Dormand-Prince stages, Simpson's power, the Newton
+# stages of a stiff swimmer) and called elsewhere; the step functions are calls, one
+# compiled copy each. The arithmetic is the same either way (no fast-math): same bits.
+
+
+@nb.njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
+def net_force_call(u, f, a, p, c, psi, w_max):
+    """:func:`net_force` as a compiled call (for the rare paths of a cycle)."""
+    return net_force(u, f, a, p, c, psi, w_max)
+
+
+@nb.njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
+def power_call(u, f, a, p, c, gtab):
+    """:func:`power` as a compiled call (for the rare paths of a cycle)."""
+    return power(u, f, a, p, c, gtab)
+
+
 # Dormand-Prince 5(4) tableau (Dormand & Prince 1980; Hairer, Norsett & Wanner, Table 5.2)
 _A21 = 1.0 / 5.0
 _A31, _A32 = 3.0 / 40.0, 9.0 / 40.0
@@ -115,7 +147,7 @@ _M4, _M5 = -2691868925.0 / 45128329728.0, 187940372067.0 / 1594534317056.0
 _M6, _M7 = -1776094331.0 / 19743644256.0, 11237099.0 / 235043384.0
 
 
-@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
+@nb.njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def dp5_step(u, k1, t1, d1, h, f, a, p, c, psi, w_max):
     """One Dormand-Prince 5(4) step of dU/dt = (T - D)/M from u (k1 = dU/dt there, t1, d1
     thrust and drag there).
@@ -155,16 +187,16 @@ def dp5_step(u, k1, t1, d1, h, f, a, p, c, psi, w_max):
     return u1, k7, t7, d7, err, u_mid, stiff_num, stiff_den, y3, y4, y5, y6, int_u, int_t, int_d
 
 
-@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
+@nb.njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def dp5_power(p1, y3, y4, y5, y6, u1, h, f, a, p, c, gtab):
     """Power on a Dormand-Prince step, fifth order: (P at u1, integral of P [J], its
     embedded error estimate [J]) from the stage speeds of :func:`dp5_step` (p1 = P at
     the step's start)."""
-    p3 = power(y3, f, a, p, c, gtab)
-    p4 = power(y4, f, a, p, c, gtab)
-    p5 = power(y5, f, a, p, c, gtab)
-    p6 = power(y6, f, a, p, c, gtab)
-    p7 = power(u1, f, a, p, c, gtab)
+    p3 = power_call(y3, f, a, p, c, gtab)
+    p4 = power_call(y4, f, a, p, c, gtab)
+    p5 = power_call(y5, f, a, p, c, gtab)
+    p6 = power_call(y6, f, a, p, c, gtab)
+    p7 = power_call(u1, f, a, p, c, gtab)
     int_p = h * (_B1 * p1 + _B3 * p3 + _B4 * p4 + _B5 * p5 + _B6 * p6)
     err_p = h * (_E1 * p1 + _E3 * p3 + _E4 * p4 + _E5 * p5 + _E6 * p6 + _E7 * p7)
     return p7, int_p, err_p
@@ -183,7 +215,7 @@ NEWTON_MAX = 12
 NEWTON_FRACTION = 1e-3
 
 
-@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
+@nb.njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def _stage(r, b, guess, du, tol, f, a, p, c, psi, w_max):
     """Solve y - b (T(y) - D(y))/M = r for y >= 0 by Newton with a forward-difference
     Jacobian (step ``du``). Returns (y, k, t, d, j, ok): the root, dU/dt, thrust and drag
@@ -208,7 +240,7 @@ def _stage(r, b, guess, du, tol, f, a, p, c, psi, w_max):
     return y, 0.0, 0.0, 0.0, 0.0, False
 
 
-@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
+@nb.njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def trbdf2_step(u, k1, t1, d1, p1, h, du, tol, f, a, p, c, psi, w_max, gtab):
     """One TR-BDF2 step from u (k1 = dU/dt, t1, d1, p1 thrust, drag and power there).
 
@@ -229,8 +261,8 @@ def trbdf2_step(u, k1, t1, d1, p1, h, du, tol, f, a, p, c, psi, w_max, gtab):
     raw = h * (_TB_E1 * k1 + _TB_E2 * kg + _TB_E3 * k3)
     filt = 1.0 - dh * j
     err = raw / filt if filt > 1.0 else raw  # the filter only damps (stiff, j < 0)
-    pg = power(ug, f, a, p, c, gtab)
-    p3 = power(u1, f, a, p, c, gtab)
+    pg = power_call(ug, f, a, p, c, gtab)
+    p3 = power_call(u1, f, a, p, c, gtab)
     w, d = _TB_W, _TB_D
     int_u = h * (w * (u + ug) + d * u1)
     int_t = h * (w * (t1 + tg) + d * t3)

@@ -28,6 +28,7 @@ SUBCOMMANDS = [
     "training.fit_wake",
     "training.compare",
     "training.transfer",
+    "training.precompile",
 ]
 
 

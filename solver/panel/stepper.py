@@ -25,6 +25,7 @@ import numpy as np
 
 from solver import validate
 from solver.boundary_layer import NU_WATER
+from solver.compile_notice import compile_group
 from solver.nondim import mass_from_ratio
 from solver.panel import cycles
 from solver.panel.body import BodySystem, default_kutta, kutta_operator, matvec
@@ -154,7 +155,8 @@ class Swimmer(VTKOutput):
         base = Numerics() if numerics is None else numerics
         self.numerics = dataclasses.replace(base, **numerics_kwargs) if numerics_kwargs else base
         self.wake_params = self.numerics.wake_params(self.chord)
-        self._build_body(validate.in_range("thickness", thickness, 0.0, 1.0, hi_closed=False))
+        with compile_group("the panel method's kernels", 20):  # compiled at first use
+            self._build_body(validate.in_range("thickness", thickness, 0.0, 1.0, hi_closed=False))
         self._reset_motion(speed if mode == "fixed_velocity" else initial_speed)
         self._step_callbacks: list[StepCallback] = []
         self._vtk_callback: StepCallback | None = None
@@ -254,6 +256,10 @@ class Swimmer(VTKOutput):
         Raises :class:`SimulationError` on non-finite values, wake vertices inside the body
         or a runaway speed.
         """
+        with compile_group("the panel method's kernels", 20):  # (one notice for all)
+            return self._step()
+
+    def _step(self) -> dict:
         if self.schedule is None or self.dt is None:
             raise RuntimeError("no pitch schedule: call run_cycle or set_schedule first")
         if self.U is None:

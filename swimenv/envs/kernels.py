@@ -298,7 +298,9 @@ def _fused_parallel(actions, speed, target, kp, ttab, tabs, mem, wake, values, t
     gaits = _gaits(actions, kp, n)
     model = kp[N_TASK_PARAMS:]
     for i in nb.prange(n):
-        _cycle(i, speed, gaits, model, tabs, mem, wake, values, trace)
+        # the threaded loop's index is unsigned: as int64 it reuses the serial kernel's
+        # compiled cycle instead of compiling a second specialisation of it
+        _cycle(np.int64(i), speed, gaits, model, tabs, mem, wake, values, trace)
     bad = 0
     for i in range(n):
         bad += _finish_row(i, speed, target, kp, ttab, gaits, values, obs, info)
