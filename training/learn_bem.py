@@ -204,8 +204,9 @@ def verdict(rows: list[dict[str, Any]], goals: dict[str, float] = GOALS) -> dict
 
 
 def _stages(base, runs, seed, progress, surrogate_timesteps, finetune_timesteps, n_bem_envs,
-            vec_env, scheduler, hyperparams) -> dict[str, Any]:  # fmt: skip
-    """Train (or reuse, or resume) (a), (b) and (c): {name: (TrainResult, how)}."""
+            vec_env, scheduler, hyperparams, finetune=True) -> dict[str, Any]:  # fmt: skip
+    """Train (or reuse, or resume) (a), (b) and (c) (not with ``finetune=False``):
+    {name: (TrainResult, how)}."""
     from training.learn_bem_stages import train_stage
 
     sur = {"eval_freq": 0, "save_freq": 0, "hyperparams": hyperparams, "progress_bar": progress,
@@ -222,6 +223,8 @@ def _stages(base, runs, seed, progress, surrogate_timesteps, finetune_timesteps,
     ft_hp = {"n_envs": n_bem_envs} if n_bem_envs else None
     kwargs = {**base, "coefficients": "bem"}
     entry = _entry(FINETUNE_CONF, ft_hp, kwargs, finetune_timesteps)
+    if not finetune:
+        return _report_stages(trained)
     budget, n_envs = int(entry["n_timesteps"]), int(entry.get("n_envs", 1))
     trained["bem-finetuned"] = train_stage("c", runs, seed, entry, {
         "env_kwargs": kwargs, "n_timesteps": finetune_timesteps, "conf_file": FINETUNE_CONF,
@@ -230,6 +233,10 @@ def _stages(base, runs, seed, progress, surrogate_timesteps, finetune_timesteps,
         # checkpoints within the budget, so that an interrupted fine-tune resumes
         "save_freq": max(budget // FINETUNE_CHECKPOINTS, n_envs),
     })  # fmt: skip
+    return _report_stages(trained)
+
+
+def _report_stages(trained: dict[str, Any]) -> dict[str, Any]:
     for name, (res, how) in trained.items():
         print(f"({name}) {how}: {res.timesteps} steps, {res.wall_time:.0f} s: {res.run_dir}")
     return trained
@@ -253,19 +260,22 @@ def run_learn_bem(
     progress: bool = True,
     hyperparams: dict[str, Any] | None = None,
     calibrate: bool = True,
+    finetune: bool = True,
 ) -> dict[str, Any]:
     """Train (a), (b), (c), calibrate (d), evaluate them on the BEM, write ``learn.json``
-    and the figures (module docstring); returns the summary. ``surrogate_timesteps`` and
-    ``finetune_timesteps`` override the YAML budgets, ``hyperparams`` the surrogate runs'
-    other entries (e.g. ``{"n_envs": 16}`` for a smoke run); ``calibrate=False`` leaves
-    (d) out. One BLAS and one torch thread throughout (reproducible on one machine)."""
+        and the figures (module docstring); returns the summary. ``surrogate_timesteps`` and
+        ``finetune_timesteps`` override the YAML budgets, ``hyperparams`` the surrogate runs'
+        other entries (e.g. ``{"n_envs": 16}`` for a smoke run); ``calibrate=False`` leaves
+        (d) out; ``finetune=False`` leaves (c) out and calibrates (b) instead
+    (``bem+memory-calibrated``: the calibration alone, without BEM training). One BLAS and one
+    torch thread throughout (reproducible on one machine)."""
     from training.learn_bem_stages import pinned_threads
 
     with pinned_threads():
         return _run(aspect_ratio, lighthill, Path(out_dir), Path(runs_root), seed,
                     surrogate_timesteps, finetune_timesteps, n_bem_envs, vec_env, scheduler,
                     n_targets, cycles, settle, tracking, progress, hyperparams,
-                    calibrate)  # fmt: skip
+                    calibrate, finetune)  # fmt: skip
 
 
 def _bem_kwargs(base: dict[str, Any], coefficients: str) -> tuple[dict[str, Any], float]:
@@ -283,7 +293,7 @@ def _bem_kwargs(base: dict[str, Any], coefficients: str) -> tuple[dict[str, Any]
 
 def _run(aspect_ratio, lighthill, out, runs, seed, surrogate_timesteps, finetune_timesteps,
          n_bem_envs, vec_env, scheduler, n_targets, cycles, settle, tracking, progress,
-         hyperparams, calibrate) -> dict[str, Any]:  # fmt: skip
+         hyperparams, calibrate, finetune) -> dict[str, Any]:  # fmt: skip
     from swimenv.envs.task import SwimmerConfig, SwimmerTask
     from training.learn_bem_calibrate import TargetCorrectedAgent, calibration_speeds
     from training.learn_bem_calibrate import calibrate as measure_factors
@@ -293,16 +303,19 @@ def _run(aspect_ratio, lighthill, out, runs, seed, surrogate_timesteps, finetune
     out.mkdir(parents=True, exist_ok=True)
     base = {"aspect_ratio": aspect_ratio, "lighthill": lighthill}
     trained = _stages(base, runs, seed, progress, surrogate_timesteps, finetune_timesteps,
-                      n_bem_envs, vec_env, scheduler, hyperparams)  # fmt: skip
-    coefficients = {"numerical": "numerical", "bem+memory": "bem", "bem-finetuned": "bem",
-                    "bem-calibrated": "bem"}  # fmt: skip
+                      n_bem_envs, vec_env, scheduler, hyperparams, finetune)  # fmt: skip
+    # the calibrated policy and the one it corrects
+    calibrated, source = ("bem-calibrated", "bem-finetuned") if finetune else (
+        "bem+memory-calibrated", "bem+memory")  # fmt: skip
+    names = [n for n in POLICIES[:3] if n in trained] + [calibrated] * bool(calibrate)
+    coefficients = {n: "numerical" if n == "numerical" else "bem" for n in names}
     # the targets of the numerical laws' env for every policy (comparable rows)
     targets = np.linspace(*SwimmerTask(SwimmerConfig(**base)).target_range, n_targets).tolist()
     task = {**base, "resolution": "rl"}
     eval_kw = {"targets": targets, "cycles": cycles, "settle": settle, "progress": progress,
                "seed": seed}  # fmt: skip
     agents: dict[str, tuple[Any, str]] = {}
-    for name in POLICIES[:3]:
+    for name in trained:
         run_dir = trained[name][0].run_dir
         agent, label = load_policy(run_dir, trusted=True)  # trained by this process
         zip_path = run_dir / "model.zip"
@@ -311,7 +324,7 @@ def _run(aspect_ratio, lighthill, out, runs, seed, surrogate_timesteps, finetune
     t_eval = time.perf_counter()
     calibration = None
     if calibrate:
-        agent, label = agents["bem-finetuned"]
+        agent, label = agents[source]
         kw, scale = _bem_kwargs(base, "bem")
         reachable = SwimmerTask(SwimmerConfig(**base, coefficients="bem")).reachable
         speeds = calibration_speeds(targets, reachable)
@@ -322,19 +335,19 @@ def _run(aspect_ratio, lighthill, out, runs, seed, surrogate_timesteps, finetune
         calibration["wall_time_s"] = time.perf_counter() - t_cal  # BEM cycles, not training
         fixed = TargetCorrectedAgent(agent, calibration["speeds"], calibration["factors"], scale)
         factors = ",".join(f"{c:.6f}" for c in calibration["factors"])
-        agents["bem-calibrated"] = (fixed, f"{label}|calibrated {factors}")
-    for name in POLICIES if calibrate else POLICIES[:3]:
+        agents[calibrated] = (fixed, f"{label}|calibrated {factors}")
+    for name in names:
         agent, label = agents[name]
         ev = _evaluate(name, agent, label, out / "bem_eval",
                        {**task, "coefficients": coefficients[name]}, eval_kw)  # fmt: skip
-        res = trained["bem-finetuned" if name == "bem-calibrated" else name][0]
+        res = trained[source if name == calibrated else name][0]
         ev["run_dir"] = relative(res.run_dir)
         ev["timesteps"] = res.timesteps
-        ev["train_wall_time_s"] = res.wall_time if name != "bem-calibrated" else 0.0
+        ev["train_wall_time_s"] = res.wall_time if name != calibrated else 0.0
         ev.update(verdict(ev["per_target"]))
         policies[name] = ev
     if calibration is not None:
-        policies["bem-calibrated"]["calibration"] = calibration
+        policies[calibrated]["calibration"] = {**calibration, "policy": source}
     table = _cruise_rows(policies["numerical"]["cruise_table"])
     if tracking:
         f_range = SwimmerConfig().frequency_range
