@@ -89,7 +89,8 @@ class DaskVecEnv(VecEnv):
     restarting worker, ``respawn_timeout`` s to find any. A call (step, reset, attribute)
     that has not come back ``step_timeout`` s (default :data:`STEP_TIMEOUT_S`; None: wait
     for ever) after it was sent ends that sub-env's episode as a failure like a dead
-    worker's, its actor abandoned on a worker given no more sub-envs. ``infos[i]`` has the
+    worker's, its actor abandoned on a worker given no more sub-envs (until that call
+    comes back after all: a slow worker, not a stopped one). ``infos[i]`` has the
     env's info keys as floats and ``failure`` (None or why the episode ended), like
     :class:`swimenv.sb3.SwimmerVecEnv`. After :meth:`close` every call is a RuntimeError.
     """
@@ -119,7 +120,9 @@ class DaskVecEnv(VecEnv):
         self.respawn_timeout = seconds(respawn_timeout, "respawn_timeout")
         self.step_timeout = seconds(step_timeout, "step_timeout", allow_none=True)
         self.env_kwargs, self.max_episode_steps = dict(env_kwargs), max_episode_steps
-        self._stuck: set[str] = set()  # workers whose calls timed out: given no sub-envs
+        # workers whose calls timed out (address -> that call): given no sub-envs until the
+        # call comes back after all (a slow worker, not a stopped one)
+        self._stuck: dict[str, Any] = {}
         self._sent_at = time.monotonic()
         self.cluster, self.closed = None, False
         self.client, self._own_client = self._connect(
@@ -190,7 +193,11 @@ class DaskVecEnv(VecEnv):
             ) from exc
 
     def _live_workers(self) -> list[str]:
-        """The workers that can take sub-envs: those the scheduler knows, less the stuck."""
+        """The workers that can take sub-envs: those the scheduler knows, less the stuck
+        ones (a stuck worker whose timed-out call has come back since is taken back)."""
+        for address, call in list(self._stuck.items()):
+            if call.done():
+                del self._stuck[address]
         known = self.client.scheduler_info(n_workers=-1)["workers"]
         return sorted(w for w in known if w not in self._stuck)
 
@@ -245,7 +252,7 @@ class DaskVecEnv(VecEnv):
             done = future.done()  # then what it raises is its outcome, not our timeout
             wait = _POLL_S if deadline is None else min(_POLL_S, deadline - time.monotonic())
             if wait <= 0 and not done:
-                self._stuck.add(address)
+                self._stuck[address] = future
                 raise _TimedOut(
                     f"dask worker {address} timed out: no answer within step_timeout="
                     f"{limit:g} s (a stopped or hung worker); its actor is abandoned"
@@ -281,7 +288,7 @@ class DaskVecEnv(VecEnv):
         # a nanny restarts a killed worker in ~1 s (new address): give it respawn_wait s,
         # so that the replacement does not share a core with another sub-env; a stuck
         # (stopped) worker is not restarted, so it is not waited for
-        expected = self._n_live - len(dead & self._stuck)
+        expected = self._n_live - len(dead & self._stuck.keys())
         while True:
             live = [w for w in self._live_workers() if w not in dead]
             waited = time.monotonic() - start

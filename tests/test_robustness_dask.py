@@ -8,6 +8,7 @@ import os
 import signal
 import socket
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -66,10 +67,11 @@ class _Stopped:
 
 
 def _check_timed_out(venv, infos, dones, rewards, stuck: str, last_obs) -> None:
-    assert dones.tolist() == [True, False]
+    assert dones.tolist() == [True, False], [info["failure"] for info in infos]
     assert rewards[0] == venv.failure_reward
     failure = infos[0]["failure"]
-    assert stuck in failure and "timed out" in failure and "step_timeout=2" in failure
+    limit = f"step_timeout={venv.step_timeout:g} s"
+    assert stuck in failure and "timed out" in failure and limit in failure
     np.testing.assert_array_equal(infos[0]["terminal_observation"], last_obs[0])
     assert infos[1]["failure"] is None
     assert stuck not in venv.addresses  # the stuck actor abandoned, a fresh one elsewhere
@@ -91,14 +93,23 @@ def test_a_worker_stopped_between_steps_times_out(client, monkeypatch, kwargs):
             for _ in range(3):  # training goes on, on the live worker
                 obs, rewards, dones, infos = _within(lambda: venv.step(np.zeros((2, 2))))
                 assert not dones.any() and np.isfinite(rewards).all()
-            _within(venv.close, 30)
+            assert stuck not in venv._live_workers()
+        # continued, the worker answers the abandoned call and takes sub-envs again
+        _within(lambda: _until(lambda: stuck in venv._live_workers()), 30)
+        _within(venv.close, 30)
     finally:
         venv.close()
 
 
+def _until(condition) -> None:
+    while not condition():
+        time.sleep(0.05)
+
+
 def test_a_worker_stopped_during_a_bem_step_times_out(client, monkeypatch):
     monkeypatch.setattr(dask_vec, "_POLL_S", 0.05)
-    venv = DaskVecEnv(2, client=client, step_timeout=2, respawn_wait=0.5, **BEM)
+    # a timeout well above a coarse BEM cycle on loaded cores, so the running one finishes
+    venv = DaskVecEnv(2, client=client, step_timeout=10, respawn_wait=0.5, **BEM)
     try:
         venv.seed(1)
         venv.reset()
