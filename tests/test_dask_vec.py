@@ -190,7 +190,7 @@ def test_a_killed_worker_ends_its_episode_and_training_goes_on(client, monkeypat
         os.kill(pid, signal.SIGKILL)
         _wait_until_gone(pid)
         obs, rewards, dones, infos = venv.step(actions[2])
-        assert dones.tolist() == [True, False]
+        assert dones.tolist() == [True, False], [info["failure"] for info in infos]
         assert rewards[0] == -10.0  # the env's failure reward, -speed_weight
         failure = infos[0]["failure"]
         assert failure.startswith(f"dask worker {dead} died: ") and len(failure) > 40
