@@ -1,7 +1,8 @@
 """The seed's validation case: the AR 2 wing swimming on its own boundary layer's drag.
 
     python benchmarks/bem_bl_validation.py run [--resolution rl] [--workers 2]
-    python benchmarks/bem_bl_validation.py summary
+                                              [--boundary-layer michel|en_bubble]
+    python benchmarks/bem_bl_validation.py summary [--boundary-layer ...]
     python benchmarks/bem_bl_validation.py timing    # the boundary layer's cost per step
 
 Ayancik et al. (2019), appendix A, validate their BEM against a self-propelled experiment:
@@ -15,7 +16,8 @@ ROD_LENGTH (stated below; the seed does not give its rod), each case swum to cru
 ``benchmarks/results/bl_validation/cases/`` (atomic; a rerun skips finished cases), then
 ``summary`` writes ``bl_validation.json`` and ``bl_validation.png`` (speed and power
 against f, one line per amplitude, like the seed's figure; ``bl_validation_<resolution>``
-for another resolution than ``rl``).
+for another resolution than ``rl``, ``..._en_bubble`` for the boundary-layer model with e^9
+transition, Green's closure and short bubbles instead of the first one, BL_MODELS).
 """
 
 from __future__ import annotations
@@ -42,7 +44,9 @@ ROD_DIAMETER, ROD_LENGTH = 0.004, 0.1
 CHORD, DENSITY, ASPECT_RATIO, MASS_RATIO = 0.1, 1000.0, 2.0, 1.0
 TOL, MAX_CYCLES = 1e-4, 40
 #: The wing's boundary layer: the first model (Michel transition, Head, the layer stopped at
-#: a laminar separation: friction-only upper bounds) and e^9 + Green + short bubbles.
+#: a laminar separation: friction-only upper bounds) and e^9 + Green + short bubbles; both
+#: with White's Thwaites fit (the committed bl_validation.json and bl_validation_paper.json of
+#: the first model predate it: Cebeci-Bradshaw's fit, 2 % lower laminar Cf).
 BL_MODELS = {
     "michel": {"transition": "michel", "turbulent_closure": "head", "laminar_separation": "stop"},
     "en_bubble": {"transition": "e_n", "n_crit": 9.0, "turbulent_closure": "green",
