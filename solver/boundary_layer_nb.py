@@ -9,15 +9,13 @@ theta continuous and H restarted at ``H_TRANSITION``; turbulent by Green's lag-e
 friction, up to ``H_SEPARATION``; a laminar separation ends the layer or opens a short
 bubble. Downstream of a separation Cf = 0 and theta, H are NaN.
 
-The edge velocity between stations is the scipy version's: the monotone cubic (PCHIP)
-interpolant of the station values, rebuilt here with scipy's slope formulas, so the two
-agree on the same stations however coarse (8-30 panel centroids a surface; the trapezoid
-rule on the stations put theta 55 % off scipy's near a stagnation point). int U^5 ds
-takes the same 4-point Gauss-Legendre rule per interval, lambda the interpolant's slope at
-the stations, the turbulent equations a classical RK4 march with fixed substeps (at most
-``_STEP_THETA`` momentum thicknesses, ``_STEP_THETA_GREEN`` for Green, and ``1 / _MIN_SUB``
-of an interval) where scipy runs an adaptive RK45: < 1e-4 apart in theta
-(tests/test_boundary_layer_nb.py, benchmarks/bench_boundary_layer.py).
+The edge velocity between stations is scipy's PCHIP interpolant (:mod:`solver.viscous.
+pchip_nb`), so the two agree on the same stations however coarse (8-30 panel centroids a
+surface; the trapezoid rule on the stations put theta 55 % off near a stagnation point).
+int U^5 ds takes the same 4-point Gauss-Legendre rule per interval, lambda the interpolant's
+slope at the stations, the turbulent equations a classical RK4 march with fixed substeps (at
+most ``_STEP_THETA`` momentum thicknesses, ``_STEP_THETA_GREEN`` for Green, ``1 / _MIN_SUB``
+of an interval) where scipy runs an adaptive RK45: < 1e-4 apart in theta (tests).
 """
 
 from __future__ import annotations
@@ -39,6 +37,8 @@ from solver.boundary_layer import (
     _check_nu,
 )
 from solver.numba_cache import depend_on
+from solver.viscous import lag_entrainment, pchip_nb
+from solver.viscous import transition as transition_mod
 from solver.viscous.lag_entrainment import check_closure, green_ce_eq_nb, green_cf_nb, green_rk4
 from solver.viscous.pchip_nb import hermite, pchip_slopes
 from solver.viscous.transition import (
@@ -496,5 +496,5 @@ def options_codes(
             check_closure(closure), LAMINAR_SEPARATION.index(on_laminar_separation))  # fmt: skip
 
 
-# the kernels inline the constants of solver/boundary_layer.py: recompile when it changes
-depend_on(globals(), solver.boundary_layer)
+# the kernels inline solver/boundary_layer.py's constants and the closures: recompile on change
+depend_on(globals(), solver.boundary_layer, transition_mod, lag_entrainment, pchip_nb)

@@ -33,6 +33,7 @@ import numpy as np
 import solver.boundary_layer_nb
 from solver.boundary_layer_nb import march_surface
 from solver.numba_cache import depend_on
+from solver.viscous import lag_entrainment, pchip_nb, transition
 
 __all__ = ["FrictionLoads", "friction_loads_nb", "strip_loops"]
 
@@ -178,5 +179,5 @@ def friction_loads_nb(
     return FrictionLoads(force, work, sep_up, sep_lo, x_stag)
 
 
-# the kernels inline the boundary-layer march: recompile when it changes
-depend_on(globals(), solver.boundary_layer_nb)
+# the kernels inline the boundary-layer march and its closures: recompile when they change
+depend_on(globals(), solver.boundary_layer_nb, lag_entrainment, pchip_nb, transition)
