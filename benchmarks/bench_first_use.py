@@ -74,14 +74,15 @@ print("RESULT " + json.dumps(out))
 """
 
 
-def run_stage(stage: str, cache_dir: str) -> dict:
-    """Timings of ``stage`` in a fresh process on numba cache ``cache_dir`` (wall seconds,
-    process CPU seconds, whether the compile notice showed on stderr)."""
+def run_stage(stage: str, cache_dir: str, root: Path = ROOT) -> dict:
+    """Timings of ``stage`` in a fresh process on numba cache ``cache_dir`` (wall seconds
+    and whether the compile notice showed on stderr), importing the project from
+    ``root``."""
     env = {**os.environ, "NUMBA_CACHE_DIR": cache_dir}
     start = time.perf_counter()
     proc = subprocess.run(
         [sys.executable, "-c", _PROBE, stage],
-        cwd=ROOT,
+        cwd=root,
         env=env,
         capture_output=True,
         text=True,
@@ -102,13 +103,16 @@ def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--stages", nargs="+", choices=STAGES, default=list(STAGES))
     parser.add_argument("--out", type=Path, default=Path("first_use.json"))
+    parser.add_argument(
+        "--root", type=Path, default=ROOT, help="source tree to measure (before/after)"
+    )
     args = parser.parse_args(argv)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     results: dict = {}
     for stage in args.stages:
         with tempfile.TemporaryDirectory(prefix="numba-cache-") as cache:
-            cold = run_stage(stage, cache)
-            warm = run_stage(stage, cache)
+            cold = run_stage(stage, cache, args.root)
+            warm = run_stage(stage, cache, args.root)
         results[stage] = {"cold": cold, "warm": warm}
         print(f"{stage:8s} cold {cold['first_result_s']:6.1f} s   warm "
               f"{warm['first_result_s']:5.1f} s   notice cold/warm "

@@ -167,6 +167,10 @@ def one_cycle(
     if u0 < 0.0:
         _fail(i, FAIL_REVERSED, out, trace)
         return
+    # the parameters as tuples: the step functions take them by value, without the
+    # reference counting of an array argument on every call
+    pt = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8])
+    ct = (c[0], c[1], c[2], c[3], c[4], c[5])
     period = 1.0 / f
     h_node = period / n_sub
     inv_m = 1.0 / p[_M]
@@ -174,9 +178,9 @@ def one_cycle(
     tol_abs = TOL * u_ref
     du = FD_STEP_CHORDS * u_ref
     u = u0
-    t_u, d_u = net_force_call(u, f, a, p, c, psi, w_max)
+    t_u, d_u = net_force_call(u, f, a, pt, ct, psi, w_max)
     k = (t_u - d_u) * inv_m
-    p_u = power_call(u, f, a, p, c, gtab)
+    p_u = power_call(u, f, a, pt, ct, gtab)
     s_u = s_t = s_d = s_p = 0.0
     u_min = u_max = u0
     trace[i, 0] = u0
@@ -196,21 +200,23 @@ def one_cycle(
                 break
             if stiff:
                 tol_u = tol_abs + TOL * abs(u)
-                res = trbdf2_step(u, k, t_u, d_u, p_u, hs, du, tol_u, f, a, p, c, psi, w_max, gtab)
+                res = trbdf2_step(
+                    u, k, t_u, d_u, p_u, hs, du, tol_u, f, a, pt, ct, psi, w_max, gtab
+                )
                 u1, k1, t1, d1, p1, err, jac, i_u, i_t, i_d, i_p, ok = res
                 u_mid = u1
                 ratio = abs(err) / (tol_abs + TOL * max(abs(u), abs(u1))) if ok else np.inf
                 exponent = 1.0 / 3.0
             else:
-                res5 = dp5_step(u, k, t_u, d_u, hs, f, a, p, c, psi, w_max)
+                res5 = dp5_step(u, k, t_u, d_u, hs, f, a, pt, ct, psi, w_max)
                 u1, k1, t1, d1, err, u_mid, s_num, s_den, y3, y4, y5, y6, i_u, i_t, i_d = res5
                 ratio = abs(err) / (tol_abs + TOL * max(abs(u), abs(u1)))
                 if abs(u1 - u) <= P_SLOW * max(u, u1):
-                    p_mid = power(u_mid, f, a, p, c, gtab)
-                    p1 = power(u1, f, a, p, c, gtab)
+                    p_mid = power(u_mid, f, a, pt, ct, gtab)
+                    p1 = power(u1, f, a, pt, ct, gtab)
                     i_p = hs / 6.0 * (p_u + 4.0 * p_mid + p1)
                 else:  # U moves fast: power on the stages, under error control too
-                    p1, i_p, err_p = dp5_power(p_u, y3, y4, y5, y6, u1, hs, f, a, p, c, gtab)
+                    p1, i_p, err_p = dp5_power(p_u, y3, y4, y5, y6, u1, hs, f, a, pt, ct, gtab)
                     p_scale = TOL * hs * max(abs(p_u), abs(p1))
                     if p_scale > 0.0:  # (zero power: nothing to control)
                         ratio = max(ratio, abs(err_p) / p_scale)
@@ -220,7 +226,7 @@ def one_cycle(
                 ratio = np.inf
             if ratio <= 1.0 and (u1 < 0.0 or u_mid < 0.0):
                 # an accurate step below zero: real only if thrust at rest is <= 0
-                t_0, _ = net_force_call(0.0, f, a, p, c, psi, w_max)
+                t_0, _ = net_force_call(0.0, f, a, pt, ct, psi, w_max)
                 if t_0 <= 0.0:
                     code = FAIL_REVERSED
                     break
@@ -249,7 +255,7 @@ def one_cycle(
                 fac = FAC_MIN if ratio == np.inf else SAFETY * ratio**-exponent
                 h = hs * min(max(fac, FAC_MIN), 1.0)
                 if not stiff:
-                    t_b, d_b = net_force_call(u + du, f, a, p, c, psi, w_max)
+                    t_b, d_b = net_force_call(u + du, f, a, pt, ct, psi, w_max)
                     if -((t_b - d_b) * inv_m - k) / du * hs > STIFF_ON:
                         stiff = True  # retry the same step implicitly
                         h = hs

@@ -112,8 +112,8 @@ def power(u, f, a, p, c, gtab):
 # copies cost front-end time (type inference, lowering) that grows with their number; a
 # plain call compiles the function once but keeps its call and reference-counting overhead
 # (numba does not inline across compiled functions). So the laws are inlined only where a
-# common cycle evaluates them (the Dormand-Prince stages, Simpson's power, the Newton
-# stages of a stiff swimmer) and called elsewhere; the step functions are calls, one
+# common cycle evaluates them (the Dormand-Prince stages, Simpson's power, the TR-BDF2
+# step of a stiff swimmer) and called elsewhere; the step functions are calls, one
 # compiled copy each. The arithmetic is the same either way (no fast-math): same bits.
 
 
@@ -261,8 +261,8 @@ def trbdf2_step(u, k1, t1, d1, p1, h, du, tol, f, a, p, c, psi, w_max, gtab):
     raw = h * (_TB_E1 * k1 + _TB_E2 * kg + _TB_E3 * k3)
     filt = 1.0 - dh * j
     err = raw / filt if filt > 1.0 else raw  # the filter only damps (stiff, j < 0)
-    pg = power_call(ug, f, a, p, c, gtab)
-    p3 = power_call(u1, f, a, p, c, gtab)
+    pg = power(ug, f, a, p, c, gtab)
+    p3 = power(u1, f, a, p, c, gtab)
     w, d = _TB_W, _TB_D
     int_u = h * (w * (u + ug) + d * u1)
     int_t = h * (w * (t1 + tg) + d * t3)
