@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from solver import validate
+from solver.gait import Gait
 from solver.nondim import (
     dynamic_pressure_force,
     net_thrust_coefficient,
@@ -133,33 +134,63 @@ def _require_speed(swimmer: Swimmer) -> None:
 
 def run_cycle(
     swimmer: Swimmer,
-    frequency: float,
-    amplitude: float,
+    frequency: float | None = None,
+    amplitude: float | None = None,
     schedule: Callable[[float], float] | None = None,
+    *,
+    gait: Gait | None = None,
 ) -> CycleStats:
     """Run one whole pitching period of ``swimmer`` and return its :class:`CycleStats`.
 
     The period starts at the current time with theta = 0 (theta stays continuous from
     cycle to cycle whatever the gait); the default schedule is theta0 sin(2 pi f t'),
     theta0 = asin(A*/2), t' the time since the cycle start. ``schedule`` may be any
-    callable theta(t') of period 1/f (A* is then only the normalising amplitude). The
-    swimmer needs a speed: ``initial_speed`` (self-propelled; ValueError without it) or
-    ``speed`` (fixed velocity).
+    callable theta(t') of period 1/f (A* is then only the normalising amplitude; the rate
+    is its central difference). ``gait`` (a :class:`solver.gait.Gait`) plays that gait
+    with its analytic rate; f and A* are then the gait's (given ones must equal them), and
+    the sine family runs the default schedule itself, bit for bit. The swimmer needs a
+    speed: ``initial_speed`` (self-propelled; ValueError without it) or ``speed`` (fixed
+    velocity).
     """
+    if gait is not None:
+        frequency, amplitude = _gait_pair(gait, frequency, amplitude, schedule)
     f = validate.positive("frequency", frequency)
     a = validate.in_range("amplitude A*", amplitude, 0.0, 2.0, hi_closed=False)
     _require_speed(swimmer)
     t0 = swimmer.t
-    if schedule is None:
+    # runaway scale: the larger of the start speed and the peak trailing-edge speed
+    te_speed = 2 * np.pi * f * a * swimmer.chord
+    if schedule is None and (gait is None or gait.family == "sine"):
         sched = SinusoidalPitch.from_amplitude(a, f, t0)
+    elif gait is not None:
+        sched = CallablePitch(
+            lambda t, t0=t0: gait.theta(t - t0), lambda t, t0=t0: gait.rate(t - t0)
+        )
+        # a stroke may pitch faster than the sinusoid of its (f, A*): scale by its peak rate
+        peak = np.max(np.abs(gait.rate(np.linspace(0.0, 1.0 / f, 257))))
+        te_speed *= max(1.0, peak / (2 * np.pi * f * gait.theta0))
     else:
         sched = CallablePitch(lambda t, t0=t0: schedule(t - t0))
     n = swimmer.steps_per_cycle
-    # runaway scale: the larger of the start speed and the peak trailing-edge speed
-    swimmer.start_cycle(sched, 1.0 / (f * n), max(swimmer.U, 2 * np.pi * f * a * swimmer.chord))
+    swimmer.start_cycle(sched, 1.0 / (f * n), max(swimmer.U, te_speed))
     recs = [swimmer.step() for _ in range(n)]
     swimmer.cycle_index += 1
     return cycle_stats(swimmer, recs, f, a)
+
+
+def _gait_pair(
+    gait: Gait, frequency: float | None, amplitude: float | None, schedule: object
+) -> tuple[float, float]:
+    """(f, A*) of ``gait``; ValueError for a schedule beside it or a different f or A*."""
+    if not isinstance(gait, Gait):
+        raise ValueError(f"gait must be a solver.gait.Gait (see get_family), got {gait!r}")
+    if schedule is not None:
+        raise ValueError("give a gait or a schedule, not both")
+    for name, given, own in (("frequency", frequency, gait.frequency),
+                             ("amplitude", amplitude, gait.amplitude)):  # fmt: skip
+        if given is not None and given != own:
+            raise ValueError(f"{name} {given!r} differs from the gait's {own!r}: omit it")
+    return gait.frequency, gait.amplitude
 
 
 def cycle_stats(

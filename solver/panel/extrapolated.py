@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from solver import validate
+from solver.gait import Gait
 from solver.panel import cycles
 from solver.panel.cycles import CruiseResult, CycleStats
 from solver.panel.geometry import Resolution
@@ -219,9 +220,11 @@ class ExtrapolatedSwimmer:
     # -- cycles ---------------------------------------------------------------------------
     def run_cycle(
         self,
-        frequency: float,
-        amplitude: float,
+        frequency: float | None = None,
+        amplitude: float | None = None,
         schedule: Callable[[float], float] | None = None,
+        *,
+        gait: Gait | None = None,
     ) -> CycleStats:
         """One pitching period on both levels; the extrapolated :class:`CycleStats`.
 
@@ -229,7 +232,10 @@ class ExtrapolatedSwimmer:
         speed is not positive (the levels then disagree by more than the family's
         convergence allows: no cruise state of the limit can be inferred from them).
         """
-        coarse, fine = (cycles.run_cycle(lv, frequency, amplitude, schedule) for lv in self.levels)
+        kw = {} if gait is None else {"gait": gait}  # today's call unchanged without a gait
+        coarse, fine = (
+            cycles.run_cycle(lv, frequency, amplitude, schedule, **kw) for lv in self.levels
+        )
         stats = self.combine(coarse, fine)
         u_end = self.U
         if not (stats.speed_min > 0 and u_end is not None and u_end > 0):

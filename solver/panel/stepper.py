@@ -434,14 +434,10 @@ class Swimmer(VTKOutput):
         self.U += du
 
     # -- cycles (solver.panel.cycles) ---------------------------------------------------
-    def run_cycle(
-        self,
-        frequency: float,
-        amplitude: float,
-        schedule: Callable[[float], float] | None = None,
-    ) -> cycles.CycleStats:
-        """One pitching period at gait (f, A*): see :func:`solver.panel.cycles.run_cycle`."""
-        return cycles.run_cycle(self, frequency, amplitude, schedule)
+    def run_cycle(self, *args: Any, **kwargs: Any) -> cycles.CycleStats:
+        """One pitching period at gait (f, A*[, schedule]) or of ``gait=`` (a
+        :class:`solver.gait.Gait`): the arguments of :func:`solver.panel.cycles.run_cycle`."""
+        return cycles.run_cycle(self, *args, **kwargs)
 
     def run_to_cruise(
         self,
