@@ -243,6 +243,38 @@ def test_target_corrected_agent_scales_only_the_target():
             TargetCorrectedAgent(_Echo(), *bad)
 
 
+class _Alternating:
+    """An agent whose action alternates +1 / -1 (a period-2 gait), or a constant."""
+
+    def __init__(self, constant=None):
+        self.n, self.constant = 0, constant
+
+    def predict(self, obs, deterministic=True):
+        self.n += 1
+        value = self.constant if self.constant is not None else (-1.0) ** (self.n + 1)
+        return np.array([value, value]), None
+
+
+def test_the_low_pass_damps_a_period_2_action_and_passes_a_constant():
+    from swimenv.envs.task import N_OBS
+    from training.learn_bem_calibrate import TargetCorrectedAgent
+
+    obs = np.full(N_OBS, 0.3, dtype=np.float32)
+    agent = TargetCorrectedAgent(_Alternating(), [0.2], [1.0], 0.5, smoothing=0.5)
+    actions = [agent.predict(obs)[0][0] for _ in range(40)]
+    assert actions[0] == 1.0  # the first action of an episode is the policy's own
+    assert abs(actions[-1]) == pytest.approx(1 / 3, abs=1e-6)  # +-1 becomes +-1/3
+    agent.on_reset(None)
+    assert agent.predict(obs)[0][0] == 1.0 - 2 * (len(actions) % 2)  # forgets the last one
+    steady = TargetCorrectedAgent(_Alternating(0.25), [0.2], [1.0], 0.5, smoothing=0.5)
+    assert all(steady.predict(obs)[0][0] == pytest.approx(0.25) for _ in range(5))
+    raw = TargetCorrectedAgent(_Alternating(), [0.2], [1.0], 0.5)
+    assert [raw.predict(obs)[0][0] for _ in range(3)] == [1.0, -1.0, 1.0]
+    for bad in (-0.1, 1.0, float("nan")):
+        with pytest.raises(ValueError, match="smoothing"):
+            TargetCorrectedAgent(_Alternating(), [0.2], [1.0], 0.5, smoothing=bad)
+
+
 @pytest.mark.parametrize("bias", [0.97, 0.985, 1.01])
 def test_calibration_removes_a_proportional_speed_bias(monkeypatch, bias):
     """A stand-in BEM that settles at ``bias`` x the target shown (with a small offset that

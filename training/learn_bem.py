@@ -12,8 +12,9 @@ preset at ``--n-targets`` target speeds and on a tracking schedule:
     ``--n-bem-envs`` processes, or dask actors with ``--vec-env dask``), i.e.
     ``swimenv-train --init-from RUN_b --conf-file ppo_bem.yml``;
 (d) ``bem-calibrated``: (c) shown a target speed corrected by the factor measured on the
-    BEM at four calibration speeds around the targets (:mod:`training.learn_bem_calibrate`):
-    the speed bias that the short fine-tune leaves at an AR or Li it was not tuned on.
+    BEM at four calibration speeds around the targets, its actions low-passed
+    (:mod:`training.learn_bem_calibrate`): the speed bias that the short fine-tune leaves at
+    an AR or Li it was not tuned on, and the period-2 gait it can fall into.
 
 Each policy swims in the env it was trained in (its own scaling-law coefficients set the
 observation scales), at the same targets. The run is reproducible on one machine: one BLAS
@@ -70,6 +71,8 @@ GOALS = {"speed_error": 0.01, "power_gap": 0.02, "settled_gait_std": 5e-3,
          "train_wall_time_s": 1800.0}  # fmt: skip
 #: Checkpoints the fine-tune writes within its budget (so that a rerun resumes it).
 FINETUNE_CHECKPOINTS = 4
+#: Weight of the previous action in the calibrated policy's low-pass (no period-2 gait).
+SMOOTHING = 0.5
 
 
 def relative(path: str | Path) -> str:
@@ -331,11 +334,12 @@ def _run(aspect_ratio, lighthill, out, runs, seed, surrogate_timesteps, finetune
         t_cal = time.perf_counter()
         calibration = measure_factors(agent, label, kw, scale, speeds, cycles, settle,
                                       cache_dir=out / "bem_eval" / "cache",
-                                      progress=progress)  # fmt: skip
+                                      progress=progress, smoothing=SMOOTHING)  # fmt: skip
         calibration["wall_time_s"] = time.perf_counter() - t_cal  # BEM cycles, not training
-        fixed = TargetCorrectedAgent(agent, calibration["speeds"], calibration["factors"], scale)
+        fixed = TargetCorrectedAgent(agent, calibration["speeds"], calibration["factors"], scale,
+                                     SMOOTHING)  # fmt: skip
         factors = ",".join(f"{c:.6f}" for c in calibration["factors"])
-        agents[calibrated] = (fixed, f"{label}|calibrated {factors}")
+        agents[calibrated] = (fixed, f"{label}|calibrated {factors}|smoothing {SMOOTHING:g}")
     for name in names:
         agent, label = agents[name]
         ev = _evaluate(name, agent, label, out / "bem_eval",

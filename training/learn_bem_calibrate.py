@@ -9,6 +9,13 @@ the settled speed (c <- c U_c / U, then secant steps) until the BEM settles with
 ``tol`` of U_c or the episodes run out. :class:`TargetCorrectedAgent` is then the policy
 shown the target U_t c(U_t), c interpolated between the calibration speeds (held constant
 beyond them): the gait search stays the policy's, only the speed it aims at moves.
+
+Its gait feedback, learnt on the surrogate, can turn into a period-2 oscillation on the BEM
+at the fastest targets (A* alternating 0.37 / 0.47 at 0.508 m/s, AR 2), seed by seed. The
+agent therefore applies a one-pole low-pass to the policy's actions, a_n = (1 - s) pi(o_n)
++ s a_(n-1) with ``smoothing`` s (0.5 in ``learn``: the alternating component's loop gain
+falls to a third, a constant action passes unchanged), and the calibration is measured with
+it in place.
 """
 
 from __future__ import annotations
@@ -22,14 +29,17 @@ __all__ = ["TargetCorrectedAgent", "calibrate", "calibration_speeds"]
 
 
 class TargetCorrectedAgent:
-    """``agent`` shown the target U_t c(U_t) instead of U_t.
+    """``agent`` shown the target U_t c(U_t) instead of U_t, its actions low-passed.
 
     ``speeds`` [m/s] (increasing) and ``factors`` tabulate c; ``speed_scale`` [m/s] is the
     env's observation scale of speeds (``env.unwrapped.task.speed_scale``), so that the
-    target column of the observation is read in m/s. Anything else is the agent's.
+    target column of the observation is read in m/s; ``smoothing`` in [0, 1) is the weight
+    of the previous action (0: none; the filter restarts at each reset). Anything else is
+    the agent's.
     """
 
-    def __init__(self, agent: Any, speeds, factors, speed_scale: float) -> None:
+    def __init__(self, agent: Any, speeds, factors, speed_scale: float,
+                 smoothing: float = 0.0) -> None:  # fmt: skip
         from swimenv.envs.task import OBS_INDEX
 
         self.agent = agent
@@ -41,19 +51,36 @@ class TargetCorrectedAgent:
             raise ValueError("speeds must increase and factors be finite")
         if not speed_scale > 0:
             raise ValueError(f"speed_scale must be positive, got {speed_scale!r}")
+        if not 0.0 <= smoothing < 1.0:
+            raise ValueError(f"smoothing must lie in [0, 1), got {smoothing!r}")
         self.speed_scale = float(speed_scale)
+        self.smoothing = float(smoothing)
         self.column = OBS_INDEX["target_speed"]
+        self._last: np.ndarray | None = None
+
+    def on_reset(self, env: Any) -> None:
+        """A new episode: the filter forgets the last action (and the agent is told)."""
+        self._last = None
+        if callable(getattr(self.agent, "on_reset", None)):
+            self.agent.on_reset(env)
 
     def factor(self, target: float | np.ndarray) -> np.ndarray:
         """c at the target speed(s) [m/s]."""
         return np.interp(target, self.speeds, self.factors)
 
     def predict(self, obs: np.ndarray, *args: Any, **kwargs: Any):
-        """The agent's action for ``obs`` with its target column multiplied by c."""
+        """The agent's action for ``obs`` with its target column multiplied by c, low-passed
+        with the previous action."""
         shown = np.array(obs, dtype=np.float32, copy=True)
         target = shown[..., self.column].astype(np.float64) * self.speed_scale
         shown[..., self.column] = (shown[..., self.column] * self.factor(target)).astype(np.float32)
-        return self.agent.predict(shown, *args, **kwargs)
+        action, state = self.agent.predict(shown, *args, **kwargs)
+        if self.smoothing > 0.0:
+            action = np.asarray(action, dtype=np.float64)
+            if self._last is not None and self._last.shape == action.shape:
+                action = (1.0 - self.smoothing) * action + self.smoothing * self._last
+            self._last = action
+        return action, state
 
     def __getattr__(self, name: str) -> Any:  # on_reset, name, ...: the agent's own
         if name == "agent":
@@ -82,12 +109,14 @@ def calibrate(
     max_episodes: int = 3,
     cache_dir: str | Path | None = None,
     progress: bool = False,
+    smoothing: float = 0.0,
 ) -> dict[str, Any]:
     """Measure c at each calibration speed on the BEM (module docstring).
 
     ``bem_kwargs`` are the BEM env's keywords (the policy's own task); each episode is
-    cached under ``cache_dir`` with ``label`` and c in its label. Returns ``speeds``,
-    ``factors``, and per speed the episodes' (c, settled speed error) in ``points``.
+    cached under ``cache_dir`` with ``label``, c and ``smoothing`` in its label. Returns
+    ``speeds``, ``factors``, ``smoothing``, and per speed the episodes' (c, settled speed
+    error) in ``points``.
     """
     from training.transfer.policy import policy_episode
 
@@ -96,9 +125,10 @@ def calibrate(
         tried: list[tuple[float, float]] = []
         c = 1.0
         for _ in range(max_episodes):
-            shown = TargetCorrectedAgent(agent, [u_c], [c], speed_scale)
-            ep = policy_episode(shown, u_c, bem_kwargs, cycles, settle,
-                                f"{label}|target x{c:.6f}", cache_dir, progress)  # fmt: skip
+            shown = TargetCorrectedAgent(agent, [u_c], [c], speed_scale, smoothing)
+            tag = f"{label}|target x{c:.6f}" + (f"|smoothing {smoothing:g}" if smoothing else "")
+            ep = policy_episode(shown, u_c, bem_kwargs, cycles, settle, tag, cache_dir,
+                                progress)  # fmt: skip
             err = ep["speed_error"]
             if ep["failure"] is not None or not np.isfinite(err):
                 break
@@ -121,4 +151,4 @@ def calibrate(
         print(f"calibration at U_c={u_c:.4f} m/s: c = {c:.4f} "
               f"({', '.join(f'{e:+.2%}' for _, e in tried)})")  # fmt: skip
     return {"speeds": list(speeds), "factors": factors, "points": points, "tol": tol,
-            "cycles": cycles, "settle": settle}  # fmt: skip
+            "cycles": cycles, "settle": settle, "smoothing": smoothing}  # fmt: skip
