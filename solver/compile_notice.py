@@ -43,7 +43,7 @@ TICK_S = 0.25
 #: What a kernel is called in the notice and about how long its first compile takes (cold
 #: cache, two loaded cores, ``benchmarks/results/first_use.json``), by module and function.
 KERNELS: dict[str, tuple[str, int]] = {
-    "swimenv.envs.kernels._fused_serial": ("the surrogate step kernel", 15),
+    "swimenv.envs.kernels._fused_serial": ("the surrogate step kernel", 10),
     "swimenv.envs.kernels._fused_parallel": ("the parallel surrogate step kernel", 20),
     "swimenv.envs.kernels.gait_kernel": ("the env's gait kernel", 2),
     "swimenv.envs.kernels.outputs_kernel": ("the env's output kernel", 3),
@@ -53,7 +53,7 @@ KERNELS: dict[str, tuple[str, int]] = {
 }
 #: Names of function groups by module prefix (for kernels not in KERNELS).
 MODULES: dict[str, tuple[str, int]] = {
-    "solver.panel.": ("the panel method's kernels", 20),
+    "solver.panel.": ("the panel method's kernels", 30),
     "solver.wake_memory": ("the wake-memory kernels", 15),
     "solver.boundary_layer": ("the boundary-layer kernels", 10),
     "solver.": ("a solver kernel", 5),

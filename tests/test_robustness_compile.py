@@ -79,16 +79,16 @@ def test_nested_compiles_are_one_notice_named_by_the_outer_kernel(stderr):
 
 
 def test_a_group_makes_several_kernels_one_notice(stderr):
-    with compile_notice.compile_group("the panel method's kernels", 20):
+    with compile_notice.compile_group("the panel method's kernels", 30):
         for _ in range(3):
             _fake_compile("solver.panel.kernels._matrices", 0.1)
             time.sleep(0.05)  # Python work between the kernels
     lines = stderr.getvalue().splitlines()
-    assert len(lines) == 1 and "the panel method's kernels (first use, ~20 s" in lines[0]
+    assert len(lines) == 1 and "the panel method's kernels (first use, ~30 s" in lines[0]
 
 
 def test_a_group_without_compiles_shows_nothing(stderr):
-    with compile_notice.compile_group("the panel method's kernels", 20):
+    with compile_notice.compile_group("the panel method's kernels", 30):
         time.sleep(0.1)
     assert stderr.getvalue() == ""
 

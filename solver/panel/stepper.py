@@ -155,7 +155,7 @@ class Swimmer(VTKOutput):
         base = Numerics() if numerics is None else numerics
         self.numerics = dataclasses.replace(base, **numerics_kwargs) if numerics_kwargs else base
         self.wake_params = self.numerics.wake_params(self.chord)
-        with compile_group("the panel method's kernels", 20):  # compiled at first use
+        with compile_group("the panel method's kernels", 30):  # compiled at first use
             self._build_body(validate.in_range("thickness", thickness, 0.0, 1.0, hi_closed=False))
         self._reset_motion(speed if mode == "fixed_velocity" else initial_speed)
         self._step_callbacks: list[StepCallback] = []
@@ -256,7 +256,7 @@ class Swimmer(VTKOutput):
         Raises :class:`SimulationError` on non-finite values, wake vertices inside the body
         or a runaway speed.
         """
-        with compile_group("the panel method's kernels", 20):  # (one notice for all)
+        with compile_group("the panel method's kernels", 30):  # (one notice for all)
             return self._step()
 
     def _step(self) -> dict:
