@@ -58,12 +58,12 @@ class SwimmerVecEnv(VecEnv):
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
-        """Store the batch of actions (real numbers, shape (num_envs, 2)) for :meth:`step_wait`.
+        """Store the batch of actions (real numbers, shape (num_envs, width)) for :meth:`step_wait`.
 
         ValueError for another shape or non-real values; the step raises
         :class:`gymnasium.error.ResetNeeded` before the first :meth:`reset`.
         """
-        self._actions = as_actions(actions, (self.num_envs, 2))
+        self._actions = as_actions(actions, (self.num_envs, *self.action_space.shape))
 
     def step_wait(self):
         """One cycle for every sub-env; finished ones are reset in the same step."""

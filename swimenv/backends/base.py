@@ -18,6 +18,7 @@ import numpy as np
 
 from solver import validate
 from solver.cycle_result import CycleBatch
+from solver.gait import Gait
 
 __all__ = ["Backend", "CompiledCycle", "CycleOutcome"]
 
@@ -67,8 +68,15 @@ class Backend(ABC):
         """Start fresh simulations at ``speed`` [m/s] for the swimmers in ``mask``."""
 
     @abstractmethod
-    def run_cycle(self, frequency: np.ndarray, amplitude: np.ndarray) -> CycleOutcome:
-        """Advance every swimmer by one cycle of the gait (f [Hz], A*), theta continuous."""
+    def run_cycle(
+        self, frequency: np.ndarray, amplitude: np.ndarray, gaits: list[Gait] | None = None
+    ) -> CycleOutcome:
+        """Advance every swimmer by one cycle of the gait (f [Hz], A*), theta continuous.
+
+        ``gaits``: one :class:`solver.gait.Gait` per swimmer for a family other than the
+        sinusoid (its f and A* are ``frequency`` and ``amplitude``); None plays the sinusoid.
+        A backend that cannot run a family raises ValueError naming the one it runs.
+        """
 
     def compiled_cycle(self) -> CompiledCycle | None:
         """The backend's cycle as a numba kernel can run it, or None (the default: the env

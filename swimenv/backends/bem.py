@@ -16,6 +16,7 @@ import numpy as np
 
 from solver import validate
 from solver.cycle_result import CycleBatch
+from solver.gait import Gait
 from swimenv.backends.base import Backend, CycleOutcome
 
 __all__ = ["BEMBackend", "VISCOUS_INFO"]
@@ -87,8 +88,10 @@ class BEMBackend(Backend):
         virtual body), NaN before the first cycle."""
         return dict(self._viscous)
 
-    def run_cycle(self, frequency: np.ndarray, amplitude: np.ndarray) -> CycleOutcome:
-        """One pitching period of the BEM at gait (f, A*)."""
+    def run_cycle(
+        self, frequency: np.ndarray, amplitude: np.ndarray, gaits: list[Gait] | None = None
+    ) -> CycleOutcome:
+        """One pitching period of the BEM at gait (f, A*), or of ``gaits[0]`` (any family)."""
         from solver.bem import SimulationError
 
         batch = self._batch
@@ -100,7 +103,10 @@ class BEMBackend(Backend):
         if self.bem_threads is not None:
             numba.set_num_threads(min(self.bem_threads, numba.config.NUMBA_NUM_THREADS))
         try:
-            stats = self.swimmer.run_cycle(float(frequency[0]), float(amplitude[0]))
+            if gaits is None:
+                stats = self.swimmer.run_cycle(float(frequency[0]), float(amplitude[0]))
+            else:
+                stats = self.swimmer.run_cycle(gait=gaits[0])
         except SimulationError as exc:
             self._dead = f"BEM solver failure: {exc}"
             batch.values[:] = np.nan

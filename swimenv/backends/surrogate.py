@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from solver.cycle_result import CycleBatch
+from solver.gait import Gait
 from solver.surrogate import FAIL_NONFINITE, FAILURE_REASONS, SurrogateModel
 from solver.wake_memory import WakeMemory, fresh_wake, run_cycles_memory_into
 from swimenv.backends.base import Backend, CompiledCycle, CycleOutcome
@@ -52,8 +53,12 @@ class SurrogateBackend(Backend):
             self.speed[mask] = speed[mask]
             self.wake[mask] = fresh_wake(1)
 
-    def run_cycle(self, frequency: np.ndarray, amplitude: np.ndarray) -> CycleOutcome:
-        """One cycle of the cycle-averaged ODE for every swimmer."""
+    def run_cycle(
+        self, frequency: np.ndarray, amplitude: np.ndarray, gaits: list[Gait] | None = None
+    ) -> CycleOutcome:
+        """One cycle of the cycle-averaged ODE for every swimmer (the sinusoid only)."""
+        if gaits is not None:
+            raise ValueError("the surrogate runs the sine family only for now; use backend='bem'")
         batch = self._batch
         if self.memory is None:
             bad = self.model.run_cycles_into(self.speed, frequency, amplitude, batch)

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from solver import validate
+from solver.gait import GaitFamily, get_family
 from solver.scaling import ScalingCoefficients, get_coefficients
 
 __all__ = [
@@ -71,6 +72,8 @@ BEM_DEFAULTS = {
 #: dt: at 10 steps per cycle m* = 0.1 reversed within 6 random corner cycles, m* = 0.3 did
 #: not (a reversed speed is a flagged failure, never a silent one).
 BEM_MASS_RATIO_MIN = 0.1
+#: Gait families (:mod:`solver.gait`) each backend runs; the BEM runs them all.
+SURROGATE_GAITS = ("sine",)
 #: Largest A* the BEM accepts: the kinematics need A* = 2 sin(theta0) < 2 strictly (A* = 2
 #: is a 90 deg pitch, refused by the stepper in the middle of an episode), and at large
 #: theta0 the trailing edge sweeps back toward its own wake. Measured (coarse mesh, 20
@@ -116,7 +119,9 @@ class SwimmerConfig:
     n_crit: float | None = None
     turbulent_closure: str | None = None
     laminar_separation: str | None = None
+    gait: str = "sine"
     coeffs: ScalingCoefficients = field(init=False, repr=False)
+    family: GaitFamily = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         validate.one_of("backend", self.backend, BACKENDS)
@@ -140,6 +145,13 @@ class SwimmerConfig:
             raise ValueError(f"coefficients: {exc}") from None
         fix(self, "coeffs", coeffs)
         validate.one_of("dynamics", self.dynamics, DYNAMICS)
+        fix(self, "family", get_family(self.gait))  # ValueError naming the families
+        fix(self, "gait", self.family.name)
+        if self.backend == "surrogate" and self.gait not in SURROGATE_GAITS:
+            raise ValueError(
+                f"gait={self.gait!r}: the surrogate runs the sine family only for now; use "
+                "backend='bem'"
+            )
         if self.backend == "bem" and self.dynamics != "quasi_steady":
             raise ValueError(
                 f"dynamics={self.dynamics!r} is a surrogate option: the BEM carries its own "

@@ -104,9 +104,9 @@ def forked_openmp_problem() -> str | None:
     )
 
 
-def action_space() -> ActionBox:
-    """Box(-1, 1, (2,), float32): normalised frequency and amplitude."""
-    return ActionBox(-1.0, 1.0, shape=(2,), dtype=np.float32)
+def action_space(width: int = 2) -> ActionBox:
+    """Box(-1, 1, (width,), float32): normalised f, A* and the gait family's shape."""
+    return ActionBox(-1.0, 1.0, shape=(width,), dtype=np.float32)
 
 
 def observation_space(task: SwimmerTask) -> spaces.Box:
@@ -176,7 +176,8 @@ class PitchingSwimmerEnv(gym.Env):
 
     ## Action Space
 
-    ``Box(-1, 1, (2,), float32)``; values outside are clipped, NaN/inf raise ValueError.
+    ``Box(-1, 1, (2 + shape,), float32)`` (``gait``'s shape parameters, in ``info``, follow
+    f and A*: ``solver.gait``); values outside are clipped, NaN/inf raise ValueError.
     ``step`` takes real numbers of exactly this shape (any real dtype, list or tuple): other
     shapes, scalars, complex, bool, str or dict actions raise ValueError (no broadcasting);
     ``step`` before ``reset`` raises :class:`gymnasium.error.ResetNeeded`.
@@ -304,6 +305,7 @@ class PitchingSwimmerEnv(gym.Env):
     | transition, n_crit   | "e_n", 9.0     | the wing's boundary layer: "e_n", "michel", "none" |
     | turbulent_closure    | "green"        | "green" (lag-entrainment) or "head"                |
     | laminar_separation   | "stop"         | "stop" (no friction behind it) or "bubble"         |
+    | gait                 | "sine"         | "sine"; BEM: "shaped", "fourier", "intermittent"   |
 
     The BEM rows (resolution .. laminar_separation) apply to ``backend="bem"`` only (the defaults
     shown are the BEM's; passing one with the surrogate is a ValueError). Numbers must be
@@ -332,7 +334,8 @@ class PitchingSwimmerEnv(gym.Env):
         self.backend = make_backend(self.config, 1)
         self._ready = False  # set by reset: step before reset is a ResetNeeded
         self.render_mode = render_mode
-        self.action_space = action_space()
+        self._shape = (self.config.family.width,)  # the action's: (2,) for the sinusoid
+        self.action_space = action_space(self._shape[0])
         self.observation_space = observation_space(self.task)
         self.obs_names = OBS_NAMES
         self._target = np.zeros(1)
@@ -340,7 +343,8 @@ class PitchingSwimmerEnv(gym.Env):
         self._switches = np.zeros((1, 0), dtype=np.int64)
         self._tracking = self.config.target_changes > 0
         # per-step buffers (the single env is a batch of one)
-        self._action = np.zeros((1, 2))
+        self._action = np.zeros((1, *self._shape))
+        self._gait_info = dict.fromkeys(self.config.family.param_names[2:], float("nan"))
         self._freq, self._amp, self._gait = np.zeros(1), np.zeros(1), np.zeros((1, 2))
         self._obs = np.zeros((1, N_OBS), dtype=np.float32)
         self._info = self.task.info_buffer(1)
@@ -372,6 +376,7 @@ class PitchingSwimmerEnv(gym.Env):
         obs = self.task.observation(speed, self._target, zero, zero, np.zeros((1, 2)))
         self._obs[:] = obs  # the last observation, which set_target_speed edits
         self._history = []
+        self._gait_info = dict.fromkeys(self._gait_info, float("nan"))
         info = info_dict(self.task.reset_info(speed, self._target)[0].tolist())
         info.update(self._extra_info())
         if self.render_mode == "human":
@@ -381,7 +386,7 @@ class PitchingSwimmerEnv(gym.Env):
     def step(self, action):
         """Run one pitching cycle at the gait ``action`` selects.
 
-        ``action``: real numbers of the action space's shape (2,) (ValueError otherwise,
+        ``action``: real numbers of the action space's shape (ValueError otherwise,
         and for NaN/inf); :class:`gymnasium.error.ResetNeeded` before the first reset.
         """
         if not self._ready:
@@ -389,7 +394,7 @@ class PitchingSwimmerEnv(gym.Env):
         if self._kernel is None:
             return self._step_generic(action)
         # the compiled entry points take exactly an aligned contiguous (2,) float32/64 array
-        if type(action) is np.ndarray and action.shape == (2,) and action.flags.aligned:
+        if type(action) is np.ndarray and action.shape == self._shape and action.flags.aligned:
             dt = action.dtype
             if dt is _F32 and action.strides == (4,):
                 kernel = self._entry32
@@ -400,7 +405,7 @@ class PitchingSwimmerEnv(gym.Env):
         else:
             kernel = None
         if kernel is None:
-            self._action[0] = as_actions(action, (2,))  # real numbers of shape (2,) only
+            self._action[0] = as_actions(action, self._shape)  # real numbers of that shape only
             action, kernel = self._action[0], self._entry64
         bad = kernel(action, *self._kernel_args)
         if bad < 0:
@@ -435,11 +440,14 @@ class PitchingSwimmerEnv(gym.Env):
 
     def _step_generic(self, action):
         """A step through the backend's ``run_cycle`` (backends without a compiled cycle)."""
-        self._action[0] = as_actions(action, (2,))
+        self._action[0] = as_actions(action, self._shape)
         if not np.all(np.isfinite(self._action)):
             raise ValueError(f"action must be finite, got {action!r}")
         self.task.gait_into(self._action, self._freq, self._amp, self._gait)
-        outcome = self.backend.run_cycle(self._freq, self._amp)
+        gaits = self.task.gaits_of(self._action)  # None for the sinusoid (its own path)
+        if gaits is not None:
+            self._gait_info = dict(zip(self._gait_info, gaits[0].shape, strict=True))
+        outcome = self.backend.run_cycle(self._freq, self._amp, gaits)
         self.task.outputs_into(
             outcome.cycle, self._freq, self._amp, self._gait, self._target, self._obs, self._info
         )
@@ -456,9 +464,9 @@ class PitchingSwimmerEnv(gym.Env):
         return self._obs_row.copy(), float(self._info_row[-1]), False, False, info
 
     def _extra_info(self) -> dict[str, float]:
-        """The BEM drag model's info entries (friction, rod, separation), if any."""
+        """The gait's shape parameters and the BEM drag model's entries, if any."""
         extra = getattr(self.backend, "extra_info", None)
-        return extra() if extra is not None else {}
+        return {**self._gait_info, **(extra() if extra is not None else {})}
 
     def _failed(self, failure: str):
         info = info_dict(self._info_row.tolist(), failure)

@@ -16,6 +16,7 @@ import numpy as np
 
 from solver.cruise import cruise_reduced_frequency, speed_range
 from solver.cycle_result import CycleBatch
+from solver.gait import Gait
 from solver.nondim import body_drag, planform_area, power_scale, thrust_scale
 from solver.scaling import ScalingCoefficients, power_coefficient, thrust_coefficient
 from swimenv.envs import kernels
@@ -240,6 +241,15 @@ class SwimmerTask:
         clipped action. Raises ValueError on NaN or infinite actions."""
         if not kernels.gait_kernel(actions, self.params, frequency, amplitude, gait):
             raise ValueError(f"action must be finite, got {actions!r}")
+
+    def gaits_of(self, actions: np.ndarray) -> list[Gait] | None:
+        """The :class:`solver.gait.Gait` of each action row (n, width) of a family with a
+        shape, None for the sinusoid (the backends' own (f, A*) path, bit for bit)."""
+        family, cfg = self.config.family, self.config
+        if not family.shape:
+            return None
+        params = family.to_params(actions, cfg.frequency_range, cfg.amplitude_range)
+        return [family.gait(*row) for row in params.tolist()]
 
     def sample_start(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
         """Target speeds and initial speeds [m/s] for ``n`` new episodes."""

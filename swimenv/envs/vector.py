@@ -85,7 +85,7 @@ class PitchingSwimmerVectorEnv(VectorEnv):
         self.max_episode_steps = max_episode_steps
         self.task = SwimmerTask(self.config)
         self.backend = make_backend(self.config, self.num_envs)
-        self.single_action_space = action_space()
+        self.single_action_space = action_space(self.config.family.width)
         self.single_observation_space = observation_space(self.task)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -153,13 +153,13 @@ class PitchingSwimmerVectorEnv(VectorEnv):
     def step(self, actions: np.ndarray):
         """Advance every sub-env by one pitching cycle (NEXT_STEP autoreset).
 
-        ``actions``: real numbers of shape (num_envs, 2) (ValueError otherwise, and for
+        ``actions``: real numbers of shape (num_envs, width) (ValueError otherwise, and for
         NaN/inf); :class:`gymnasium.error.ResetNeeded` before the first reset.
         """
         if not self._ready:
             raise ResetNeeded("call reset() before step()")
         n = self.num_envs
-        actions = as_actions(actions, (n, 2))
+        actions = as_actions(actions, (n, *self.single_action_space.shape))
         obs = np.empty((n, N_OBS), dtype=np.float32)
         values = self.task.info_buffer(n)
         bad = self._kernel(actions.reshape(-1), *self._kernel_model, obs, values)

@@ -1,0 +1,83 @@
+"""The env's ``gait`` keyword: action width from the family, the BEM wired, bad input."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import swimenv  # noqa: F401 - registers the env ids
+from solver.gait import FAMILIES, get_family
+from swimenv.envs.pitching_swimmer import PitchingSwimmerEnv
+
+BEM = {"backend": "bem", "resolution": "coarse", "steps_per_cycle": 8}
+
+
+def test_sine_is_the_default_and_keeps_width_two():
+    env = PitchingSwimmerEnv()
+    assert env.config.gait == "sine" and env.action_space.shape == (2,)
+    vec = gym.make_vec(
+        "swimenv/PitchingSwimmer-v0", num_envs=3, vectorization_mode="vector_entry_point"
+    )
+    assert vec.single_action_space.shape == (2,)
+    vec.close()
+
+
+@pytest.mark.parametrize("name", ["shaped", "fourier", "intermittent"])
+def test_bem_env_runs_each_family(name):
+    fam = get_family(name)
+    env = PitchingSwimmerEnv(gait=name, **BEM)
+    assert env.action_space.shape == (fam.width,)
+    obs, info = env.reset(seed=1)
+    assert all(np.isnan(info[p]) for p in fam.param_names[2:])
+    action = np.linspace(-1, 1, fam.width).astype(np.float32)
+    obs, reward, terminated, _, info = env.step(action)
+    assert not terminated and np.isfinite(reward)
+    params = fam.to_params(action, env.config.frequency_range, env.config.amplitude_range)
+    assert info["frequency"] == params[0] and info["amplitude"] == params[1]
+    for p, value in zip(fam.param_names[2:], params[2:], strict=True):
+        assert info[p] == value
+    with pytest.raises(ValueError, match=f"shape \\({fam.width},\\)"):
+        env.step(np.zeros(2))
+    env.close()
+
+
+@pytest.mark.parametrize(
+    "name", [n if n == "shaped" else pytest.param(n, marks=pytest.mark.slow) for n in FAMILIES]
+)
+def test_check_env_passes_for_every_bem_family(name):
+    # gymnasium's and SB3's checkers with warnings as errors (~7 s a family on 2 cores)
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(PitchingSwimmerEnv(gait=name, **BEM), skip_render_check=True)
+        sb3_check_env(PitchingSwimmerEnv(gait=name, **BEM), warn=True)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (
+            {"gait": "square"},
+            r"gait must be one of \('sine', 'shaped', 'fourier', 'intermittent'\)",
+        ),
+        ({"gait": 2}, "gait must be one of"),
+        ({"gait": "shaped"}, "the surrogate runs the sine family only for now; use backend='bem'"),
+        ({"gait": "intermittent", "dynamics": "wake_lag"}, "surrogate runs the sine family"),
+    ],
+)
+def test_bad_gait_keyword(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        PitchingSwimmerEnv(**kwargs)
+
+
+def test_surrogate_backend_refuses_gaits():
+    env = PitchingSwimmerEnv()
+    with pytest.raises(ValueError, match="sine family only"):
+        env.backend.run_cycle(
+            np.ones(1), np.full(1, 0.4), [get_family("shaped").gait(1.0, 0.4, 1.0)]
+        )
