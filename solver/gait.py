@@ -315,6 +315,15 @@ class Gait:
         f = self.frequency
         return self.theta0 * f * f * self.waveform(f * np.asarray(t, dtype=float))[2]
 
+    def harmonics(self, n_max: int = 15) -> np.ndarray:
+        """Amplitudes |theta_n| / theta0 of harmonics n = 1 .. n_max of the cycle (FFT of
+        ``DESCRIPTOR_SAMPLES`` samples; phase dropped): 1, 0, ... for the sinusoid. The
+        intermittent burst spreads over every harmonic of the cycle frequency f."""
+        n_max = validate.integer("n_max", n_max, lo=1, hi=DESCRIPTOR_SAMPLES // 2 - 1)
+        n = DESCRIPTOR_SAMPLES
+        w = self.waveform(np.arange(n) / n)[0]
+        return np.abs(np.fft.rfft(w))[1 : n_max + 1] * (2.0 / n)
+
     def descriptors(self, speed: float | None = None, chord: float | None = None) -> dict:
         """Nondimensional and RMS descriptors of the gait, sampled over one cycle.
 

@@ -163,3 +163,13 @@ def test_sine_action_map_is_the_env_kernels():
 def test_bad_input_is_a_value_error(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+def test_harmonics():
+    np.testing.assert_allclose(get_family("sine").gait(1.0, 0.4).harmonics(5), [1, 0, 0, 0, 0],
+                               atol=1e-12)  # fmt: skip
+    four = get_family("fourier").gait(1.0, 0.4, 0.3, -0.2)
+    expected = np.array([1, 0, 0.3, 0, 0.2, 0]) / four.norm
+    np.testing.assert_allclose(four.harmonics(6), expected, atol=1e-12)
+    square = get_family("shaped").gait(1.0, 0.4, 4.0).harmonics(4)
+    assert square[0] > 1.0 and square[1] < 1e-12 and square[2] > 0.1  # odd, square-like
