@@ -56,7 +56,8 @@ class ShapeParameter:
     """One shape parameter: the ``box`` actions span and the ``limits`` a gait accepts.
 
     ``box`` is closed; ``limits`` is (lo, hi] or [lo, hi] as ``lo_closed`` says (the duty
-    cycle accepts any value in (0, 1], while actions span [0.25, 1]).
+    cycle accepts any value in (0, 1], while actions span [0.25, 1]); ``sine`` is the value
+    at which the family's stroke is the sinusoid (inside the box).
     """
 
     name: str
@@ -64,6 +65,7 @@ class ShapeParameter:
     limits: tuple[float, float]
     lo_closed: bool = True
     doc: str = ""
+    sine: float = 0.0  # the value at which the family is the sinusoid
 
     def check(self, value: Any) -> float:
         """``value`` as a float; ValueError naming the parameter and its range otherwise."""
@@ -133,6 +135,11 @@ class GaitFamily:
         safe = np.where(span > 0, span, 1.0)
         return np.where(span > 0, 2.0 * (p - low) / safe - 1.0, 0.0)
 
+    @property
+    def sine_shape(self) -> tuple[float, ...]:
+        """Shape parameters at which this family plays the sinusoid (e.g. for baselines)."""
+        return tuple(p.sine for p in self.shape)
+
     def gait(self, frequency: float, amplitude: float, *shape: float) -> Gait:
         """The :class:`Gait` of this family at (f, A*, *shape), validated."""
         return Gait(self.name, frequency, amplitude, tuple(shape))
@@ -179,7 +186,7 @@ FAMILIES: dict[str, GaitFamily] = {
     ),
     "intermittent": GaitFamily(
         "intermittent",
-        (ShapeParameter("duty", (0.25, 1.0), (0.0, 1.0), False, "burst fraction of a cycle"),),
+        (ShapeParameter("duty", (0.25, 1.0), (0.0, 1.0), False, "burst fraction", 1.0),),
         "one sine period in duty/f, then theta = 0 for the rest of the 1/f cycle",
     ),
 }

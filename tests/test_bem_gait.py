@@ -32,6 +32,20 @@ def test_sine_gait_is_todays_path_bit_for_bit(resolution):
         assert a.U == b.U
 
 
+def test_each_familys_sine_limit_through_the_generic_path_is_the_sinusoid():
+    # the schedule path (analytic rate from the gait) against today's SinusoidalPitch path:
+    # the same physics to rounding (the rate is computed in another order)
+    ref = Swimmer(2.0, 0.1, resolution="coarse", steps_per_cycle=8, initial_speed=0.2)
+    sts = [ref.run_cycle(1.0, 0.4) for _ in range(2)]
+    for name in ("shaped", "fourier", "intermittent"):
+        fam = get_family(name)
+        s = Swimmer(2.0, 0.1, resolution="coarse", steps_per_cycle=8, initial_speed=0.2)
+        for st in sts:
+            got = s.run_cycle(gait=fam.gait(1.0, 0.4, *fam.sine_shape))
+            for key in ("speed", "thrust", "power", "drag"):
+                assert getattr(got, key) == pytest.approx(getattr(st, key), rel=1e-9)
+
+
 def test_every_family_runs_and_ends_its_cycle_at_zero_pitch():
     for name, shape in [("shaped", (3.0,)), ("fourier", (0.3, -0.2)), ("intermittent", (0.5,))]:
         s = Swimmer(2.0, 0.1, resolution="coarse", steps_per_cycle=8, initial_speed=0.2)

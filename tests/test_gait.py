@@ -92,6 +92,11 @@ def test_limits_of_the_shape_families():
     np.testing.assert_array_equal(get_family("shaped").gait(1.0, 0.5, 0.0).theta(t), sine.theta(t))
     near = get_family("shaped").gait(1.0, 0.5, 1e-4).theta(t)
     np.testing.assert_allclose(near, sine.theta(t), atol=1e-8)
+    for fam in FAMILIES.values():  # the declared sinusoid limit lies in the box and is one
+        low, high = fam.box(F_RANGE, A_RANGE)
+        assert np.all(low[2:] <= fam.sine_shape) and np.all(fam.sine_shape <= high[2:])
+        limit = fam.gait(1.0, 0.5, *fam.sine_shape).theta(t)
+        np.testing.assert_allclose(limit, sine.theta(t), rtol=0, atol=1e-15)
     full = get_family("intermittent").gait(1.0, 0.5, 1.0).theta(t)
     np.testing.assert_allclose(full, sine.theta(t), atol=1e-15)
     np.testing.assert_allclose(
