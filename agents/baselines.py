@@ -18,11 +18,14 @@ __all__ = ["FixedGaitAgent", "RandomAgent", "ScalingOptimalAgent", "gait_to_acti
 
 
 def gait_to_action(config: SwimmerConfig, frequency: float, amplitude: float) -> np.ndarray:
-    """The normalised action in [-1, 1]^2 that selects gait (f [Hz], A*) in ``config``."""
+    """The normalised action in [-1, 1]^width that selects the sinusoid (f [Hz], A*) in
+    ``config`` (with a ``gait`` family, its shape components select the family's sinusoid)."""
     (f_lo, f_hi), (a_lo, a_hi) = config.frequency_range, config.amplitude_range
     nf = 2.0 * (frequency - f_lo) / (f_hi - f_lo) - 1.0 if f_hi > f_lo else 0.0
     na = 2.0 * (amplitude - a_lo) / (a_hi - a_lo) - 1.0 if a_hi > a_lo else 0.0
-    return np.clip(np.array([nf, na], dtype=np.float32), -1.0, 1.0)
+    fam = config.family
+    shape = fam.to_action([f_lo, a_lo, *fam.sine_shape], (f_lo, f_hi), (a_lo, a_hi))[2:]
+    return np.clip(np.array([nf, na, *shape], dtype=np.float32), -1.0, 1.0)
 
 
 def _config_of(env_or_config: Any) -> SwimmerConfig:

@@ -81,3 +81,18 @@ def test_surrogate_backend_refuses_gaits():
         env.backend.run_cycle(
             np.ones(1), np.full(1, 0.4), [get_family("shaped").gait(1.0, 0.4, 1.0)]
         )
+
+
+def test_baseline_actions_select_the_familys_sinusoid():
+    from agents.baselines import gait_to_action
+
+    sine_env = PitchingSwimmerEnv()
+    ref = gait_to_action(sine_env.config, 1.5, 0.4)
+    assert ref.shape == (2,)
+    for name in ("shaped", "fourier", "intermittent"):
+        cfg = PitchingSwimmerEnv(gait=name, **BEM).config
+        action = gait_to_action(cfg, 1.5, 0.4)
+        assert action.shape == (cfg.family.width,)
+        np.testing.assert_array_equal(action[:2], ref)
+        params = cfg.family.to_params(action, cfg.frequency_range, cfg.amplitude_range)
+        np.testing.assert_allclose(params[2:], cfg.family.sine_shape, atol=1e-6)
