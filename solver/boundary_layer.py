@@ -396,7 +396,7 @@ def solve_surface(
         th_tr = float(np.sqrt(max(np.interp(s_lsep if bubble else s_tr, s, lam["theta2"]), 0)))
         if bubble:  # no wall shear, H frozen: theta U^(H + 2) constant over the laminar part
             h_b, u_b = float(np.interp(s_lsep, s, lam["H"])), float(ue(s_lsep))
-            th_s, th_tr = th_tr, th_tr * (u_b / float(ue(s_tr))) ** (h_b + 2.0)
+            th_s, th_tr = th_tr, th_tr * (u_b / float(ue(min(s_tr, s[-1])))) ** (h_b + 2.0)
         if th_tr <= 0.0:
             raise ValueError("transition where theta = 0 (a trip at a sharp leading edge)")
         turb = s > s_tr

@@ -55,7 +55,10 @@ H_RESTART = 1.4  # the march's turbulent H at transition (solve_surface's h_tran
 
 
 class InteractionNotConverged(RuntimeError):
-    """The viscous-inviscid iteration did not reach its tolerance."""
+    """The viscous-inviscid iteration did not reach its tolerance; ``section`` holds the
+    :class:`CoupledSection` of the last sweep (not a solution: for reporting the spread)."""
+
+    section: CoupledSection | None = None
 
 
 @dataclass(eq=False)
@@ -206,7 +209,8 @@ class CoupledSection:
     and ``lower`` and their station x (m) ``x_upper``, ``x_lower``; ``qs`` the signed loop
     edge speed, ``qs_inviscid`` without transpiration, ``sigma`` the blowing per loop panel;
     ``residuals`` max |delta U_e| / U_inf per sweep; ``cd`` Squire-Young (NaN when a
-    surface separates), ``xtr_upper``, ``xtr_lower`` transition x/c (None if none)."""
+    surface separates), ``xtr_upper``, ``xtr_lower`` transition x/c (None if none);
+    ``history`` (cd, xtr_upper) after each sweep."""
 
     alpha_deg: float
     reynolds: float
@@ -222,6 +226,7 @@ class CoupledSection:
     cd: float
     xtr_upper: float | None
     xtr_lower: float | None
+    history: list[tuple[float, float | None]] = field(default_factory=list)
 
 
 class _Anderson:
@@ -260,12 +265,12 @@ def coupled_section(
     *,
     coupled: bool = True,
     panels: SectionPanels | None = None,
-    relaxation: float = 0.3,
+    relaxation: float = 0.1,
     tol: float = 1e-4,
-    max_iter: int = 100,
+    max_iter: int = 200,
     x_max: float = 0.99,
     relax_thetas: float = RELAX_THETAS,
-    anderson: int = 5,
+    anderson: int = 10,
     **bl_options: object,
 ) -> CoupledSection:
     """Boundary layers of the 2D NACA 0012 at ``alpha_deg`` and chord Reynolds number
@@ -296,8 +301,18 @@ def coupled_section(
         s0, surf = split_surfaces(p, qs, x_max)
         return s0, surf, [solve_surface(s, u, nu, **opts) for _, _, s, u in surf]
 
+    def result() -> CoupledSection:
+        (_, xu, _, _), (_, xl, _, _) = surf
+        up, lo = bls
+        cd = squire_young([up, lo], p.chord, p.speed) if up.attached and lo.attached else np.nan
+        return CoupledSection(alpha_deg=p.alpha_deg, reynolds=re, upper=up, lower=lo,
+                              x_upper=xu, x_lower=xl, qs=qs, qs_inviscid=qs0, sigma=sigma,
+                              iterations=len(residuals), residuals=residuals, cd=float(cd),
+                              xtr_upper=_xtr(up, xu, p.chord), xtr_lower=_xtr(lo, xl, p.chord),
+                              history=history)  # fmt: skip
+
     s0, surf, bls = march(qs0)
-    qs, sigma, residuals = qs0, np.zeros_like(qs0), []
+    qs, sigma, residuals, history = qs0, np.zeros_like(qs0), [], []
     if coupled:
         m = None  # mass defect per loop panel, relaxed between sweeps
         mixer = _Anderson(w, anderson)
@@ -311,18 +326,15 @@ def coupled_section(
             residuals.append(float(np.max(np.abs(q_new - qs))) / p.speed)
             qs = q_new
             s0, surf, bls = march(qs)
+            last = result()
+            history.append((last.cd, last.xtr_upper))
             if residuals[-1] < tol:
                 break
         else:
-            raise InteractionNotConverged(
+            err = InteractionNotConverged(
                 f"edge speed still changes by {residuals[-1]:.2e} U_inf after {max_iter} "
                 f"sweeps (tol {tol:g}); try a smaller relaxation"
             )
-    (_, xu, _, _), (_, xl, _, _) = surf
-    up, lo = bls
-    cd = squire_young([up, lo], p.chord, p.speed) if up.attached and lo.attached else np.nan
-    return CoupledSection(alpha_deg=p.alpha_deg, reynolds=re, upper=up, lower=lo, x_upper=xu,
-                          x_lower=xl, qs=qs, qs_inviscid=qs0, sigma=sigma,
-                          iterations=len(residuals), residuals=residuals, cd=float(cd),
-                          xtr_upper=_xtr(up, xu, p.chord),
-                          xtr_lower=_xtr(lo, xl, p.chord))  # fmt: skip
+            err.section = last  # the last sweep, for a report of the spread
+            raise err
+    return result()
