@@ -11,7 +11,8 @@ and the totals of a line scaled uniformly from Schlichting's (the joint 3 % goal
 0012 at 0 deg (c = 0.1 m, 64 panels a side, upper surface, Cd = 2 x Squire-Young of it):
 the default march (e^9, Green, short bubbles) on our inviscid edge speed and on
 NeuralFoil 0.3.3's viscous one (``results/neuralfoil_naca0012_bl.json``, run outside the
-project), and at Re 3e6 tripped at NeuralFoil's transition.
+project), and at Re 3e6 tripped at NeuralFoil's transition. The same march on the
+displacement-coupled edge speed: ``benchmarks/bl_interaction.py``.
 """
 
 from __future__ import annotations
