@@ -14,7 +14,8 @@ Iteration: a fixed point on m (direct mode: U_e -> march -> m -> sources -> U_e)
 (0.1) and Anderson-mixed (depth 10), until the edge speed changes by less than ``tol``
 U_inf between sweeps; otherwise :class:`InteractionNotConverged`. With a laminar bubble the
 fixed point need not be unique (NACA 0012 at Re 1e6 with 96 panels a side settles on a long
-bubble, with 48, 64, 80 and 128 on a short one): read the flags with the drag. What is simplified, against XFOIL's full Newton coupling:
+bubble, with 48, 64, 80 and 128 on a short one): read the flags with the drag.
+What is simplified, against XFOIL's full Newton coupling:
 the wake carries no sources (its delta* is not marched: the body's sources leave a far-field
 displacement of the trailing-edge defect, so the wake's relaxation of H toward 1 and its
 effect on the aft pressure are neglected); the stations stop at x/c ``x_max`` (0.99), the
