@@ -9,9 +9,10 @@ swimenv``), ``single`` (the README's quick start to its first step), ``vector`` 
 README's vectorised line, ``gym.make_vec(..., num_envs=1024)``, to its first step and its
 second, which runs the other kernel), ``bem`` (``backend="bem"`` to its first step) and
 ``compile`` (``swimenv compile``, everything at once). Each process also reports the
-seconds numba spent compiling the project's kernels (``solver.compile_notice``) and whether
-the compile notice showed. The committed ``benchmarks/results/first_use.json`` is the
-figure the README quotes; reruns go to ``--out`` (default ``first_use.json`` here).
+seconds numba spent compiling the project's kernels (``solver.compile_notice``), its CPU
+seconds (steadier than wall time on a shared machine) and whether the compile notice showed.
+The committed ``benchmarks/results/first_use.json`` is the figure the README quotes; reruns
+go to ``--out`` (default ``first_use.json`` here).
 """
 
 from __future__ import annotations
@@ -70,6 +71,7 @@ try:
     out["compiling_s"] = compile_notice.seconds_compiling()
 except ImportError:  # a version without the notice (a before/after comparison)
     pass
+out["cpu_s"] = time.process_time()  # all threads of the process: steadier under load
 print("RESULT " + json.dumps(out))
 """
 
@@ -96,6 +98,20 @@ def run_stage(stage: str, cache_dir: str, root: Path = ROOT) -> dict:
     out["process_s"] = wall
     out["notice_shown"] = "swimenv: compiling" in proc.stderr
     return {k: round(v, 2) if isinstance(v, float) else v for k, v in out.items()}
+
+
+def readme_text(doc: dict) -> str:
+    """The README's sentence of figures from a results document (tests/ check it)."""
+    st = doc["stages"]
+    cold = {k: v["cold"] for k, v in st.items()}
+    warm = {k: v["warm"] for k, v in st.items()}
+    return (
+        f"{cold['single']['first_result_s']:.0f} s to the quick start's first step, "
+        f"{cold['vector']['first_step_s']:.0f} s to the 1024-env vector env's first step, "
+        f"{cold['bem']['first_result_s']:.0f} s to the first BEM step "
+        f"({warm['single']['first_result_s']:.1f}, {warm['vector']['first_step_s']:.1f} and "
+        f"{warm['bem']['first_result_s']:.1f} s on the warm cache)"
+    )
 
 
 def main(argv: list[str] | None = None) -> dict:

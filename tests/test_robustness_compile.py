@@ -211,3 +211,16 @@ def test_the_compile_command_leaves_nothing_to_compile(tmp_path):
     proc = _python(code, tmp_path)
     assert float(proc.stdout.split()[-1]) == 0.0
     assert "swimenv: compiling" not in proc.stderr
+
+
+def test_the_readme_quotes_the_committed_first_use_figures():
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from bench_first_use import RESULTS, readme_text
+
+    doc = json.loads(RESULTS.read_text())
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    assert readme_text(doc) in readme
+    stages = doc["stages"]
+    for name in ("single", "vector", "bem"):  # the notice showed cold and never warm
+        assert stages[name]["cold"]["notice_shown"] and not stages[name]["warm"]["notice_shown"]
+    assert stages["import"]["cold"]["compiling_s"] == 0.0  # importing compiles nothing

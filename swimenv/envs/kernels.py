@@ -404,8 +404,10 @@ class KernelChooser:
         if not self.timed:
             return _fused_serial(*args)
         self.calls += 1
-        # first calls time both kernels; later the other one every PROBE_EVERY calls
-        which = self.calls % 2 if self.calls <= 2 else self.best
+        # first calls time both kernels, the serial one first (on a fresh install it
+        # compiles the cycle in half the time of the threaded kernel, which then reuses
+        # it: the first step comes sooner); later the other one every PROBE_EVERY calls
+        which = self.calls - 1 if self.calls <= 2 else self.best
         if self.calls > 2 and self.calls % PROBE_EVERY == 0:
             which = 1 - self.best
         start = time.perf_counter()
