@@ -57,6 +57,8 @@ log = logging.getLogger(__name__)
 
 #: How often a wait for an actor checks that the actor still exists [s].
 _POLL_S = 1.0
+#: How long fetching the value of a call that has come back may take [s].
+_DONE_FETCH_S = 30.0
 #: The default ``step_timeout`` [s]: far above a BEM cycle (0.1 s at the rl preset, seconds
 #: at the finest) and above a worker's first-cycle kernel compile (~1.5 min on 2 loaded
 #: cores), far below "for ever".
@@ -257,8 +259,11 @@ class DaskVecEnv(VecEnv):
                     f"dask worker {address} timed out: no answer within step_timeout="
                     f"{limit:g} s (a stopped or hung worker); its actor is abandoned"
                 )
+            # a done future still needs a round trip through the client's event loop, which
+            # can take longer than a poll's leftover milliseconds on loaded cores
+            fetch = _DONE_FETCH_S if done else max(wait, 1e-3)
             try:
-                return future.result(timeout=max(wait, 1e-3))
+                return future.result(timeout=fetch)
             except (Exception, asyncio.CancelledError) as exc:
                 # the env's own errors come back as (False, ...): anything raised is dask's
                 if done or not isinstance(exc, TimeoutError):
