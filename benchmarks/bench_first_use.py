@@ -27,6 +27,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from outputs import add_out_argument
+
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
@@ -114,15 +116,20 @@ def readme_text(doc: dict) -> str:
     )
 
 
-def main(argv: list[str] | None = None) -> dict:
-    """Run the stages cold and warm and write the results to ``--out``."""
+def build_parser() -> argparse.ArgumentParser:
+    """The command line: the stages, ``--out`` and the source tree to measure."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--stages", nargs="+", choices=STAGES, default=list(STAGES))
-    parser.add_argument("--out", type=Path, default=Path("first_use.json"))
+    add_out_argument(parser, "first_use.json")
     parser.add_argument(
         "--root", type=Path, default=ROOT, help="source tree to measure (before/after)"
     )
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> dict:
+    """Run the stages cold and warm and write the results to ``--out``."""
+    args = build_parser().parse_args(argv)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     results: dict = {}
     for stage in args.stages:

@@ -16,15 +16,14 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 import numpy as np
+from outputs import add_out_argument
 
 from solver.bem import Swimmer
 from solver.gait import get_family
 from solver.theory import garrick_leading_edge
 
-OUT = Path(__file__).resolve().parent / "results" / "gait_linear.json"
 GAITS = [
     ("sine", ()),
     ("shaped", (1.5,)),
@@ -55,14 +54,20 @@ def bem_means(gait, aspect_ratio: float, speed: float, steps: int, cycles: int):
     return st.thrust, st.power
 
 
-def main() -> None:
-    """Run the comparison and write ``benchmarks/results/gait_linear.json``."""
-    from training.common.io import atomic_write_json
-
+def build_parser() -> argparse.ArgumentParser:
+    """The command line: the run's settings and ``--out``."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--steps", type=int, default=64)
     ap.add_argument("--cycles", type=int, default=3)
-    args = ap.parse_args()
+    add_out_argument(ap, "gait_linear.json")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the comparison and write it to ``--out``."""
+    from training.common.io import atomic_write_json
+
+    args = build_parser().parse_args(argv)
     f, speed, chord = 1.0, 0.3, 0.1
     k = f * chord / speed
     rows = []
@@ -87,7 +92,7 @@ def main() -> None:
                       f"{row['bem_thrust_ratio']:.3f} lin {lt:.3f} | P/P_sin BEM "
                       f"{row['bem_power_ratio']:.3f} lin {lp:.3f}", flush=True)  # fmt: skip
     atomic_write_json(
-        OUT,
+        args.out,
         {
             "what": "BEM (coarse mesh, fixed speed) thrust/power of non-sinusoidal gaits over "
             "the sinusoid of the same (f, A*), beside Garrick's theory summed over harmonics",
@@ -101,7 +106,7 @@ def main() -> None:
             "rows": rows,
         },  # fmt: skip
     )
-    print(f"wrote {OUT}")
+    print(f"wrote {args.out}")
 
 
 if __name__ == "__main__":

@@ -14,12 +14,12 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
+
+from outputs import add_out_argument
 
 from solver.bem import make_swimmer
 from solver.gait import get_family
 
-OUT = Path(__file__).resolve().parent / "results" / "gait_rl_check.json"
 GAITS = [
     ("sine", ()),
     ("shaped", (1.5,)),
@@ -38,13 +38,19 @@ def settled(resolution: str, gait, aspect_ratio: float, speed: float, cycles: in
     return st.thrust, st.power
 
 
-def main() -> None:
-    """Run the comparison and write ``benchmarks/results/gait_rl_check.json``."""
-    from training.common.io import atomic_write_json
-
+def build_parser() -> argparse.ArgumentParser:
+    """The command line: the run's settings and ``--out``."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cycles", type=int, default=6)
-    args = ap.parse_args()
+    add_out_argument(ap, "gait_rl_check.json")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the comparison and write it to ``--out``."""
+    from training.common.io import atomic_write_json
+
+    args = build_parser().parse_args(argv)
     ar, f, amp, speed = 2.0, 1.0, 0.4, 0.3
     rows, t0 = [], time.perf_counter()
     for name, shape in GAITS:
@@ -60,7 +66,7 @@ def main() -> None:
         print(f"{name:12s} {shape!s:12s} rl - paper: thrust {100 * row['thrust_difference']:+.2f}"
               f" %, power {100 * row['power_difference']:+.2f} %", flush=True)  # fmt: skip
     atomic_write_json(
-        OUT,
+        args.out,
         {
             "what": "rl preset against the paper level, fixed speed, settled cycle means",
             "aspect_ratio": ar,
@@ -72,7 +78,7 @@ def main() -> None:
             "rows": rows,
         },  # fmt: skip
     )
-    print(f"wrote {OUT}")
+    print(f"wrote {args.out}")
 
 
 if __name__ == "__main__":

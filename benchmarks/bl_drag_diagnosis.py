@@ -134,13 +134,18 @@ def naca(ref: dict) -> list[dict]:
     return rows
 
 
-def main() -> None:
-    """Print the tables and write the JSON."""
+def build_parser():
+    """The command line: ``--out``."""
     import argparse
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_out_argument(parser, "bl_drag_diagnosis.json")
-    args = parser.parse_args()
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Print the tables and write the JSON."""
+    args = build_parser().parse_args(argv)
     out = {"references": references(), "green_plate": green_plate(),
            "green_plate_h0_1.6": green_plate(h0=1.6), "green_plate_trip_1e4": green_plate(1e4),
            "scaled_schlichting_total_over_ittc": {f"{e:+.3f}": scaled_schlichting_totals(e)

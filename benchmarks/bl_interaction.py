@@ -89,13 +89,18 @@ def run_case(p, case: dict) -> dict:
     return row
 
 
-def main() -> None:
-    """Print the table and write the JSON."""
+def build_parser():
+    """The command line: ``--out``."""
     import argparse
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_out_argument(parser, "bl_interaction.json")
-    args = parser.parse_args()
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Print the table and write the JSON."""
+    args = build_parser().parse_args(argv)
     ref = json.loads((RESULTS / "neuralfoil_naca0012_bl.json").read_text())
     rows = []
     for alpha in (0.0, 4.0):

@@ -118,8 +118,9 @@ NODE_SLACK = 1e-3
 FAIL_REVERSED, FAIL_STEPS, FAIL_NONFINITE = 1, 2, 3
 #: Why a cycle failed, by failure code.
 FAILURE_REASONS = {
-    FAIL_REVERSED: "surrogate: speed reversed (U < 0): the thrust law is negative at rest "
-    "for this gait and the scaling law is invalid at U <= 0",
+    FAIL_REVERSED: "surrogate: speed reversed (U < 0): the net force (thrust law, or the "
+    "wake memory's impulse after a gait change) drove the swimmer backward, where the "
+    "scaling law is invalid (U <= 0)",
     FAIL_STEPS: "surrogate: step-size underflow: the integrator could not meet its "
     f"tolerance ({TOL:g}) within {MAX_STEPS} steps per cycle",
     FAIL_NONFINITE: "surrogate: non-finite speed, thrust or power in the integrator",

@@ -505,3 +505,26 @@ def test_sweep_to_an_unreachable_scheduler_is_one_error_before_any_file(tmp_path
             run_sweep([Case(2.0, 0.3, 1.0, 0.1)], out, backend="surrogate",
                       scheduler="tcp://127.0.0.1:9")  # fmt: skip
     assert list(out.iterdir()) == []
+
+
+def test_sweep_to_a_silent_server_is_one_error_within_its_timeout(tmp_path, monkeypatch):
+    import socket
+    import time
+
+    import training.sweep
+    from training.sweep import Case, run_sweep
+
+    sock = socket.socket()  # accepts (the kernel's backlog) and never answers
+    sock.bind(("127.0.0.1", 0))
+    sock.listen(16)
+    address = f"tcp://127.0.0.1:{sock.getsockname()[1]}"
+    monkeypatch.setattr(training.sweep, "SCHEDULER_TIMEOUT_S", 1.0)
+    out = tmp_path / "s"
+    start = time.monotonic()
+    try:
+        with pytest.raises(ValueError, match="cannot reach the dask scheduler"):
+            run_sweep([Case(2.0, 0.3, 1.0, 0.1)], out, backend="surrogate", scheduler=address)
+    finally:
+        sock.close()
+    assert time.monotonic() - start < 30  # bounded (was: blocked for ever)
+    assert list(out.iterdir()) == []

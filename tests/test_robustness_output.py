@@ -193,6 +193,14 @@ ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 #: Benchmarks the README documents whose output is a case folder they resume from
 #: (hours of BEM): they write under benchmarks/results/ by design, to extend the reference.
 CASE_FOLDER_RUNS = {"bem_reference", "bem_bl_validation"}
+#: Benchmarks that run `swimenv learn --backend bem` stages into a work folder of the user's
+#: (relative to where they are run, never under benchmarks/results/).
+WORK_FOLDER_RUNS = {
+    "learn_bem_env_check",
+    "learn_bem_repro",
+    "learn_bem_seeds",
+    "learn_bem_threads",
+}
 
 
 def _readme_benchmarks() -> set[str]:
@@ -234,6 +242,11 @@ def _git_ignored(path) -> bool:
             "bench_bem_kernels",
             "bench_boundary_layer",
             "bem_2d_convergence",
+            "bench_first_use",
+            "bench_gait_linear",
+            "bench_gait_rl",
+            "bl_drag_diagnosis",
+            "bl_interaction",
         }
     ),  # fmt: skip
 )
@@ -260,9 +273,24 @@ def test_every_documented_benchmark_is_covered():
     covered = {
         "bench_env_speed", "plot_wake", "bench_bem_presets", "bench_training", "bench_bem_dask",
         "bench_bem_speed", "bench_bem_garrick", "bench_bem_kernels", "bench_boundary_layer",
-        "bem_2d_convergence",
+        "bem_2d_convergence", "bench_first_use", "bench_gait_linear", "bench_gait_rl",
+        "bl_drag_diagnosis", "bl_interaction",
     }  # fmt: skip
-    assert documented <= covered | CASE_FOLDER_RUNS, documented - covered - CASE_FOLDER_RUNS
+    others = covered | CASE_FOLDER_RUNS | WORK_FOLDER_RUNS
+    assert documented <= others, documented - others
+
+
+@pytest.mark.parametrize("name", sorted(WORK_FOLDER_RUNS))
+def test_work_folder_runs_default_to_a_folder_of_the_user(name):
+    import re
+
+    text = (ROOT / "benchmarks" / f"{name}.py").read_text()
+    default = re.search(r'"--out",\s*default="([^"]+)"', text)
+    assert default, f"{name}: no --out default"
+    assert (
+        "/" not in default.group(1)
+        and not (ROOT / "benchmarks" / "results" / default.group(1)).exists()
+    )
 
 
 # ------------------------------------------------------------------ figures

@@ -207,13 +207,21 @@ def run_sweep(
                       scheduler, n_workers, progress, retry_failed, overwrite)  # fmt: skip
 
 
+#: How long a scheduler address may take to answer as a dask scheduler [s].
+SCHEDULER_TIMEOUT_S = 10.0
+
+
 def _connect(scheduler: str):
     """A dask Client of the scheduler at ``scheduler``; ValueError (one line) when none
     answers there, raised before the sweep writes anything."""
     from dask.distributed import Client
 
+    from swimenv.dask_cluster import probe_scheduler
+
     try:
-        return Client(scheduler)
+        # the probe bounds the handshake too: Client alone waits for ever on a silent server
+        probe_scheduler(scheduler, SCHEDULER_TIMEOUT_S)
+        return Client(scheduler, timeout=SCHEDULER_TIMEOUT_S)
     except (OSError, TimeoutError) as exc:  # an address with no scheduler behind it
         why = " ".join(str(exc).split())
         raise ValueError(f"cannot reach the dask scheduler {scheduler}: {why}") from None
