@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from solver.cruise import Gait, optimal_gait
+from solver.laws.cruise import Gait, optimal_gait
 from swimenv.envs.task import SwimmerConfig, SwimmerTask
 
 __all__ = ["FixedGaitAgent", "RandomAgent", "ScalingOptimalAgent", "gait_to_action"]
@@ -66,7 +66,7 @@ class ScalingOptimalAgent(_Agent):
 
     Reads the target speed from the observation (decoded by the env task's
     :meth:`~swimenv.envs.task.SwimmerTask.decode_observation`) and plays
-    :func:`solver.cruise.optimal_gait` for it (same aspect ratio, Lighthill number,
+    :func:`solver.laws.cruise.optimal_gait` for it (same aspect ratio, Lighthill number,
     coefficient set and action bounds as the env); gaits are cached per target.
     """
 

@@ -1,6 +1,6 @@
 """Loading learned Stable-Baselines3 policies behind the baselines' ``predict(obs)``.
 
-A training run (``training/train.py``) leaves an SB3 model zip and, when observations were
+A training run (``training/learning/train.py``) leaves an SB3 model zip and, when observations were
 normalised, the ``VecNormalize`` statistics (a pickle). :class:`LearnedAgent` wraps both so
 that evaluation treats a learned policy and a physics baseline alike: it normalises the raw
 env observation itself before asking the policy.
@@ -38,7 +38,7 @@ __all__ = [
 ]
 
 #: The algorithm registry: the SB3 algorithms a run can be made with (name -> class name
-#: in ``stable_baselines3``). ``training.train`` trains with these and this module loads
+#: in ``stable_baselines3``). ``training.learning.train`` trains with these and this module loads
 #: them: add an algorithm here and both know it.
 ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3"}
 

@@ -48,7 +48,7 @@ def run_point(n_chord: int, steps: int, spacing: str, thickness: float, te: floa
     import numba
 
     from solver.bem import Resolution, Swimmer
-    from solver.theory import garrick_leading_edge
+    from solver.laws.theory import garrick_leading_edge
 
     numba.set_num_threads(1)
     start = time.perf_counter()

@@ -64,7 +64,7 @@ def run_case(resolution: str, a: float, f: float, rod: bool, model: str = "miche
     """One gait swum to cruise on the wing's own friction (and the rod)."""
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     from solver.bem import make_swimmer
-    from solver.cruise import start_speed
+    from solver.laws.cruise import start_speed
 
     kw = {"rod_diameter": ROD_DIAMETER, "rod_length": ROD_LENGTH} if rod else {}
     u0 = start_speed(ASPECT_RATIO, a, 0.1, f, CHORD)  # any start: the cruise is found

@@ -105,7 +105,7 @@ def run_one(level: str, case: dict, resolution=None, steps: int | None = None) -
     import numba
 
     from solver.bem import Resolution, make_swimmer
-    from solver.cruise import start_speed
+    from solver.laws.cruise import start_speed
 
     numba.set_num_threads(1)
     lv = ALL_LEVELS.get(level, {})

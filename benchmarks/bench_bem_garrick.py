@@ -37,7 +37,7 @@ def main(argv: list[str] | None = None) -> dict:
     import numba
 
     from solver.bem import EXTRAPOLATED_PRESETS, Swimmer, steady_wing
-    from solver.theory import garrick_leading_edge
+    from solver.laws.theory import garrick_leading_edge
 
     numba.set_num_threads(1)
     rl = EXTRAPOLATED_PRESETS["rl"]

@@ -127,7 +127,7 @@ def measure_speed(kwargs: dict, warm: int, repeats: int) -> dict:
     import numba
 
     from solver.bem import make_swimmer
-    from solver.cruise import start_speed
+    from solver.laws.cruise import start_speed
 
     numba.set_num_threads(1)
     sw = make_swimmer(AR, LI, chord=CHORD, initial_speed=start_speed(AR, AMP, LI, FREQ, CHORD),
@@ -175,7 +175,7 @@ def measure_env(warm: int, repeats: int) -> float:
 
     import swimenv  # noqa: F401
     from agents.baselines import gait_to_action
-    from solver.cruise import start_speed
+    from solver.laws.cruise import start_speed
     from swimenv.envs.config import make_config
 
     u0 = start_speed(AR, AMP, LI, FREQ, CHORD)

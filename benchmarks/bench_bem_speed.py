@@ -161,7 +161,7 @@ def part_ptera(n_cycles: int = 4, steps: int = 50, ptera_steps: tuple = (200,)) 
 
 def part_cruise(steps: int = 50) -> dict:
     """Paper-resolution self-propelled run to cruise."""
-    from solver.cruise import start_speed
+    from solver.laws.cruise import start_speed
 
     sw = Swimmer(AR, LI, resolution="paper", steps_per_cycle=steps,
                  initial_speed=start_speed(AR, AMP, LI, FREQ, CHORD))  # fmt: skip
@@ -169,7 +169,7 @@ def part_cruise(steps: int = 50) -> dict:
     r = sw.run_to_cruise(FREQ, AMP, tol=1e-5, max_cycles=40, progress=False)
     wall = time.perf_counter() - t0
     n = r.cycles * steps
-    from solver.cruise import cruise
+    from solver.laws.cruise import cruise
 
     law = cruise(AR, AMP, LI)  # the paper's NUMERICAL coefficients
     st = r.stats
@@ -189,7 +189,7 @@ def part_env(resolution: str = "rl", warm: int = 10, repeats: int = 5) -> dict:
     from solver.bem import make_swimmer
 
     out = {"resolution": resolution}
-    from solver.cruise import start_speed
+    from solver.laws.cruise import start_speed
 
     sw = make_swimmer(AR, LI, resolution=resolution,
                       initial_speed=start_speed(AR, AMP, LI, FREQ, CHORD))  # fmt: skip
@@ -237,7 +237,7 @@ def part_env_processes(
 
     import swimenv
     from agents.baselines import gait_to_action
-    from solver.cruise import start_speed
+    from solver.laws.cruise import start_speed
     from swimenv.envs.config import make_config
 
     u0 = start_speed(AR, AMP, LI, FREQ, CHORD)

@@ -23,8 +23,9 @@ import numba
 import numpy as np
 from outputs import add_out_argument
 
-from solver.boundary_layer import naca0012_edge_velocity, solve_surface
-from solver.boundary_layer_nb import march_surface, options_codes, solve_surface_nb
+from solver.panel.edge_velocity import naca0012_edge_velocity
+from solver.viscous.boundary_layer import solve_surface
+from solver.viscous.boundary_layer_nb import march_surface, options_codes, solve_surface_nb
 from training.common.io import atomic_write_json
 
 CHORD = 0.1

@@ -22,7 +22,7 @@ from outputs import add_out_argument
 
 from solver.bem import Swimmer
 from solver.gait import get_family
-from solver.theory import garrick_leading_edge
+from solver.laws.theory import garrick_leading_edge
 
 GAITS = [
     ("sine", ()),

@@ -21,7 +21,7 @@ from pathlib import Path
 from outputs import add_out_argument
 
 from training.common.io import atomic_write_json
-from training.learn import run_learn
+from training.learning.learn import run_learn
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -26,7 +26,8 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import interp1d
 from scipy.optimize import brentq
 
-from solver.boundary_layer import naca0012_edge_velocity, solve_surface, squire_young
+from solver.panel.edge_velocity import naca0012_edge_velocity
+from solver.viscous.boundary_layer import solve_surface, squire_young
 from training.common.io import atomic_write_json
 
 RESULTS = Path(__file__).parent / "results"

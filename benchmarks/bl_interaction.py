@@ -5,7 +5,7 @@ Run: ``python benchmarks/bl_interaction.py``. Prints the table and writes
 ``benchmarks/results/bl_interaction.json``. The section (c = 0.1 m, 64 panels a side, the
 mid strip of an aspect-ratio-1000 wing of the steady panel solver) at 0 and 4 deg, chord
 Reynolds numbers 1e5-3e6; the default march (e^9, Green, short bubbles) on both surfaces,
-Cd by Squire-Young; coupled by transpiration (:func:`solver.viscous.interaction.
+Cd by Squire-Young; coupled by transpiration (:func:`solver.panel.viscous_interaction.
 coupled_section`, tolerance 1e-4 U_inf on the edge speed) with one relaxation setting for
 every case. Reference: NeuralFoil 0.3.3 (``results/neuralfoil_naca0012_bl.json``, run
 outside the project). Also the coupled and the inviscid upper edge speed against
@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from outputs import add_out_argument
 
-from solver.viscous.interaction import (
+from solver.panel.viscous_interaction import (
     InteractionNotConverged,
     coupled_section,
     section_panels,

@@ -25,7 +25,7 @@ def main(argv: list[str] | None = None) -> int:
     """Evaluate and write the comparison; returns the exit status."""
     from solver.bem import default_steps
     from swimenv.envs.task import SwimmerConfig
-    from training.learn_bem_stages import pinned_threads
+    from training.learning.learn_bem_stages import pinned_threads
     from training.transfer.policy import env_kwargs, load_policy, policy_episode
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])

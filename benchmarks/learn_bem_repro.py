@@ -3,7 +3,7 @@
 Two fine-tunes of ``--steps`` env steps (``training/hyperparams/ppo_bem.yml``: two BEM
 swimmers in forkserver processes) from the same surrogate run ``INIT_RUN`` (a ``bem+memory``
 run folder of ``swimenv learn --backend bem``), one BLAS and one torch thread in every
-process (:func:`training.learn_bem_stages.pinned_threads`); the digest of each policy's
+process (:func:`training.learning.learn_bem_stages.pinned_threads`); the digest of each policy's
 parameters. Writes ``<out>/finetune_repro.json`` (``--out`` defaults to
 ``swimenv_learn_bem_repro``; the run folders go under ``<out>/runs``).
 """
@@ -23,9 +23,9 @@ def main(argv: list[str] | None = None) -> int:
     """Fine-tune twice and compare; returns the exit status."""
     from stable_baselines3 import PPO
 
-    from training.learn_bem import FINETUNE_CONF
-    from training.learn_bem_stages import pinned_threads
-    from training.train import train
+    from training.learning.learn_bem import FINETUNE_CONF
+    from training.learning.learn_bem_stages import pinned_threads
+    from training.learning.train import train
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("init_run", help="the surrogate run folder the fine-tunes start from")

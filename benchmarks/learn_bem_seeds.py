@@ -22,7 +22,7 @@ import sys
 from pathlib import Path
 
 from training.common.io import atomic_write_json, read_json
-from training.learn_bem_report import plot_seeds, seeds_summary
+from training.learning.learn_bem_report import plot_seeds, seeds_summary
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -3,7 +3,7 @@
 Five BEM cycles (AR 2, Li 0.1, the ``rl`` preset, one fixed random action sequence) in a
 fresh process per setting: OpenBLAS threads 1 or 2 (the panel method's LU solves), numba
 threads 1 or 2 (its parallel loops), and OpenBLAS started at 2 then set to 1 by
-:func:`training.learn_bem_stages.pinned_threads` (what ``learn`` does in its own
+:func:`training.learning.learn_bem_stages.pinned_threads` (what ``learn`` does in its own
 process). Per setting: a digest of the observations and rewards and the last speed to 17
 digits; settings with one digest compute the same bits. Writes ``<out>/threads.json``
 (``--out`` defaults to ``swimenv_learn_bem_threads``).
@@ -24,7 +24,7 @@ PROBE = """
 import hashlib, json, sys
 import numpy as np, gymnasium as gym, swimenv
 if sys.argv[1] == "pin":
-    from training.learn_bem_stages import pinned_threads
+    from training.learning.learn_bem_stages import pinned_threads
     pin = pinned_threads()  # held: a dropped context manager would restore the threads
     pin.__enter__()
 env = gym.make(swimenv.ENV_ID, backend="bem", aspect_ratio=2.0, lighthill=0.1,

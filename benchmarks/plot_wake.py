@@ -30,7 +30,7 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 from outputs import add_out_argument  # noqa: E402
 
 from solver.bem import Swimmer  # noqa: E402
-from solver.cruise import start_speed  # noqa: E402
+from solver.laws.cruise import start_speed  # noqa: E402
 from swimenv.render import (  # noqa: E402
     WAKE_CMAP,
     WakeView,

@@ -47,15 +47,15 @@ KERNELS: dict[str, tuple[str, int]] = {
     "swimenv.envs.kernels._fused_parallel": ("the parallel surrogate step kernel", 20),
     "swimenv.envs.kernels.gait_kernel": ("the env's gait kernel", 2),
     "swimenv.envs.kernels.outputs_kernel": ("the env's output kernel", 3),
-    "solver.surrogate.one_cycle": ("the surrogate's cycle integrator", 10),
-    "solver.surrogate._cycles_serial": ("the surrogate's batch kernel", 10),
-    "solver.surrogate._cycles_parallel": ("the surrogate's parallel batch kernel", 15),
+    "solver.surrogate.model.one_cycle": ("the surrogate's cycle integrator", 10),
+    "solver.surrogate.model._cycles_serial": ("the surrogate's batch kernel", 10),
+    "solver.surrogate.model._cycles_parallel": ("the surrogate's parallel batch kernel", 15),
 }
 #: Names of function groups by module prefix (for kernels not in KERNELS).
 MODULES: dict[str, tuple[str, int]] = {
     "solver.panel.": ("the panel method's kernels", 30),
-    "solver.wake_memory": ("the wake-memory kernels", 15),
-    "solver.boundary_layer": ("the boundary-layer kernels", 10),
+    "solver.surrogate.wake_memory": ("the wake-memory kernels", 15),
+    "solver.viscous.boundary_layer": ("the boundary-layer kernels", 10),
     "solver.": ("a solver kernel", 5),
     "swimenv.": ("an env kernel", 5),
 }

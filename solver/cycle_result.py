@@ -1,6 +1,6 @@
 """The result of one pitching cycle for a batch of swimmers, whatever computed it.
 
-Both physics backends of the env (the scaling-law surrogate in ``solver.surrogate`` and the
+Both physics backends of the env (the scaling-law surrogate in ``solver.surrogate.model`` and the
 panel method behind ``swimenv.backends.bem``) report a cycle as a :class:`CycleBatch`, so
 neither needs the other's module.
 """
@@ -26,7 +26,7 @@ class CycleBatch:
     of the cycle (its first and last nodes are the cycle's ends). The named properties are
     column views. A swimmer whose cycle failed has a NaN ``values`` row; a backend may
     then keep a failure code in its ``speed_trace[i, 0]`` (the surrogate does:
-    ``solver.surrogate.FAILURE_REASONS``).
+    ``solver.surrogate.model.FAILURE_REASONS``).
     """
 
     values: np.ndarray

@@ -18,6 +18,7 @@ from numba import njit
 Real = float | np.ndarray
 
 __all__ = [
+    "NU_WATER",
     "body_drag",
     "body_drag_nb",
     "dynamic_pressure_force",
@@ -28,6 +29,8 @@ __all__ = [
     "thrust_scale",
     "thrust_scale_nb",
 ]
+
+NU_WATER = 1.0e-6  # m^2/s, water at 20 C
 
 
 def planform_area(aspect_ratio: Real, chord: Real) -> Real:

@@ -2,7 +2,7 @@
 
 ``cache=True`` keys a compiled kernel on its own source file only: a kernel that inlines
 a numba function from another file (the surrogate's kernels inline the law twins of
-``solver/scaling.py`` and ``solver/nondim.py``; the env's fused step inlines the surrogate)
+``solver/laws/scaling.py`` and ``solver/nondim.py``; the env's fused step inlines the surrogate)
 keeps running the old code after that other file changes. :func:`depend_on` folds the
 dependencies' stamps (name, mtime, size) into the cache stamp of every kernel of a module,
 so editing any of them recompiles the kernel at its next use.

@@ -14,15 +14,15 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+import swimenv
 from solver import compile_notice
+from solver.surrogate.model import PARALLEL_MIN_BATCH, SurrogateModel
 
 __all__ = ["TARGETS", "compile_kernels"]
 
 
 def _single_env() -> None:
     import gymnasium as gym
-
-    import swimenv  # noqa: F401 - registers the env id
 
     env = gym.make(swimenv.ENV_ID)  # its construction compiles the float32/64 steps
     env.reset(seed=0)
@@ -33,9 +33,6 @@ def _single_env() -> None:
 def _vector_env() -> None:
     import gymnasium as gym
 
-    import swimenv
-    from solver.surrogate import PARALLEL_MIN_BATCH
-
     env = gym.make_vec(swimenv.ENV_ID, num_envs=PARALLEL_MIN_BATCH)
     env.reset(seed=0)
     for _ in range(2):  # the first two steps run the threaded and the serial kernel
@@ -43,8 +40,6 @@ def _vector_env() -> None:
 
 
 def _surrogate_batch() -> None:
-    from solver.surrogate import PARALLEL_MIN_BATCH, SurrogateModel
-
     model = SurrogateModel(2.0, 0.1)
     for n in (1, PARALLEL_MIN_BATCH):
         model.run_cycles(np.full(n, 0.2), np.full(n, 1.0), np.full(n, 0.4))
@@ -52,8 +47,6 @@ def _surrogate_batch() -> None:
 
 def _bem() -> None:
     import gymnasium as gym
-
-    import swimenv
 
     env = gym.make(swimenv.ENV_ID, backend="bem", resolution="coarse", steps_per_cycle=8)
     env.reset(seed=0)

@@ -11,6 +11,8 @@ from typing import Any
 
 import numpy as np
 
+import swimenv
+
 __all__ = ["SubEnv"]
 
 
@@ -34,8 +36,6 @@ def _sub_env_class() -> type:
             import dataclasses
 
             import gymnasium as gym
-
-            import swimenv
 
             # the spec's own limit replaced, so that None means no limit (as in SB3 adapters)
             spec = dataclasses.replace(

@@ -21,7 +21,7 @@ at once.
     model = PPO("MlpPolicy", venv)
 
 Workers run numba with one thread: parallelism is one env per worker, and extra kernel
-threads on busy cores idle-wait (see ``training.sweep``). The LocalCluster's workers get
+threads on busy cores idle-wait (see ``training.study.sweep``). The LocalCluster's workers get
 ``NUMBA_NUM_THREADS=1`` (:data:`WORKER_ENV`); start external workers with it too
 (``NUMBA_NUM_THREADS=1 dask worker ADDRESS --nthreads 1``).
 """

@@ -18,7 +18,7 @@ from agents import (
     load_agent,
 )
 from agents.learned import find_model
-from solver.cruise import optimal_gait
+from solver.laws.cruise import optimal_gait
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,7 @@ from solver.bem import (
     default_steps,
     make_swimmer,
 )
-from solver.cruise import start_speed
+from solver.laws.cruise import start_speed
 
 C = 0.1
 REFERENCE = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "bem_reference.json"

@@ -5,8 +5,8 @@ import pytest
 from scipy.spatial import cKDTree
 
 from solver.bem import BodySystem, solve_steady, steady_wing
+from solver.laws.theory import helmbold_lift_slope, thick_airfoil_lift_slope
 from solver.panel.geometry import Resolution, sphere_mesh
-from solver.theory import helmbold_lift_slope, thick_airfoil_lift_slope
 
 A0_THICK = thick_airfoil_lift_slope(0.12)  # 2 pi (1 + 0.77 t/c) = 6.86 per rad
 

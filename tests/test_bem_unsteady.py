@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from solver.bem import Numerics, SimulationError, Swimmer, steady_wing
-from solver.cruise import start_speed
+from solver.laws.cruise import start_speed
+from solver.laws.theory import garrick_leading_edge
 from solver.panel.geometry import Resolution
 from solver.panel.kinematics import CallablePitch, SinusoidalPitch
-from solver.theory import garrick_leading_edge
 
 C = 0.1  # chord [m]
 

@@ -1,20 +1,20 @@
-"""Integral boundary layer (solver/boundary_layer.py) against independent numbers."""
+"""Integral boundary layer (solver/viscous/boundary_layer.py) against independent numbers."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from solver.boundary_layer import (
+from solver.panel.edge_velocity import naca0012_edge_velocity
+from solver.viscous.boundary_layer import (
     SEPARATED,
     friction_force,
-    naca0012_edge_velocity,
     solve_surface,
     squire_young,
     thwaites_correlations,
     wall_shear,
 )
-from solver.boundary_layer_nb import solve_surface_nb
+from solver.viscous.boundary_layer_nb import solve_surface_nb
 
 NU = 1.0e-6
 

@@ -1,4 +1,4 @@
-"""The numba boundary layer march (solver/boundary_layer_nb.py) against the scipy version.
+"""The numba boundary layer march (solver/viscous/boundary_layer_nb.py) against the scipy version.
 
 Tolerances: each test asserts the accuracy band (1 % Blasius, 1 % Howarth separation,
 2 % turbulent Cf, 3 % trailing-edge theta) and, tighter, the twin agreement measured when
@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 from scipy.interpolate import PchipInterpolator
 
-from solver.boundary_layer import solve_surface
-from solver.boundary_layer_nb import (
+from solver.viscous.boundary_layer import solve_surface
+from solver.viscous.boundary_layer_nb import (
     ATTACHED_LAMINAR,
     SEPARATED,
     TURBULENT,
@@ -107,7 +107,7 @@ def test_turbulent_flat_plate(coarse):
 
 def _naca0012_upper(nc: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """x, s, U_e of the 2D NACA 0012 at 0 deg, ``nc`` panels a side (c = 0.1 m, 1 m/s)."""
-    from solver.boundary_layer import naca0012_edge_velocity
+    from solver.panel.edge_velocity import naca0012_edge_velocity
 
     return naca0012_edge_velocity(nc)
 

@@ -99,10 +99,10 @@ def test_tables_keep_units_in_brackets():
 
 
 def test_subcommand_tables_show_their_units(capsys, tmp_path):
-    from training.compare_report import print_result as print_compare
-    from training.demo import run_demo
-    from training.evaluate import evaluate_targets, report_tables
-    from training.learn import summary_table
+    from training.assess.demo import run_demo
+    from training.assess.evaluate import evaluate_targets, report_tables
+    from training.learning.learn import summary_table
+    from training.study.compare_report import print_result as print_compare
 
     ev = evaluate_targets({}, {}, n_targets=1, cycles=3, settle=1)
     text = "".join(render_text(t, 240) for t in report_tables(ev))

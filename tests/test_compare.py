@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from solver.cruise import cruise
-from training.compare import aspect_ratio_block, aspect_ratio_blocks, compare, register
+from solver.laws.cruise import cruise
+from training.study.compare import aspect_ratio_block, aspect_ratio_blocks, compare, register
 
 RESULTS = Path(__file__).resolve().parents[1] / "benchmarks" / "results"
 
@@ -86,7 +86,7 @@ def test_compare_sequences_share_one_bem_run(tiny):
 
 
 def test_compare_files(tiny, capsys):
-    from training.compare_report import print_result as _print
+    from training.study.compare_report import print_result as _print
 
     out, result = tiny
     saved = json.loads((out / "compare.json").read_text())

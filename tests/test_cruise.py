@@ -1,4 +1,4 @@
-"""Validation of solver/cruise.py: self-propelled cruise on the scaling laws.
+"""Validation of solver/laws/cruise.py: self-propelled cruise on the scaling laws.
 
 The thrust-drag balance is checked with a reference thrust law written here from the
 paper (Theodorsen from Bessel functions at kappa = pi k), and the least-power gait against
@@ -14,8 +14,8 @@ from hypothesis import strategies as st
 from scipy.optimize import brentq
 from scipy.special import j0, j1, y0, y1
 
-from solver.cruise import cruise, cruise_reduced_frequency, optimal_gait, speed_range
-from solver.scaling import (
+from solver.laws.cruise import cruise, cruise_reduced_frequency, optimal_gait, speed_range
+from solver.laws.scaling import (
     EXPERIMENTAL,
     NUMERICAL,
     ScalingCoefficients,

@@ -15,8 +15,8 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import swimenv
 from agents import FixedGaitAgent, ScalingOptimalAgent, gait_to_action
-from solver.cruise import cruise, optimal_gait
-from solver.surrogate import PARALLEL_MIN_BATCH
+from solver.laws.cruise import cruise, optimal_gait
+from solver.surrogate.model import PARALLEL_MIN_BATCH
 from swimenv.envs.task import INFO_KEYS
 from swimenv.sb3 import SwimmerVecEnv
 

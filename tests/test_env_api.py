@@ -216,7 +216,7 @@ def test_backend_interface_reports_ok_publicly():
 
 def test_serial_and_threaded_kernels_agree_bitwise():
     """The vector env may switch kernels with the load: they must give the same numbers."""
-    from solver.surrogate import PARALLEL_MIN_BATCH
+    from solver.surrogate.model import PARALLEL_MIN_BATCH
     from swimenv.envs import kernels
 
     n = PARALLEL_MIN_BATCH + 8
@@ -240,9 +240,9 @@ def test_serial_and_threaded_kernels_agree_bitwise():
 
 
 def test_kernel_caches_depend_on_the_files_they_inline():
-    """Editing solver/surrogate.py (or the laws) must recompile the env's fused kernels."""
+    """Editing solver/surrogate/model.py (or the laws) must recompile the env's fused kernels."""
     from swimenv.envs import kernels
 
     stamp = kernels._fused_serial._cache._cache_file._source_stamp
     files = {name for name, _, _ in stamp[1]}
-    assert {"surrogate.py", "scaling.py", "nondim.py"} <= files
+    assert {"model.py", "scaling.py", "nondim.py"} <= files

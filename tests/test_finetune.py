@@ -12,7 +12,7 @@ CHEAP_BEM = {"backend": "bem", "resolution": "coarse", "steps_per_cycle": 10,
 
 @pytest.fixture(scope="module")
 def surrogate_run(tmp_path_factory):
-    from training.train import train
+    from training.learning.train import train
 
     root = tmp_path_factory.mktemp("runs")
     return train("ppo", hyperparams={"n_envs": 8, "n_steps": 32, "batch_size": 64},
@@ -27,7 +27,7 @@ def test_init_model_carries_the_policy_and_statistics_and_takes_new_hyperparamet
 
     from agents.learned import load_vec_normalize
     from swimenv.sb3 import SwimmerVecEnv
-    from training.vec_envs import init_model
+    from training.learning.vec_envs import init_model
 
     old = PPO.load(surrogate_run.model_path, device="cpu")
     stats = load_vec_normalize(surrogate_run.vecnormalize_path)
@@ -44,7 +44,7 @@ def test_init_model_carries_the_policy_and_statistics_and_takes_new_hyperparamet
 def test_fine_tune_on_the_bem_from_a_surrogate_run(surrogate_run, tmp_path):
     import yaml
 
-    from training.train import train
+    from training.learning.train import train
 
     res = train("ppo", env_kwargs=CHEAP_BEM, hyperparams={"n_envs": 1, "n_steps": 6,
                 "batch_size": 6, "n_epochs": 1}, n_timesteps=6, runs_root=tmp_path,
@@ -57,7 +57,7 @@ def test_fine_tune_on_the_bem_from_a_surrogate_run(surrogate_run, tmp_path):
 
 @pytest.mark.slow
 def test_bem_swimmers_in_subprocesses_train(surrogate_run, tmp_path):
-    from training.train import train
+    from training.learning.train import train
 
     res = train("ppo", env_kwargs=CHEAP_BEM, hyperparams={"n_envs": 2, "n_steps": 4,
                 "batch_size": 8, "n_epochs": 1}, n_timesteps=8, runs_root=tmp_path,
@@ -67,8 +67,8 @@ def test_bem_swimmers_in_subprocesses_train(surrogate_run, tmp_path):
 
 
 def test_bad_training_env_choices(surrogate_run, tmp_path):
-    from training.train import train
-    from training.vec_envs import make_env
+    from training.learning.train import train
+    from training.learning.vec_envs import make_env
 
     with pytest.raises(ValueError, match="vec_env must be one of"):
         make_env("swimenv/PitchingSwimmer-v0", 2, {"backend": "bem"}, vec_env="ray")
@@ -93,7 +93,7 @@ def test_learn_cli_accepts_the_bem_backend():
 @pytest.mark.slow
 def test_learn_bem_end_to_end(tmp_path):
     """The whole job at toy budgets: three policies, evaluated on the BEM, learn.json."""
-    from training.learn_bem import POLICIES, run_learn_bem
+    from training.learning.learn_bem import POLICIES, run_learn_bem
 
     summary = run_learn_bem(out_dir=tmp_path / "out", runs_root=tmp_path / "runs",
                             surrogate_timesteps=1024, finetune_timesteps=16, n_bem_envs=1,

@@ -57,7 +57,7 @@ def test_python_block_runs(line, code, tmp_path, monkeypatch):
 )
 def test_command_line_parses(line, words):
     from training.cli import build_parser
-    from training.train import build_train_parser
+    from training.learning.train import build_train_parser
 
     if words[0] == "swimenv":
         parser, argv = build_parser(), words[1:]
@@ -77,7 +77,7 @@ def _json(name: str) -> dict:
 
 def _figures() -> list[tuple[str, str]]:
     """(what, the text the README must contain), the text made from the committed results."""
-    from training.compare import aspect_ratio_block
+    from training.study.compare import aspect_ratio_block
 
     env = _json("env_speed.json")
     train = _json("training.json")["results"]
@@ -126,7 +126,7 @@ def _bl_speeds() -> str:
 
 
 def _learn_bem_rows() -> list[str]:
-    from training.learn_bem_report import readme_rows
+    from training.learning.learn_bem_report import readme_rows
 
     return readme_rows(_json("learn_bem/learn.json"))
 

@@ -24,7 +24,7 @@ from hypothesis import strategies as st
 
 import swimenv
 from solver import validate
-from solver.scaling import COEFF_MAX, NUMERICAL, ScalingCoefficients, get_coefficients
+from solver.laws.scaling import COEFF_MAX, NUMERICAL, ScalingCoefficients, get_coefficients
 from swimenv.envs.config import BEM_DEFAULTS, TARGET_HORIZON_MAX
 from swimenv.envs.pitching_swimmer import PitchingSwimmerEnv
 from swimenv.envs.task import FAILURE_KEY, INFO_KEYS

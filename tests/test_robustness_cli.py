@@ -26,8 +26,8 @@ from training.common.io import (
     output_lock,
     prepare_output_dir,
 )
-from training.hyperparameters import ALGO_KEYS, RUN_KEYS, check_hyperparams
-from training.train import build_train_parser
+from training.learning.hyperparameters import ALGO_KEYS, RUN_KEYS, check_hyperparams
+from training.learning.train import build_train_parser
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -426,7 +426,7 @@ def test_refused_before_any_work_and_no_output_made(tmp_path, capsys, argv, expe
 
 
 def test_demo_honours_cycles_beyond_the_env_limit(tmp_path):
-    from training.demo import run_demo
+    from training.assess.demo import run_demo
 
     result = run_demo(tmp_path / "demo", cycles=230)
     assert result["cycles"] == 230
@@ -436,7 +436,7 @@ def test_demo_honours_cycles_beyond_the_env_limit(tmp_path):
 
 
 def test_sweep_api_checks_inputs_before_any_case(tmp_path):
-    from training.sweep import Case, run_sweep
+    from training.study.sweep import Case, run_sweep
 
     with pytest.raises(ValueError, match=r"aspect_ratio must lie in \[1, 1000\]"):
         run_sweep([Case(-1.0, 0.3, 1.0, 0.1)], tmp_path / "s", backend="surrogate")
@@ -446,7 +446,7 @@ def test_sweep_api_checks_inputs_before_any_case(tmp_path):
 
 
 def test_fit_wake_api_checks_inputs_before_the_bem(tmp_path):
-    from training.fit_wake import fit_wake
+    from training.study.fit_wake import fit_wake
 
     with pytest.raises(ValueError, match=r"\[1, 1000\]"):
         fit_wake([2000.0], tmp_path / "fw")
@@ -497,7 +497,7 @@ def test_a_file_system_without_locks_warns_and_goes_on(tmp_path, monkeypatch, ca
 def test_sweep_to_an_unreachable_scheduler_is_one_error_before_any_file(tmp_path):
     import dask
 
-    from training.sweep import Case, run_sweep
+    from training.study.sweep import Case, run_sweep
 
     out = tmp_path / "s"
     with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
@@ -511,14 +511,14 @@ def test_sweep_to_a_silent_server_is_one_error_within_its_timeout(tmp_path, monk
     import socket
     import time
 
-    import training.sweep
-    from training.sweep import Case, run_sweep
+    import training.study.sweep
+    from training.study.sweep import Case, run_sweep
 
     sock = socket.socket()  # accepts (the kernel's backlog) and never answers
     sock.bind(("127.0.0.1", 0))
     sock.listen(16)
     address = f"tcp://127.0.0.1:{sock.getsockname()[1]}"
-    monkeypatch.setattr(training.sweep, "SCHEDULER_TIMEOUT_S", 1.0)
+    monkeypatch.setattr(training.study.sweep, "SCHEDULER_TIMEOUT_S", 1.0)
     out = tmp_path / "s"
     start = time.monotonic()
     try:

@@ -22,8 +22,8 @@ import pytest
 from numba.core import event
 
 from solver import compile_notice
-from solver.surrogate import SurrogateModel
-from solver.surrogate_ode import net_force, net_force_call, power, power_call
+from solver.surrogate.integrator import net_force, net_force_call, power, power_call
+from solver.surrogate.model import SurrogateModel
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -63,7 +63,7 @@ def test_a_long_compile_shows_one_line_with_its_duration(stderr):
 
 
 def test_a_short_compile_and_foreign_functions_show_nothing(stderr):
-    _fake_compile("solver.surrogate.one_cycle", 0.0)  # ends before the delay
+    _fake_compile("solver.surrogate.model.one_cycle", 0.0)  # ends before the delay
     _fake_compile("numba.np.arrayobj.impl", 0.3)  # numba's own helpers are not announced
     assert stderr.getvalue() == ""
 
@@ -72,7 +72,7 @@ def test_nested_compiles_are_one_notice_named_by_the_outer_kernel(stderr):
     module, _, name = "swimenv.envs.kernels._fused_serial".rpartition(".")
     outer = SimpleNamespace(py_func=SimpleNamespace(__module__=module, __qualname__=name))
     with event.trigger_event("numba:compile", data={"dispatcher": outer}):
-        _fake_compile("solver.surrogate.one_cycle", 0.2)
+        _fake_compile("solver.surrogate.model.one_cycle", 0.2)
         time.sleep(0.1)
     lines = stderr.getvalue().splitlines()
     assert len(lines) == 1 and "the surrogate step kernel" in lines[0]
@@ -98,10 +98,10 @@ def test_the_notice_can_be_silenced_and_still_counts(stderr, monkeypatch, how):
     before = compile_notice.seconds_compiling()
     if how == "env":
         monkeypatch.setenv("SWIMENV_COMPILE_NOTICE", "0")
-        _fake_compile("solver.surrogate.one_cycle", 0.2)
+        _fake_compile("solver.surrogate.model.one_cycle", 0.2)
     else:
         with compile_notice.muted():
-            _fake_compile("solver.surrogate.one_cycle", 0.2)
+            _fake_compile("solver.surrogate.model.one_cycle", 0.2)
     assert stderr.getvalue() == ""
     assert compile_notice.seconds_compiling() - before >= 0.2
 
@@ -114,7 +114,7 @@ def test_a_broken_stderr_does_not_break_the_compile(monkeypatch):
     monkeypatch.setattr(compile_notice, "_stream", Closed)
     monkeypatch.setattr(compile_notice, "DELAY_S", 0.01)
     before = compile_notice.seconds_compiling()
-    _fake_compile("solver.surrogate.one_cycle", 0.1)  # no exception
+    _fake_compile("solver.surrogate.model.one_cycle", 0.1)  # no exception
     assert compile_notice.seconds_compiling() > before
 
 

@@ -24,8 +24,8 @@ import swimenv
 from training import cli
 from training.common.cases import CaseFileError, read_case, scan_cases
 from training.common.io import atomic_write_json, atomic_write_text
-from training.fit import fit_sweep
-from training.sweep import grid, run_case, write_json_atomic, write_table
+from training.study.fit import fit_sweep
+from training.study.sweep import grid, run_case, write_json_atomic, write_table
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY_PPO = {"n_envs": 8, "n_steps": 32, "batch_size": 128, "n_epochs": 1}
@@ -157,7 +157,8 @@ def test_killed_tiny_sweep_resumes_to_the_uninterrupted_results_csv(tmp_path):
     grid_args = ["--aspect-ratio", "1", "2", "4", "8", "1000", "--amplitude", "0.2", "0.4",
                  "0.6", "--lighthill", "0.05", "0.15", "--frequency", "1"]  # fmt: skip
     n_cases = 5 * 3 * 2
-    base = [sys.executable, "-m", "training.sweep", "--backend", "surrogate", "--workers", "1",
+    base = [sys.executable, "-m", "training.study.sweep", "--backend", "surrogate", "--workers",
+        "1",
             "--no-progress", *grid_args]  # fmt: skip
     killed = tmp_path / "killed"
     proc = subprocess.Popen([*base, "--out", str(killed)], cwd=ROOT, start_new_session=True,
@@ -223,7 +224,7 @@ def test_malicious_config_is_refused_and_runs_nothing(tmp_path, capsys):
     config = {"algo": "ppo", "env_id": swimenv.ENV_ID, "seed": 0,
               "hyperparams": {"n_timesteps": 64, "policy_kwargs": evil}}  # fmt: skip
     (folder / "config.yml").write_text(yaml.safe_dump(config))
-    from training.train import main
+    from training.learning.train import main
 
     assert main(["--resume", str(folder), "--no-progress-bar"]) == 2
     assert "policy_kwargs" in capsys.readouterr().err and not marker.exists()
@@ -296,7 +297,7 @@ def test_cli_failures_are_one_line_and_exit_2(tmp_path, capsys):
     assert "not valid YAML" in err and "\n" not in err
     assert cli.main(["fit", "--sweep", str(empty)]) == 2
     assert "\n" not in capsys.readouterr().err.strip()
-    from training.train import main
+    from training.learning.train import main
 
     assert main(["--resume", str(empty)]) == 2
     err = capsys.readouterr().err.strip()
@@ -304,12 +305,12 @@ def test_cli_failures_are_one_line_and_exit_2(tmp_path, capsys):
 
 
 def test_unexpected_exceptions_keep_their_traceback(monkeypatch):
-    import training.fit
+    import training.study.fit
 
     def boom(*args, **kwargs):
         raise RuntimeError("a bug")
 
-    monkeypatch.setattr(training.fit, "fit_sweep", boom)
+    monkeypatch.setattr(training.study.fit, "fit_sweep", boom)
     with pytest.raises(RuntimeError, match="a bug"):
         cli.main(["fit", "--sweep", "nowhere"])
 
@@ -333,7 +334,7 @@ def test_atomic_writes_respect_the_umask(tmp_path):
 
 # --------------------------------------------------------------------- training resume
 def test_training_resume_falls_back_and_continues_its_logs(tmp_path, capsys):
-    from training.train import train
+    from training.learning.train import train
 
     first = train("ppo", hyperparams=TINY_PPO, n_timesteps=2048, runs_root=tmp_path,
                   eval_freq=512, n_eval_episodes=1, save_freq=512, progress_bar=False)  # fmt: skip

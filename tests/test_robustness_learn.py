@@ -24,7 +24,7 @@ def _row(target, err, gap=-0.01, std=1e-4, failure=None):
 
 # ------------------------------------------------------------------------- verdict
 def test_verdict_names_each_goal_missed():
-    from training.learn_bem import verdict
+    from training.learning.learn_bem import verdict
 
     ok = verdict([_row(0.17, -0.003), _row(0.37, 0.004), _row(0.58, -0.008)])
     assert ok["passed"] and ok["failed"] == []
@@ -61,7 +61,7 @@ def _cruise(k=0.3):
     ],
 )
 def test_bad_cache_record_is_set_aside_with_a_warning(tmp_path, bad):
-    from training.learn_bem_stages import check_cache
+    from training.learning.learn_bem_stages import check_cache
 
     (tmp_path / "cruise_good.json").write_text(json.dumps(_cruise()))
     text = json.dumps(bad).replace("NaN", "NaN")
@@ -73,7 +73,7 @@ def test_bad_cache_record_is_set_aside_with_a_warning(tmp_path, bad):
 
 
 def test_torn_and_bad_episode_records_are_set_aside(tmp_path):
-    from training.learn_bem_stages import check_cache
+    from training.learning.learn_bem_stages import check_cache
 
     good = {"inputs": {}, "target": 0.3, "speed_error": -0.01, "failure": None,
             "traces": {"speed": [0.3, 0.31]}, "settled": {"speed": 0.31}}  # fmt: skip
@@ -89,7 +89,7 @@ def test_torn_and_bad_episode_records_are_set_aside(tmp_path):
 def test_a_bad_cruise_record_is_recomputed_not_a_traceback(tmp_path):
     """The transfer study reads the record through the check: the bad record is computed
     again (here: a tiny BEM cruise), and the table is built from numbers."""
-    from training.learn_bem_stages import check_cache
+    from training.learning.learn_bem_stages import check_cache
     from training.transfer.study import bem_cruise, cache_key
 
     kw = {"aspect_ratio": 2.0, "lighthill": 0.1, "mass_ratio": 1.0, "chord": 0.1,
@@ -113,8 +113,8 @@ def _train_kw(n_timesteps=1024):
 
 
 def test_a_rerun_reuses_the_complete_stage_and_resumes_an_interrupted_one(tmp_path):
-    from training.learn_bem import _entry
-    from training.learn_bem_stages import train_stage
+    from training.learning.learn_bem import _entry
+    from training.learning.learn_bem_stages import train_stage
 
     runs = tmp_path / "runs"
     kw = _train_kw()
@@ -143,9 +143,9 @@ def test_a_complete_finetune_is_found_by_its_start_run_from_another_directory(
     another directory still finds it, and never one started from another run."""
     import yaml
 
-    import training.train as train_module
-    from training.learn_bem import FINETUNE_CONF, _entry
-    from training.learn_bem_stages import train_stage
+    import training.learning.train as train_module
+    from training.learning.learn_bem import FINETUNE_CONF, _entry
+    from training.learning.learn_bem_stages import train_stage
 
     runs = tmp_path / "work" / "runs"
     entry = _entry(FINETUNE_CONF, None, {"aspect_ratio": 3.0, "lighthill": 0.08}, None)
@@ -173,8 +173,8 @@ def test_a_complete_finetune_is_found_by_its_start_run_from_another_directory(
 
 
 def test_the_finetune_checkpoints_within_its_budget(monkeypatch, tmp_path):
-    import training.learn_bem_stages as stages
-    from training.learn_bem import _stages
+    import training.learning.learn_bem_stages as stages
+    from training.learning.learn_bem import _stages
 
     seen = {}
 
@@ -200,7 +200,11 @@ def test_the_finetune_checkpoints_within_its_budget(monkeypatch, tmp_path):
 def test_pinned_threads_sets_one_blas_and_torch_thread_and_restores():
     import torch
 
-    from training.learn_bem_stages import THREAD_VARIABLES, pinned_threads, set_blas_threads
+    from training.learning.learn_bem_stages import (
+        THREAD_VARIABLES,
+        pinned_threads,
+        set_blas_threads,
+    )
 
     before = {k: os.environ.get(k) for k in THREAD_VARIABLES}
     torch_before = torch.get_num_threads()
@@ -228,7 +232,7 @@ class _Echo:
 
 def test_target_corrected_agent_scales_only_the_target():
     from swimenv.envs.task import N_OBS, OBS_INDEX
-    from training.learn_bem_calibrate import TargetCorrectedAgent
+    from training.learning.learn_bem_calibrate import TargetCorrectedAgent
 
     agent = TargetCorrectedAgent(_Echo(), [0.2, 0.4], [1.02, 1.04], speed_scale=0.5)
     obs = np.full(N_OBS, 0.3, dtype=np.float32)
@@ -257,7 +261,7 @@ class _Alternating:
 
 def test_the_low_pass_damps_a_period_2_action_and_passes_a_constant():
     from swimenv.envs.task import N_OBS
-    from training.learn_bem_calibrate import TargetCorrectedAgent
+    from training.learning.learn_bem_calibrate import TargetCorrectedAgent
 
     obs = np.full(N_OBS, 0.3, dtype=np.float32)
     agent = TargetCorrectedAgent(_Alternating(), [0.2], [1.0], 0.5, smoothing=0.5)
@@ -280,7 +284,7 @@ def test_calibration_removes_a_proportional_speed_bias(monkeypatch, bias):
     """A stand-in BEM that settles at ``bias`` x the target shown (with a small offset that
     grows with speed): the calibration finds c within its tolerance in <= 3 episodes."""
     import training.transfer.policy as policy
-    from training.learn_bem_calibrate import calibrate, calibration_speeds
+    from training.learning.learn_bem_calibrate import calibrate, calibration_speeds
 
     calls = []
 

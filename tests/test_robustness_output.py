@@ -103,8 +103,8 @@ def test_no_forced_width_tables_follow_columns(monkeypatch):
 def test_demo_and_evaluate_tables_fit_the_terminal_and_keep_every_cell(
     monkeypatch, tmp_path, width
 ):
-    import training.demo as demo
-    import training.evaluate as evaluate
+    import training.assess.demo as demo
+    import training.assess.evaluate as evaluate
 
     seen = _captured_tables(monkeypatch, demo)
     demo.run_demo(out_dir=tmp_path, cycles=12)
@@ -182,7 +182,7 @@ def test_evaluate_shows_episode_and_cycle_progress(tmp_path, capsys):
 
 
 def test_evaluate_progress_is_silent_when_asked(tmp_path, capsys):
-    from training.evaluate import evaluate_targets
+    from training.assess.evaluate import evaluate_targets
 
     evaluate_targets({}, {}, targets=[0.2], cycles=3, settle=1)
     assert capsys.readouterr().err == ""
@@ -297,7 +297,7 @@ def test_work_folder_runs_default_to_a_folder_of_the_user(name):
 @pytest.fixture(scope="module")
 def small_evaluations():
     from agents import FixedGaitAgent
-    from training.evaluate import evaluate_targets
+    from training.assess.evaluate import evaluate_targets
 
     env = gym.make(swimenv.ENV_ID)
     agents = {"ppo": FixedGaitAgent(env, 2.0, 0.3), "random": RandomAgent(env)}
@@ -310,7 +310,7 @@ def small_evaluations():
 
 @pytest.mark.parametrize("n_targets", [1, 2])
 def test_traces_legend_is_clear_of_the_title(small_evaluations, n_targets):
-    from training.figures import traces_figure
+    from training.assess.figures import traces_figure
 
     fig = traces_figure(small_evaluations[n_targets])
     fig.canvas.draw()
@@ -330,8 +330,8 @@ def test_an_agent_has_one_colour_in_every_figure(small_evaluations):
 
     from matplotlib.colors import to_rgba
 
+    from training.assess.figures import AGENT_COLOURS, agent_colour, traces_figure
     from training.common.metrics import REFERENCE
-    from training.figures import AGENT_COLOURS, agent_colour, traces_figure
     from training.transfer.report import transfer_figure
 
     seen: dict[str, set] = {}
@@ -402,7 +402,7 @@ def test_bem_presets_figure_counts_its_cases_and_keeps_a_sane_axis(monkeypatch):
 def test_study_figures_name_their_preset_and_case_count(monkeypatch, tmp_path):
     from pathlib import Path
 
-    import training.fit as fit
+    import training.study.fit as fit
 
     folder = Path(__file__).parents[1] / "benchmarks/results/study_rl"
     titles = []

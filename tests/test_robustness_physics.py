@@ -207,7 +207,7 @@ def test_a_bad_episode_cache_record_is_rerun_with_a_warning(tmp_path):
 def _memory_file(tmp_path, blocks):
     import json
 
-    from solver.wake_memory import DATA_FILE
+    from solver.surrogate.wake_memory import DATA_FILE
 
     data = json.loads(DATA_FILE.read_text())
     data["aspect_ratios"] = blocks
@@ -219,13 +219,13 @@ def _memory_file(tmp_path, blocks):
 def _shipped_block(ar="2"):
     import json
 
-    from solver.wake_memory import DATA_FILE
+    from solver.surrogate.wake_memory import DATA_FILE
 
     return dict(json.loads(DATA_FILE.read_text())["aspect_ratios"][ar])
 
 
 def test_wake_memory_refuses_booleans_and_duplicate_aspect_ratios(tmp_path):
-    from solver.wake_memory import load_wake_memory
+    from solver.surrogate.wake_memory import load_wake_memory
 
     path, _ = _memory_file(tmp_path, {"2": {**_shipped_block(), "a1": True}})
     with pytest.raises(ValueError, match=r"AR 2: wake memory a1 must be a finite number"):
@@ -241,7 +241,7 @@ def test_wake_memory_refuses_booleans_and_duplicate_aspect_ratios(tmp_path):
 def test_wake_memory_that_creates_energy_is_refused(tmp_path, edit):
     """Inside the magnitude bound, coefficient sets that hand back more energy than the
     fluid held (negative power past the added-mass release, efficiency > 1) are refused."""
-    from solver.wake_memory import load_wake_memory
+    from solver.surrogate.wake_memory import load_wake_memory
 
     path, _ = _memory_file(tmp_path, {"2": {**_shipped_block(), **edit}, "4": _shipped_block("4")})
     with pytest.raises(ValueError, match=r"creates energy at \d+ gait switches"):
@@ -250,7 +250,7 @@ def test_wake_memory_that_creates_energy_is_refused(tmp_path, edit):
 
 @pytest.mark.parametrize("ar", [1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 10.0])
 def test_the_shipped_wake_memory_is_physical_across_its_range(ar):
-    from solver.wake_memory import WakeMemory, energy_violations, load_wake_memory
+    from solver.surrogate.wake_memory import WakeMemory, energy_violations, load_wake_memory
 
     assert energy_violations(load_wake_memory(ar)) == []
     assert energy_violations(WakeMemory.zero(ar)) == []
@@ -266,9 +266,9 @@ BEM_SLOW_CYCLE_POWER = -0.0076
 
 
 def test_the_memory_returns_energy_where_the_bem_does_and_no_more_than_was_stored():
-    from solver.cruise import start_speed
-    from solver.surrogate import SurrogateModel
-    from solver.wake_memory import load_wake_memory, released_energy
+    from solver.laws.cruise import start_speed
+    from solver.surrogate.model import SurrogateModel
+    from solver.surrogate.wake_memory import load_wake_memory, released_energy
     from swimenv.backends.surrogate import SurrogateBackend
 
     be = SurrogateBackend(SurrogateModel(2.0, 0.1, 1.0, C), 1, load_wake_memory(2.0))
@@ -286,9 +286,9 @@ def test_the_memory_returns_energy_where_the_bem_does_and_no_more_than_was_store
 
 @pytest.mark.parametrize("mass_ratio", [0.01, 0.05])
 def test_a_light_swimmer_pushed_backwards_by_the_memory_fails_like_a_reversal(mass_ratio):
-    from solver.cruise import start_speed
-    from solver.surrogate import FAIL_REVERSED, FAILURE_REASONS, SurrogateModel
-    from solver.wake_memory import load_wake_memory
+    from solver.laws.cruise import start_speed
+    from solver.surrogate.model import FAIL_REVERSED, FAILURE_REASONS, SurrogateModel
+    from solver.surrogate.wake_memory import load_wake_memory
     from swimenv.backends.surrogate import SurrogateBackend
 
     be = SurrogateBackend(SurrogateModel(2.0, 0.1, mass_ratio, C), 1, load_wake_memory(2.0))

@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 import yaml
 
-from training import train as train_module
-from training.run_folder import check_inside, refuse_symlinks
-from training.train import train
+from training.learning import train as train_module
+from training.learning.run_folder import check_inside, refuse_symlinks
+from training.learning.train import train
 
 #: A tiny PPO run on the surrogate (seconds).
 TINY = {"n_envs": 4, "n_steps": 32, "batch_size": 64, "n_epochs": 1}
@@ -329,7 +329,7 @@ def test_bem_evaluation_runs_in_process(monkeypatch):
     it adds nothing to the BEM process check."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from training.vec_envs import make_eval_env
+    from training.learning.vec_envs import make_eval_env
 
     monkeypatch.setattr(os, "cpu_count", lambda: 1)
     env = make_eval_env("swimenv/PitchingSwimmer-v0", 8, CHEAP_BEM, seed=1)
@@ -344,7 +344,7 @@ def test_readme_fine_tune_command_runs(init_run, tmp_path, monkeypatch):
     """``swimenv-train --init-from RUN --conf-file training/hyperparams/ppo_bem.yml`` on a
     2-core machine (8 evaluation episodes, 2 BEM processes), shortened: the coarse mesh,
     short episodes, a 16-step budget with one evaluation."""
-    from training.train import main
+    from training.learning.train import main
 
     monkeypatch.setattr(os, "cpu_count", lambda: 2)
     root = Path(__file__).resolve().parents[1]

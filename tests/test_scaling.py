@@ -1,4 +1,4 @@
-"""Validation of solver/scaling.py (the 3D scaling laws of Ayancik et al. 2019).
+"""Validation of solver/laws/scaling.py (the 3D scaling laws of Ayancik et al. 2019).
 
 References used here, none of them taken from the implementation:
 * Theodorsen's C(kappa) from J0, J1, Y0, Y1 and tabulated values (Bisplinghoff, Ashley &
@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 from scipy.integrate import quad
 from scipy.special import ellipe, j0, j1, y0, y1
 
-from solver.scaling import (
+from solver.laws.scaling import (
     EXPERIMENTAL,
     NUMERICAL,
     ScalingCoefficients,
@@ -33,7 +33,7 @@ from solver.scaling import (
     theodorsen,
     thrust_coefficient,
 )
-from solver.theory import garrick_leading_edge
+from solver.laws.theory import garrick_leading_edge
 
 PAPER_AR = (1.0, 1.5, 2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 1000.0)
 PAPER_AMP = (0.2, 0.3, 0.4, 0.5, 0.6)

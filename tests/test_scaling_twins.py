@@ -1,4 +1,4 @@
-"""The laws are written once: the numba twins in solver/scaling.py equal the numpy laws, and
+"""The laws are written once: the numba twins in solver/laws/scaling.py equal the numpy laws, and
 the surrogate's kernels and the cruise scan evaluate them (no third copy of a formula)."""
 
 from __future__ import annotations
@@ -9,10 +9,10 @@ import numba as nb
 import numpy as np
 import pytest
 
-import solver.cruise
-import solver.surrogate
-import solver.surrogate_ode
-from solver.scaling import (
+import solver.laws.cruise
+import solver.surrogate.integrator
+import solver.surrogate.model
+from solver.laws.scaling import (
     EXPERIMENTAL,
     NUMERICAL,
     gamma,
@@ -93,9 +93,9 @@ def test_power_law_x_is_finite_at_rest():
 
 def test_no_other_copy_of_the_laws():
     """The cruise scan and the surrogate kernels call the shared laws, not their own copy."""
-    cruise_src = inspect.getsource(solver.cruise)
-    surrogate_src = inspect.getsource(solver.surrogate)
-    ode_src = inspect.getsource(solver.surrogate_ode)  # the surrogate's forces live here
+    cruise_src = inspect.getsource(solver.laws.cruise)
+    surrogate_src = inspect.getsource(solver.surrogate.model)
+    ode_src = inspect.getsource(solver.surrogate.integrator)  # the surrogate's forces live here
     assert "thrust_law(" in cruise_src
     assert "thrust_law_nb(" in ode_src and "power_law_x_nb(" in ode_src
     for src in (cruise_src, surrogate_src, ode_src):

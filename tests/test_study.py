@@ -10,9 +10,9 @@ import numpy as np
 
 import swimenv
 from solver.bem import EXTRAPOLATED_PRESETS
-from solver.scaling import fit_coefficients, get_coefficients
+from solver.laws.scaling import fit_coefficients, get_coefficients
 from training.common.cases import scan_cases
-from training.sweep import load_records
+from training.study.sweep import load_records
 
 STUDY = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "study_rl"
 

@@ -1,7 +1,7 @@
-"""Validation of solver/surrogate.py: cycle-averaged dynamics M dU/dt = T(U) - D(U).
+"""Validation of solver/surrogate/model.py: cycle-averaged dynamics M dU/dt = T(U) - D(U).
 
-References: the exact scaling functions of solver.scaling (checked in test_scaling.py
-against Bessel functions and Biot-Savart quadrature), the cruise root of solver.cruise
+References: the exact scaling functions of solver.laws.scaling (checked in test_scaling.py
+against Bessel functions and Biot-Savart quadrature), the cruise root of solver.laws.cruise
 (checked in test_cruise.py), scipy's DOP853 integrator on the exact ODE, and the exact
 time-scale invariance of the self-propelled problem (U proportional to f).
 """
@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 from scipy.integrate import simpson, solve_ivp
 
-from solver.cruise import cruise
-from solver.scaling import EXPERIMENTAL, NUMERICAL, power_coefficient, thrust_coefficient
-from solver.surrogate import PARALLEL_MIN_BATCH, SurrogateModel, _net_force, _power
+from solver.laws.cruise import cruise
+from solver.laws.scaling import EXPERIMENTAL, NUMERICAL, power_coefficient, thrust_coefficient
+from solver.surrogate.model import PARALLEL_MIN_BATCH, SurrogateModel, _net_force, _power
 
 CHORD, RHO = 0.1, 1000.0
 

@@ -17,7 +17,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import swimenv  # noqa: F401  (registers the env ids)
-from solver.surrogate import (
+from solver.surrogate.model import (
     FAIL_REVERSED,
     FAILURE_REASONS,
     TOL,

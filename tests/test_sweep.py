@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from solver.cruise import cruise
-from solver.scaling import NUMERICAL, get_coefficients
-from training.fit import fit_sweep
-from training.sweep import PAPER_GRID, Case, grid, load_records, run_case, run_sweep
+from solver.laws.cruise import cruise
+from solver.laws.scaling import NUMERICAL, get_coefficients
+from training.study.fit import fit_sweep
+from training.study.sweep import PAPER_GRID, Case, grid, load_records, run_case, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -71,7 +71,7 @@ def test_killed_sweep_resumes_to_identical_results(tmp_path):
     grid_args = ["--aspect-ratio", "1", "2", "4", "8", "1000", "--lighthill", "0.05", "0.1"]
     n_cases = 5 * 5 * 2 * 2
     killed = tmp_path / "killed"
-    cmd = [sys.executable, "-m", "training.sweep", "--out", str(killed), *args, *grid_args]
+    cmd = [sys.executable, "-m", "training.study.sweep", "--out", str(killed), *args, *grid_args]
     proc = subprocess.Popen(cmd, cwd=ROOT, start_new_session=True)
     deadline = time.time() + 120
     cases_dir = killed / "cases"
@@ -89,7 +89,15 @@ def test_killed_sweep_resumes_to_identical_results(tmp_path):
     resumed = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=240)
     assert resumed.returncode == 0, resumed.stderr[-2000:]
     clean = tmp_path / "clean"
-    cmd_clean = [sys.executable, "-m", "training.sweep", "--out", str(clean), *args, *grid_args]
+    cmd_clean = [
+        sys.executable,
+        "-m",
+        "training.study.sweep",
+        "--out",
+        str(clean),
+        *args,
+        *grid_args,
+    ]
     assert subprocess.run(cmd_clean, cwd=ROOT, capture_output=True, timeout=240).returncode == 0
     assert _strip(load_records(killed)) == _strip(load_records(clean))
     assert len(load_records(clean)) == n_cases

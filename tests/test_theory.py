@@ -1,4 +1,4 @@
-"""Validation of solver/theory.py against independent derivations.
+"""Validation of solver/laws/theory.py against independent derivations.
 
 * Garrick (1936) thrust and power for a flat plate pitching about its leading edge, derived
   here from scratch: Theodorsen's lift and moment (1935) with C(kappa) from Bessel functions,
@@ -15,7 +15,7 @@ import pytest
 from scipy.optimize import brentq
 from scipy.special import j0, j1, y0, y1
 
-from solver.theory import garrick_leading_edge, helmbold_lift_slope, thick_airfoil_lift_slope
+from solver.laws.theory import garrick_leading_edge, helmbold_lift_slope, thick_airfoil_lift_slope
 
 
 def theodorsen_bessel(kappa):

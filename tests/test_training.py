@@ -17,14 +17,14 @@ import swimenv
 from agents import FixedGaitAgent, RandomAgent, ScalingOptimalAgent, load_agent
 from swimenv.envs.vector import PitchingSwimmerVectorEnv
 from training import cli
-from training.evaluate import (
+from training.assess.evaluate import (
     REFERENCE,
     evaluate_targets,
     evaluate_tracking,
     plot_learning_curve,
     run_evaluation,
 )
-from training.train import (
+from training.learning.train import (
     HYPERPARAMS_DIR,
     latest_checkpoint,
     load_hyperparams,
@@ -74,7 +74,7 @@ def test_hyperparameter_parsing_errors_and_schedules():
 def test_hyperparameter_strings_are_parsed_as_data_never_executed(tmp_path):
     import torch.nn as nn
 
-    from training.hyperparameters import parse_data_expr
+    from training.learning.hyperparameters import parse_data_expr
 
     marker = tmp_path / "pwned"
     attacks = [
@@ -108,7 +108,7 @@ def test_hyperparameter_strings_are_parsed_as_data_never_executed(tmp_path):
 def test_progress_bar_total_is_the_steps_actually_run():
     from types import SimpleNamespace
 
-    from training.train import planned_timesteps
+    from training.learning.train import planned_timesteps
 
     ppo = SimpleNamespace(n_steps=64, n_envs=64)
     assert planned_timesteps(ppo, 500_000) == 503_808  # 123 rollouts of 64 x 64
@@ -270,7 +270,7 @@ def test_cli_train_and_console_script(tmp_path):
     cfg = yaml.safe_load((tmp_path / "ppo" / "PitchingSwimmer-v0_1" / "config.yml").read_text())
     assert cfg["hyperparams"]["env_kwargs"]["coefficients"] == "experimental"
     assert cfg["hyperparams"]["n_envs"] == 4
-    from training.train import main
+    from training.learning.train import main
 
     assert main(["--env-kwargs", "aspect_ratio:0.1", "--runs", str(tmp_path),
                  "--no-progress-bar", "-n", "64"]) == 2  # fmt: skip
@@ -332,7 +332,7 @@ def test_cli_evaluate(tmp_path, tiny_run):
 
 
 def test_learn_main_job_smoke(tmp_path):
-    from training.learn import run_learn
+    from training.learning.learn import run_learn
 
     summary = run_learn(("experimental",), timesteps=512, out_dir=tmp_path / "out",
                         runs_root=tmp_path / "runs", n_targets=2, tracking_changes=1,

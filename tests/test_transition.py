@@ -11,9 +11,10 @@ import pytest
 from scipy.optimize import brentq
 
 from solver.bem import Resolution, steady_wing, surface_velocity
-from solver.boundary_layer import naca0012_edge_velocity, solve_surface, squire_young
-from solver.boundary_layer_nb import solve_surface_nb
+from solver.panel.edge_velocity import naca0012_edge_velocity
 from solver.panel.viscous import ViscousModel
+from solver.viscous.boundary_layer import solve_surface, squire_young
+from solver.viscous.boundary_layer_nb import solve_surface_nb
 from solver.viscous.transition import critical_re_theta, envelope_rate, envelope_rate_nb
 
 NU = 1.0e-6

@@ -8,9 +8,9 @@ import pytest
 
 import swimenv
 from solver.bem import Swimmer
-from solver.boundary_layer import solve_surface
 from solver.panel.friction import _stagnation, strip_loops
 from solver.panel.viscous import ViscousModel, cylinder_drag_coefficient
+from solver.viscous.boundary_layer import solve_surface
 
 CHORD, RHO, NU = 0.1, 1000.0, 1.0e-6
 #: A cheap mesh for the friction checks (the coarse preset, few steps).

@@ -1,4 +1,4 @@
-"""Viscous-inviscid interaction (solver/viscous/interaction.py): the transpiration model's
+"""Viscous-inviscid interaction (solver/panel/viscous_interaction.py): the transpiration model's
 limits, its equivalence with a thickened body, the iteration, and NACA 0012 against
 NeuralFoil 0.3.3 (benchmarks/results/neuralfoil_naca0012_bl.json, run outside the project)."""
 
@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from solver.bem import Resolution, steady_wing
-from solver.boundary_layer import naca0012_edge_velocity
-from solver.viscous.interaction import (
+from solver.panel.edge_velocity import naca0012_edge_velocity
+from solver.panel.viscous_interaction import (
     InteractionNotConverged,
     coupled_section,
     section_panels,

@@ -1,4 +1,4 @@
-"""The surrogate's wake memory (solver.wake_memory, dynamics="wake_lag") and its fit."""
+"""The surrogate's wake memory (solver.surrogate.wake_memory, dynamics="wake_lag") and its fit."""
 
 from __future__ import annotations
 
@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-import solver.wake_memory as wm
-from solver.surrogate import SurrogateModel
-from solver.surrogate_ode import net_force
-from solver.wake_memory import MEMORY_FIELDS, WakeMemory, load_wake_memory
+import solver.surrogate.wake_memory as wm
+from solver.surrogate.integrator import net_force
+from solver.surrogate.model import SurrogateModel
+from solver.surrogate.wake_memory import MEMORY_FIELDS, WakeMemory, load_wake_memory
 from swimenv.backends.surrogate import SurrogateBackend
 from swimenv.envs.pitching_swimmer import PitchingSwimmerEnv
 from swimenv.envs.vector import PitchingSwimmerVectorEnv
-from training.fit_wake import DESIGN, fit_memory, synthetic_response
+from training.study.fit_wake import DESIGN, fit_memory, synthetic_response
 
 #: Coefficients of the magnitude the BEM gives at AR 2 (a stand-in, not the shipped file).
 KNOWN = WakeMemory(
@@ -162,7 +162,7 @@ def test_bad_input_names_the_fix(tmp_path, zero_file):
 def test_output_error_refinement_fits_a_free_swimmer():
     """Stage 2 of the fit: from a perturbed start, the refinement makes the surrogate
     follow a self-propelled response that the model itself produced."""
-    from training.fit_wake import LIGHTHILL, refine_memory, simulate
+    from training.study.fit_wake import LIGHTHILL, refine_memory, simulate
 
     cycles = 4
     run = {

@@ -19,14 +19,14 @@ from training.common.io import OUTPUT_ERRNOS, OutputPathError
 
 #: Modules that provide subcommands, in the order ``--help`` lists them.
 SUBCOMMANDS = [
-    "training.demo",
-    "training.learn",
-    "training.train",
-    "training.evaluate",
-    "training.sweep",
-    "training.fit",
-    "training.fit_wake",
-    "training.compare",
+    "training.assess.demo",
+    "training.learning.learn",
+    "training.learning.train",
+    "training.assess.evaluate",
+    "training.study.sweep",
+    "training.study.fit",
+    "training.study.fit_wake",
+    "training.study.compare",
     "training.transfer",
     "training.precompile",
 ]

@@ -11,12 +11,11 @@ from __future__ import annotations
 
 import argparse
 
+from swimenv.compile import compile_kernels
 from training.common.cli import add_subcommand
 
 
 def _main(args: argparse.Namespace) -> int:
-    from swimenv.compile import compile_kernels
-
     timings = compile_kernels(bem=not args.no_bem, progress=not args.quiet)
     total = sum(seconds for _, seconds in timings)
     if not args.quiet:

@@ -127,7 +127,7 @@ def _require_speed(swimmer: Swimmer) -> None:
     if swimmer.U is None:
         raise ValueError(
             "the self-propelled swimmer has no speed: pass initial_speed= to Swimmer, e.g. "
-            "solver.cruise.start_speed(aspect_ratio, amplitude, lighthill, frequency, chord) "
+            "solver.laws.cruise.start_speed(aspect_ratio, amplitude, lighthill, frequency, chord) "
             "(the scaling law's cruise speed, which shortens the transient)"
         )
 

@@ -33,6 +33,7 @@ from solver.panel import cycles
 from solver.panel.cycles import CruiseResult, CycleStats
 from solver.panel.geometry import Resolution
 from solver.panel.numerics import Numerics
+from solver.panel.presets import CUSTOM_RESOLUTION_STEPS, EXTRAPOLATED_LEVELS, MESH_PRESET_STEPS
 from solver.panel.state import SwimmerState
 from solver.panel.stepper import SimulationError, Swimmer
 
@@ -95,23 +96,18 @@ def _level(n_chord: int, n_span: int, n_tip: int, steps: int) -> Numerics:
     return Numerics(resolution=res, steps_per_cycle=steps, free_wake_cycles=1.0)
 
 
+#: The presets' levels built from the one table, :data:`solver.panel.presets.EXTRAPOLATED_LEVELS`.
 EXTRAPOLATED_PRESETS: dict[str, ExtrapolatedPreset] = {
-    # the reinforcement-learning preset: 12 x 6 at 15 steps and 16 x 8 at 20 steps per cycle
-    "rl": ExtrapolatedPreset(
-        name="rl",
-        coarse=_level(12, 6, 2, 15),
-        fine=_level(16, 8, 2, 20),
-        ratio=16 / 12,
-        speed_order=1.12,
-        power_order=1.33,
-    ),
+    name: ExtrapolatedPreset(
+        name=name,
+        coarse=_level(*spec["coarse"]),
+        fine=_level(*spec["fine"]),
+        ratio=spec["ratio"],
+        speed_order=spec["speed_order"],
+        power_order=spec["power_order"],
+    )
+    for name, spec in EXTRAPOLATED_LEVELS.items()
 }
-
-
-#: Steps per cycle of the named mesh presets when none is given: ``coarse`` 30 (the former
-#: RL default), ``paper`` 50 (its convergence test); a custom Resolution 30.
-MESH_PRESET_STEPS = {"coarse": 30, "paper": 50}
-CUSTOM_RESOLUTION_STEPS = 30
 
 
 def default_steps(resolution: Any, steps_per_cycle: int | None = None) -> int:

@@ -14,7 +14,7 @@ panels, lower trailing edge -> leading edge -> upper trailing edge, see
 3. each surface is one boundary-layer line from there to the trailing edge, arc length
    along the centroids, solved by the ``march`` kernel (laminar Thwaites, e^N or Michel
    transition, Green's or Head's turbulent closure, separation or a short bubble:
-   :mod:`solver.boundary_layer`);
+   :mod:`solver.viscous.boundary_layer`);
 4. the wall shear tau = 1/2 rho U_e^2 Cf acts on each panel along the local relative flow
    direction q / |q| (spanwise flow included), times the panel area.
 
@@ -30,10 +30,10 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-import solver.boundary_layer_nb
-from solver.boundary_layer_nb import march_surface
+import solver.viscous.boundary_layer_nb
 from solver.numba_cache import depend_on
 from solver.viscous import lag_entrainment, pchip_nb, transition
+from solver.viscous.boundary_layer_nb import march_surface
 
 __all__ = ["FrictionLoads", "friction_loads_nb", "strip_loops"]
 
@@ -166,7 +166,7 @@ def friction_loads_nb(
     per unit pitch rate and the pitch ``rate`` [rad/s]; ``loops`` from :func:`strip_loops`;
     ``trip`` a forced transition arc length (inf: none), ``options`` the boundary layer's
     (correlation, transition, n_crit, closure, bubble) codes
-    (:func:`solver.boundary_layer_nb.options_codes`; default White, e^9, Green, no bubble).
+    (:func:`solver.viscous.boundary_layer_nb.options_codes`; default White, e^9, Green, no bubble).
     """
     n_span = loops.shape[0]
     force = np.zeros(3)
@@ -180,4 +180,4 @@ def friction_loads_nb(
 
 
 # the kernels inline the boundary-layer march and its closures: recompile when they change
-depend_on(globals(), solver.boundary_layer_nb, lag_entrainment, pchip_nb, transition)
+depend_on(globals(), solver.viscous.boundary_layer_nb, lag_entrainment, pchip_nb, transition)

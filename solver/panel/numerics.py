@@ -15,6 +15,7 @@ from solver import validate
 from solver.panel.body import KUTTA_CONDITIONS
 from solver.panel.geometry import Resolution, resolve_resolution
 from solver.panel.kernels import FAR_FACTOR
+from solver.panel.presets import EXTRAPOLATED_LEVELS
 from solver.panel.wake import WakeParams
 
 __all__ = [
@@ -68,9 +69,7 @@ def _refuse_extrapolated(resolution: object) -> None:
     pair of levels, not the one mesh a :class:`Numerics` (and a Swimmer) holds."""
     if not isinstance(resolution, str):
         return  # a Resolution (the presets' own levels are built that way, at import)
-    from solver.panel.extrapolated import EXTRAPOLATED_PRESETS  # imports this module
-
-    if resolution in EXTRAPOLATED_PRESETS:
+    if resolution in EXTRAPOLATED_LEVELS:
         raise ValueError(
             f"resolution={resolution!r} is a pair of extrapolated levels, not one mesh: build "
             f"it with solver.bem.make_swimmer(..., resolution={resolution!r}) (an "

@@ -24,9 +24,8 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from solver import validate
-from solver.boundary_layer import NU_WATER
 from solver.compile_notice import compile_group
-from solver.nondim import mass_from_ratio
+from solver.nondim import NU_WATER, mass_from_ratio
 from solver.panel import cycles
 from solver.panel.body import BodySystem, default_kutta, kutta_operator, matvec
 from solver.panel.friction import strip_loops
@@ -102,7 +101,7 @@ class Swimmer(VTKOutput):
     ``density`` rho [kg/m^3], ``thickness`` t/c. ``mode="self_propelled"`` integrates
     U^{n+1} = U^n + F_x^n dt/M, x^{n+1} = x^n + (U^{n+1} + U^n) dt/2 with F_x = thrust -
     drag, from ``initial_speed`` (needed before the first cycle, e.g.
-    ``solver.cruise.start_speed``); ``mode="fixed_velocity"`` holds U = ``speed``. The
+    ``solver.laws.cruise.start_speed``); ``mode="fixed_velocity"`` holds U = ``speed``. The
     swimmer moves in -x; thrust is the pressure force on -x; power is the rate of work of
     the pressure on the fluid by the pitching motion, sum_k (p_k - p_inf) A_k n_k .
     (omega x r_k). ``drag_model`` "virtual_body" (that D, default), "skin_friction" (the
@@ -263,7 +262,9 @@ class Swimmer(VTKOutput):
         if self.schedule is None or self.dt is None:
             raise RuntimeError("no pitch schedule: call run_cycle or set_schedule first")
         if self.U is None:
-            raise RuntimeError("no speed: pass initial_speed= (e.g. solver.cruise.start_speed)")
+            raise RuntimeError(
+                "no speed: pass initial_speed= (e.g. solver.laws.cruise.start_speed)"
+            )
         self._ensure_kutta()
         n = self.step_index
         pose = self._pose(self.t, self.x)

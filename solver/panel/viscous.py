@@ -25,10 +25,9 @@ from typing import Any
 import numpy as np
 
 from solver import validate
-from solver.boundary_layer import NU_WATER
-from solver.boundary_layer_nb import options_codes
-from solver.nondim import body_drag
+from solver.nondim import NU_WATER, body_drag
 from solver.panel.friction import FrictionLoads, friction_loads_nb
+from solver.viscous.boundary_layer_nb import options_codes
 
 __all__ = [
     "DRAG_MODELS",
@@ -40,7 +39,7 @@ __all__ = [
 
 DRAG_MODELS = ("virtual_body", "skin_friction", "both")
 #: What a laminar separation does: end the layer (no friction behind it) or open a short
-#: bubble (transition at its end, reattachment checked; :mod:`solver.boundary_layer`).
+#: bubble (transition at its end, reattachment checked; :mod:`solver.viscous.boundary_layer`).
 LAMINAR_SEPARATIONS = ("stop", "bubble")
 #: Validity range of White's cylinder correlation (Re_d).
 CYLINDER_RE_RANGE = (1.0, 2.0e5)

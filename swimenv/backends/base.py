@@ -41,10 +41,10 @@ class CycleOutcome:
 class CompiledCycle(NamedTuple):
     """What a backend with a numba cycle hands the env's fused step kernel.
 
-    ``model`` and ``tabs`` are :meth:`solver.surrogate.SurrogateModel.packed`; ``speed`` is
+    ``model`` and ``tabs`` are :meth:`solver.surrogate.model.SurrogateModel.packed`; ``speed`` is
     the backend's own state vector and ``batch`` its result buffer, both written in place
     by the kernel; :meth:`Backend.outcome` then reads the failures from ``batch``.
-    ``memory`` is the wake-memory coefficients (:mod:`solver.wake_memory`; empty for the
+    ``memory`` is the wake-memory coefficients (:mod:`solver.surrogate.wake_memory`; empty for the
     quasi-steady dynamics) and ``wake`` the (n, 2) wake state the kernel advances.
     """
 

@@ -1,5 +1,5 @@
-"""Scaling-law backend: cycle-averaged dynamics of :class:`solver.surrogate.SurrogateModel`,
-optionally with the BEM's wake memory (:mod:`solver.wake_memory`)."""
+"""Scaling-law backend: cycle-averaged dynamics of :class:`solver.surrogate.model.SurrogateModel`,
+optionally with the BEM's wake memory (:mod:`solver.surrogate.wake_memory`)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import numpy as np
 
 from solver.cycle_result import CycleBatch
 from solver.gait import Gait
-from solver.surrogate import FAIL_NONFINITE, FAILURE_REASONS, SurrogateModel
-from solver.wake_memory import WakeMemory, fresh_wake, run_cycles_memory_into
+from solver.surrogate.model import FAIL_NONFINITE, FAILURE_REASONS, SurrogateModel
+from solver.surrogate.wake_memory import WakeMemory, fresh_wake, run_cycles_memory_into
 from swimenv.backends.base import Backend, CompiledCycle, CycleOutcome
 
 __all__ = ["SurrogateBackend"]
@@ -26,7 +26,7 @@ class SurrogateBackend(Backend):
     copy what you keep. The cycle is also offered compiled (:meth:`compiled_cycle`), for
     the env's one-kernel step.
 
-    ``memory`` (a :class:`solver.wake_memory.WakeMemory`) adds the thrust and power
+    ``memory`` (a :class:`solver.surrogate.wake_memory.WakeMemory`) adds the thrust and power
     transient after gait changes that the BEM's wake carries (``dynamics="wake_lag"`` of
     the env); None (default) is the quasi-steady law. The wake state (``self.wake``, one
     row per swimmer) starts fresh at every reset, like a new BEM swimmer's wake.

@@ -13,7 +13,7 @@ from typing import Any
 
 from solver import validate
 from solver.gait import GaitFamily, get_family
-from solver.scaling import ScalingCoefficients, get_coefficients
+from solver.laws.scaling import ScalingCoefficients, get_coefficients
 
 __all__ = [
     "BACKENDS",
@@ -27,7 +27,7 @@ __all__ = [
 #: Physics backends, by the name ``gym.make(..., backend=name)`` takes.
 BACKENDS = ("surrogate", "bem")
 #: Surrogate dynamics: the quasi-steady scaling laws, or with the BEM's wake memory
-#: (the thrust and power transient after a gait change, :mod:`solver.wake_memory`).
+#: (the thrust and power transient after a gait change, :mod:`solver.surrogate.wake_memory`).
 DYNAMICS = ("quasi_steady", "wake_lag")
 # validated ranges of the keywords: (low, high] unless noted; the largest values are far
 # beyond the scaling laws' data (AR 1-8, Li 0.05-0.15 in Ayancik et al.) but finite
@@ -56,7 +56,7 @@ BEM_DEFAULTS = {
     "steps_per_cycle": None,
     "bem_threads": 1,
     "drag_model": "virtual_body",
-    "viscosity": 1.0e-6,  # m^2/s, water at 20 C (solver.boundary_layer.NU_WATER)
+    "viscosity": 1.0e-6,  # m^2/s, water at 20 C (solver.nondim.NU_WATER)
     "rod_diameter": None,
     "rod_length": None,
     "transition": "e_n",  # the wing's boundary layer (solver.panel.viscous.ViscousModel)

@@ -25,16 +25,16 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+import solver.laws.scaling
 import solver.nondim
-import solver.scaling
-import solver.surrogate
-import solver.surrogate_ode
-import solver.wake_memory
+import solver.surrogate.integrator
+import solver.surrogate.model
+import solver.surrogate.wake_memory
 from solver.compile_notice import compile_group
 from solver.nondim import body_drag_nb, thrust_scale_nb
 from solver.numba_cache import depend_on
-from solver.surrogate import PARALLEL_MIN_BATCH, one_cycle_packed
-from solver.wake_memory import one_cycle_memory
+from solver.surrogate.model import PARALLEL_MIN_BATCH, one_cycle_packed
+from solver.surrogate.wake_memory import one_cycle_memory
 
 __all__ = [
     "ACTION_DTYPES",
@@ -423,9 +423,9 @@ class KernelChooser:
 # the fused kernels inline the surrogate (and through it the laws): recompile on their change
 depend_on(
     globals(),
-    solver.surrogate,
-    solver.surrogate_ode,
-    solver.scaling,
+    solver.surrogate.model,
+    solver.surrogate.integrator,
+    solver.laws.scaling,
     solver.nondim,
-    solver.wake_memory,
+    solver.surrogate.wake_memory,
 )

@@ -11,7 +11,7 @@ from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
 from solver import validate
-from solver.surrogate import SurrogateModel
+from solver.surrogate.model import SurrogateModel
 from swimenv.backends.base import Backend
 from swimenv.backends.bem import BEMBackend
 from swimenv.backends.surrogate import SurrogateBackend
@@ -149,7 +149,7 @@ def make_backend(config: SwimmerConfig, n_envs: int = 1) -> Backend:
         )
         memory = None
         if config.dynamics == "wake_lag":
-            from solver.wake_memory import load_wake_memory
+            from solver.surrogate.wake_memory import load_wake_memory
 
             memory = load_wake_memory(config.aspect_ratio)  # ValueError outside its data
         return SurrogateBackend(model, n_envs, memory=memory)
@@ -215,7 +215,7 @@ class PitchingSwimmerEnv(gym.Env):
     r = -speed_weight |U_mean/U_target - 1| - power_weight P_mean / (1/2 rho Li S_p U_target^3).
     At the target speed the second term is power_weight / eta (eta = T U / P), so among
     gaits that cruise at the target the reward is highest for the most efficient one: the
-    scaling-law optimal gait (``solver.cruise.optimal_gait``). The speed term is an L1 kink
+    scaling-law optimal gait (``solver.laws.cruise.optimal_gait``). The speed term is an L1 kink
     whose slope (speed_weight = 10) exceeds the power term's slope along the least-power
     curve (about 3 power_weight / eta, since P ~ U^3 / eta) for any eta > 0.03, so the
     steady-state optimum sits exactly on the target rather than trading speed for power.

@@ -14,11 +14,11 @@ from typing import Any
 
 import numpy as np
 
-from solver.cruise import cruise_reduced_frequency, speed_range
 from solver.cycle_result import CycleBatch
 from solver.gait import Gait
+from solver.laws.cruise import cruise_reduced_frequency, speed_range
+from solver.laws.scaling import ScalingCoefficients, power_coefficient, thrust_coefficient
 from solver.nondim import body_drag, planform_area, power_scale, thrust_scale
-from solver.scaling import ScalingCoefficients, power_coefficient, thrust_coefficient
 from swimenv.envs import kernels
 from swimenv.envs.config import BACKENDS, SwimmerConfig
 

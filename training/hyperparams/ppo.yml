@@ -1,5 +1,5 @@
 # PPO hyperparameters, rl-baselines3-zoo layout (top-level key = env id). Read by
-# training/train.py (`swimenv-train`) and by `python -m rl_zoo3.train --conf-file ...`.
+# training/learning/train.py (`swimenv-train`) and by `python -m rl_zoo3.train --conf-file ...`.
 # env_kwargs: the task (AR 2, Li 0.1, numerical scaling laws); override from the command
 # line with `--env-kwargs coefficients:experimental`.
 swimenv/PitchingSwimmer-v0:

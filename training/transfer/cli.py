@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from agents import FixedGaitAgent, ScalingOptimalAgent
 from swimenv.envs.config import AR_RANGE, BEM_AMPLITUDE_MAX, FREQUENCY_MAX, LIGHTHILL_MAX, SPEED_MAX
+from swimenv.envs.task import SwimmerConfig, SwimmerTask
 from training.common.cli import (
     MAX_CYCLES,
     add_bem_numerics,
@@ -103,8 +105,6 @@ def check_transfer_args(args: argparse.Namespace) -> None:
     at most ``--cycles``, the resolution and steps pair, a given run folder exists, and
     every ``--targets`` speed is one the task can reach. Raises ValueError (or
     FileNotFoundError) naming the argument."""
-    from swimenv.envs.task import SwimmerConfig, SwimmerTask
-
     if args.settle > args.cycles:
         raise ValueError(f"--settle ({args.settle}) must be at most --cycles ({args.cycles})")
     check_bem_numerics(args.resolution, args.steps_per_cycle)
@@ -127,9 +127,6 @@ def _main(args: argparse.Namespace) -> int:
 
 
 def _transfer(args: argparse.Namespace) -> int:
-    from agents import FixedGaitAgent, ScalingOptimalAgent
-    from swimenv.envs.task import SwimmerConfig
-
     agent, label = None, None
     config = SwimmerConfig(
         aspect_ratio=args.aspect_ratio, lighthill=args.lighthill, coefficients=args.coefficients

@@ -14,6 +14,8 @@ from pathlib import Path
 from typing import Any
 
 import swimenv
+from agents import load_agent
+from agents.learned import find_model
 from training.common.cases import episode_record_problems, read_cache_record
 from training.common.episode import TRACE_KEYS, run_episode
 from training.common.io import atomic_write_json, jsonable
@@ -115,9 +117,6 @@ def load_policy(run_dir: str | Path, trusted: bool = False) -> tuple[Any, str]:
     digests of it and its VecNormalize statistics. The model pickles are loaded with the
     pickle warning unless ``trusted`` (a run this process trained, or ``--trust``); the
     statistics always through the restricted unpickler (:func:`agents.load_agent`)."""
-    from agents import load_agent
-    from agents.learned import find_model
-
     zip_path, norm = find_model(run_dir)
     label = f"{zip_path.resolve()}:{_file_digest(zip_path)}"
     if norm is not None:
@@ -130,7 +129,7 @@ def train_policy(
 ) -> Path:
     """Train PPO on the surrogate (``ppo.yml``, ``timesteps`` overriding its budget) under
     ``<out>/train``; returns the run folder."""
-    from training.train import train
+    from training.learning.train import train
 
     res = train(
         "ppo",

@@ -11,6 +11,8 @@ from typing import Any
 
 import numpy as np
 
+from swimenv.envs.task import SwimmerConfig
+from training.assess.figures import AGENT_COLOURS, agent_colour
 from training.common.io import atomic_savefig
 from training.common.tables import add_row, new_table, print_tables
 from training.transfer.search import interpolants
@@ -115,13 +117,10 @@ def transfer_figure(summary: dict[str, Any], target: float, policy: str | None =
     BEM best and the policy's settled gait on the BEM. Right: k(A*) of both. The title
     names the policy (``policy``, default :func:`policy_name`) and the BEM preset; the law
     and the BEM are drawn in the colours of the scaling-optimal agent and the BEM's best
-    gait (:data:`training.figures.AGENT_COLOURS`).
+    gait (:data:`training.assess.figures.AGENT_COLOURS`).
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
-
-    from swimenv.envs.task import SwimmerConfig
-    from training.figures import AGENT_COLOURS, agent_colour
 
     task = summary["task"]
     config = SwimmerConfig(

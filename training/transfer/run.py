@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from agents import ScalingOptimalAgent
+from swimenv.envs.task import SwimmerConfig, SwimmerTask
 from training.common.io import atomic_write_json
 from training.common.metrics import law_error, power_gap
 from training.transfer.policy import env_kwargs, load_policy, policy_episode, train_policy
@@ -94,7 +96,6 @@ class _Setup:
 
 def _setup(s: TransferSettings) -> _Setup:
     from solver.bem import default_steps
-    from swimenv.envs.task import SwimmerConfig, SwimmerTask
 
     out = Path(s.out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -341,8 +342,6 @@ def run_transfer(
     ``<out>/transfer.json`` (atomic) and ``<out>/transfer.png``; returns the summary.
     """
     from tqdm.auto import tqdm
-
-    from agents import ScalingOptimalAgent
 
     s = dataclasses.replace(settings or TransferSettings(), **fields)
     t_start = time.perf_counter()

@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from solver.laws.cruise import cruise, start_speed
 from training.common.cases import cruise_record_problems, read_cache_record
 from training.common.io import atomic_write_json, jsonable
 from training.common.metrics import law_error
@@ -54,7 +55,6 @@ def bem_cruise(
     warning).
     """
     from solver.bem import SimulationError, make_swimmer
-    from solver.cruise import start_speed
 
     inputs = {
         "amplitude": float(amplitude),
@@ -159,8 +159,6 @@ def invariance_check(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
 def law_cruise(config, amplitude: float) -> dict[str, float]:
     """The scaling law's cruise at amplitude A* for the env config ``config``: its reduced
     frequency ``k``, ``efficiency`` and ``power_constant`` P/U^3 [W s^3/m^3]."""
-    from solver.cruise import cruise
-
     c = cruise(config.aspect_ratio, amplitude, config.lighthill, config.coeffs)
     s_p = config.aspect_ratio * config.chord**2
     # P = rho S_p f^2 A^2 U C_P with f = k U / c: P / U^3 = rho S_p k^2 A*^2 C_P

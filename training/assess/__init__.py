@@ -1,0 +1,2 @@
+"""Judging policies: ``swimenv evaluate`` (``evaluate``, its ``figures``) and
+``swimenv demo``."""
