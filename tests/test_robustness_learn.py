@@ -305,6 +305,83 @@ def test_calibration_removes_a_proportional_speed_bias(monkeypatch, bias):
     assert all(len(p["episodes"]) <= 3 for p in cal["points"])
 
 
+def _kinked(u):
+    """A factor curve with a kink: flat to 0.58 m/s, then rising 1.2 per m/s (the BEM/surrogate
+    speed ratio once the gait's frequency sits at its bound)."""
+    return 1.0 + 1.2 * max(u - 0.58, 0.0)
+
+
+def _stand_in_bem(monkeypatch, curve):
+    """A stand-in BEM that settles at c U_t / curve(U_t): the right factor is curve(U_t)."""
+    import training.transfer.policy as policy
+
+    calls = []
+
+    def episode(agent, target, env_kwargs, cycles, settle, label, cache_dir, progress):
+        calls.append(float(target))
+        c = float(agent.factor(target))
+        return {"speed_error": c / curve(target) - 1.0, "failure": None}
+
+    monkeypatch.setattr(policy, "policy_episode", episode)
+    return calls
+
+
+def test_adaptive_calibration_finds_a_kink_between_far_neighbours(monkeypatch):
+    """Four log-spaced speeds put the kink inside the top interval, where interpolation
+    overshoots at the top target by > 1 %; the adaptive points resolve it to within the
+    speed goal, and no calibration episode swims at (or within 2 % of) a target."""
+    from training.learning.learn_bem_calibrate import TargetCorrectedAgent, calibrate
+    from training.learning.learn_bem_calibrate import calibration_speeds as speeds_for
+
+    targets = [0.2, 0.42, 0.62]
+    speeds = speeds_for(targets, (0.1, 0.75))
+    calls = _stand_in_bem(monkeypatch, _kinked)
+    coarse = calibrate(_Echo(), "p", {}, 0.75, speeds)  # no targets: no refinement
+    assert len(coarse["speeds"]) == 4
+    coarse_agent = TargetCorrectedAgent(_Echo(), coarse["speeds"], coarse["factors"], 0.75)
+    assert max(abs(coarse_agent.factor(t) / _kinked(t) - 1) for t in targets) > 0.01
+    calls.clear()
+    cal = calibrate(_Echo(), "p", {}, 0.75, speeds, targets=targets)
+    assert 4 < len(cal["speeds"]) <= cal["max_points"]
+    assert np.all(np.diff(cal["speeds"]) > 0)
+    assert any(0.58 < r["speed"] < speeds[-1] for r in cal["refinements"])
+    agent = TargetCorrectedAgent(_Echo(), cal["speeds"], cal["factors"], 0.75)
+    for t in targets:
+        assert abs(agent.factor(t) / _kinked(t) - 1) <= 0.0075  # goal 1 %, less c's own tol
+    assert all(abs(u / t - 1) >= 0.02 for u in calls for t in targets)  # never at a target
+    for u, c in zip(cal["speeds"], cal["factors"], strict=True):  # each point converged
+        assert abs(c / _kinked(u) - 1) <= 0.0025
+
+
+def test_adaptive_calibration_adds_nothing_where_the_factor_is_smooth(monkeypatch):
+    """Factor steps below ``refine_step`` between neighbours (as at AR 1.5-3) add no point,
+    so such a calibration is the four-point one."""
+    from training.learning.learn_bem_calibrate import calibrate, calibration_speeds
+
+    def curve(u):
+        return 1.0 + 0.03 * u
+
+    targets = [0.15, 0.33, 0.51]
+    speeds = calibration_speeds(targets, (0.08, 0.66))
+    _stand_in_bem(monkeypatch, curve)
+    cal = calibrate(_Echo(), "p", {}, 0.66, speeds, targets=targets)
+    assert cal["speeds"] == speeds and cal["refinements"] == []
+    with pytest.raises(ValueError, match="max_points"):
+        calibrate(_Echo(), "p", {}, 0.66, speeds, targets=targets, max_points=3)
+    with pytest.raises(ValueError, match="positive"):
+        calibrate(_Echo(), "p", {}, 0.66, speeds, targets=targets, refine_tol=0.0)
+
+
+def test_inner_speed_keeps_off_the_targets():
+    from training.learning.learn_bem_calibrate import inner_speed
+
+    assert inner_speed(0.4, 0.9, [0.2]) == pytest.approx(0.6)  # the geometric midpoint
+    u = inner_speed(0.4, 0.9, [0.6])  # the midpoint is a target: moved off it
+    assert u is not None and 0.4 < u < 0.9 and abs(u / 0.6 - 1) >= 0.02
+    assert inner_speed(0.5, 0.51, [0.2]) is None  # too narrow to split
+    assert inner_speed(0.5, 0.52, [0.5 * 1.04**0.35, 0.5 * 1.04**0.5, 0.5 * 1.04**0.65]) is None
+
+
 # ------------------------------------------------------------------------ results
 def test_committed_learn_results_hold_no_machine_paths():
     folder = ROOT / "benchmarks" / "results" / "learn_bem"

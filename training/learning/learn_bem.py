@@ -12,7 +12,8 @@ preset at ``--n-targets`` target speeds and on a tracking schedule:
     ``--n-bem-envs`` processes, or dask actors with ``--vec-env dask``), i.e.
     ``swimenv-train --init-from RUN_b --conf-file ppo_bem.yml``;
 (d) ``bem-calibrated``: (c) shown a target speed corrected by the factor measured on the
-    BEM at four calibration speeds around the targets, its actions low-passed
+    BEM at four calibration speeds around the targets (more where it changes fast), its
+    actions low-passed
     (:mod:`training.learning.learn_bem_calibrate`): the speed bias that the short fine-tune leaves
     at
     an AR or Li it was not tuned on, and the period-2 gait it can fall into.
@@ -328,7 +329,8 @@ def _run(aspect_ratio, lighthill, out, runs, seed, surrogate_timesteps, finetune
         t_cal = time.perf_counter()
         calibration = measure_factors(agent, label, kw, scale, speeds, cycles, settle,
                                       cache_dir=out / "bem_eval" / "cache",
-                                      progress=progress, smoothing=SMOOTHING)  # fmt: skip
+                                      progress=progress, smoothing=SMOOTHING,
+                                      targets=targets)  # fmt: skip
         calibration["wall_time_s"] = time.perf_counter() - t_cal  # BEM cycles, not training
         fixed = TargetCorrectedAgent(agent, calibration["speeds"], calibration["factors"], scale,
                                      SMOOTHING)  # fmt: skip

@@ -10,6 +10,17 @@ the settled speed (c <- c U_c / U, then secant steps) until the BEM settles with
 shown the target U_t c(U_t), c interpolated between the calibration speeds (held constant
 beyond them): the gait search stays the policy's, only the speed it aims at moves.
 
+Where c changes fast (at AR 6 it jumps from 1.000 to 1.093 across the top interval, where
+the gait's frequency sits at its bound and only the amplitude is left to add speed),
+interpolating between two far neighbours is a guess. The calibration is therefore adaptive:
+an interval whose factors differ by more than ``refine_step`` gets a point inside it
+(geometric midpoint, moved off any evaluation target), and the interval counts as resolved
+once the interpolation between its ends predicts the new point's measured c within
+``refine_tol``; otherwise both halves are examined again, up to ``max_points`` speeds in
+all. Calibration and evaluation stay separate: every calibration episode swims at a
+calibration speed at least ``avoid`` (relative) away from each evaluation target, and the
+evaluation's episodes (at the targets, with the final factor table) are never used to set c.
+
 Its gait feedback, learnt on the surrogate, can turn into a period-2 oscillation on the BEM
 at the fastest targets (A* alternating 0.37 / 0.47 at 0.508 m/s, AR 2), seed by seed. The
 agent therefore applies a one-pole low-pass to the policy's actions, a_n = (1 - s) pi(o_n)
@@ -27,7 +38,7 @@ import numpy as np
 
 from swimenv.envs.task import OBS_INDEX
 
-__all__ = ["TargetCorrectedAgent", "calibrate", "calibration_speeds"]
+__all__ = ["TargetCorrectedAgent", "calibrate", "calibration_speeds", "inner_speed"]
 
 
 class TargetCorrectedAgent:
@@ -97,6 +108,55 @@ def calibration_speeds(targets, reachable: tuple[float, float], n: int = 4) -> l
     return np.geomspace(lo, hi, n).tolist()
 
 
+def _measure(agent, label, bem_kwargs, speed_scale, u_c, cycles, settle, tol, max_episodes,
+             cache_dir, progress, smoothing) -> dict[str, Any]:  # fmt: skip
+    """c at one calibration speed ``u_c``: c <- c U_c / U, then secant steps on the settled
+    speed error, until it is within ``tol`` or ``max_episodes`` episodes are spent."""
+    from training.transfer import policy  # looked up at call time: tests stand in a BEM
+
+    tried: list[tuple[float, float]] = []
+    c = 1.0
+    for _ in range(max_episodes):
+        shown = TargetCorrectedAgent(agent, [u_c], [c], speed_scale, smoothing)
+        tag = f"{label}|target x{c:.6f}" + (f"|smoothing {smoothing:g}" if smoothing else "")
+        ep = policy.policy_episode(shown, u_c, bem_kwargs, cycles, settle, tag, cache_dir,
+                                   progress)  # fmt: skip
+        err = ep["speed_error"]
+        if ep["failure"] is not None or not np.isfinite(err):
+            break
+        tried.append((c, float(err)))
+        if abs(err) <= tol:
+            break
+        if len(tried) >= 2 and tried[-1][1] != tried[-2][1]:  # secant on err(c)
+            (c1, e1), (c2, e2) = tried[-2], tried[-1]
+            c = c2 - e2 * (c2 - c1) / (e2 - e1)
+        else:  # the settled speed follows the shown target in proportion
+            c = c / (1.0 + err)
+        c = float(np.clip(c, 0.8, 1.25))  # a bias of a few per cent, never more
+    if not tried:
+        c = 1.0
+    elif abs(tried[-1][1]) <= tol:
+        c = tried[-1][0]
+    print(f"calibration at U_c={u_c:.4f} m/s: c = {c:.4f} "
+          f"({', '.join(f'{e:+.2%}' for _, e in tried)})")  # fmt: skip
+    return {"speed": float(u_c), "factor": c,
+            "episodes": [{"factor": a, "speed_error": e} for a, e in tried]}  # fmt: skip
+
+
+def inner_speed(lo: float, hi: float, targets, avoid: float = 0.02) -> float | None:
+    """A calibration speed inside (``lo``, ``hi``) [m/s]: the geometric midpoint, or the
+    point at 0.35 / 0.65 of the interval in log, whichever first lies at least ``avoid``
+    (relative) from every evaluation target; None if none does or the interval is narrower
+    than 2 ``avoid`` (a point there would add little and sit next to a neighbour)."""
+    if not hi > lo > 0 or hi / lo < 1.0 + 2.0 * avoid:
+        return None
+    for frac in (0.5, 0.35, 0.65):
+        u = lo * (hi / lo) ** frac
+        if all(abs(u / t - 1.0) >= avoid for t in targets):
+            return float(u)
+    return None
+
+
 def calibrate(
     agent: Any,
     label: str,
@@ -110,45 +170,53 @@ def calibrate(
     cache_dir: str | Path | None = None,
     progress: bool = False,
     smoothing: float = 0.0,
+    targets: list[float] | None = None,
+    refine_step: float = 0.02,
+    refine_tol: float = 0.005,
+    max_points: int = 8,
 ) -> dict[str, Any]:
-    """Measure c at each calibration speed on the BEM (module docstring).
+    """Measure c at each calibration speed on the BEM, then refine where it changes fast
+    (module docstring).
 
     ``bem_kwargs`` are the BEM env's keywords (the policy's own task); each episode is
-    cached under ``cache_dir`` with ``label``, c and ``smoothing`` in its label. Returns
-    ``speeds``, ``factors``, ``smoothing``, and per speed the episodes' (c, settled speed
-    error) in ``points``.
+    cached under ``cache_dir`` with ``label``, c and ``smoothing`` in its label. ``targets``
+    are the evaluation targets that added points keep away from (none: no refinement).
+    Returns ``speeds`` (increasing), ``factors``, ``smoothing``, per speed the episodes'
+    (c, settled speed error) in ``points``, and per added point its predicted and measured
+    c in ``refinements``.
     """
-    from training.transfer.policy import policy_episode
-
-    factors, points = [], []
-    for u_c in speeds:
-        tried: list[tuple[float, float]] = []
-        c = 1.0
-        for _ in range(max_episodes):
-            shown = TargetCorrectedAgent(agent, [u_c], [c], speed_scale, smoothing)
-            tag = f"{label}|target x{c:.6f}" + (f"|smoothing {smoothing:g}" if smoothing else "")
-            ep = policy_episode(shown, u_c, bem_kwargs, cycles, settle, tag, cache_dir,
-                                progress)  # fmt: skip
-            err = ep["speed_error"]
-            if ep["failure"] is not None or not np.isfinite(err):
-                break
-            tried.append((c, float(err)))
-            if abs(err) <= tol:
-                break
-            if len(tried) >= 2 and tried[-1][1] != tried[-2][1]:  # secant on err(c)
-                (c1, e1), (c2, e2) = tried[-2], tried[-1]
-                c = c2 - e2 * (c2 - c1) / (e2 - e1)
-            else:  # the settled speed follows the shown target in proportion
-                c = c / (1.0 + err)
-            c = float(np.clip(c, 0.8, 1.25))  # a bias of a few per cent, never more
-        if not tried:
-            c = 1.0
-        elif abs(tried[-1][1]) <= tol:
-            c = tried[-1][0]
-        factors.append(c)
-        points.append({"speed": u_c, "episodes": [{"factor": a, "speed_error": e}
-                                                  for a, e in tried], "factor": c})  # fmt: skip
-        print(f"calibration at U_c={u_c:.4f} m/s: c = {c:.4f} "
-              f"({', '.join(f'{e:+.2%}' for _, e in tried)})")  # fmt: skip
-    return {"speeds": list(speeds), "factors": factors, "points": points, "tol": tol,
-            "cycles": cycles, "settle": settle, "smoothing": smoothing}  # fmt: skip
+    if not (refine_step > 0 and refine_tol > 0):
+        raise ValueError("refine_step and refine_tol must be positive")
+    if max_points < len(speeds):
+        raise ValueError(f"max_points must be >= the {len(speeds)} initial speeds")
+    args = (cycles, settle, tol, max_episodes, cache_dir, progress, smoothing)
+    points = [_measure(agent, label, bem_kwargs, speed_scale, u, *args) for u in speeds]
+    refinements: list[dict[str, float]] = []
+    resolved: set[tuple[float, float]] = set()
+    while targets is not None and len(points) < max_points:
+        points.sort(key=lambda p: p["speed"])
+        todo = None
+        for a, b in zip(points[:-1], points[1:], strict=True):
+            key = (a["speed"], b["speed"])
+            if key in resolved or abs(b["factor"] - a["factor"]) <= refine_step:
+                continue
+            u = inner_speed(a["speed"], b["speed"], targets)
+            if u is None:
+                resolved.add(key)
+                continue
+            todo = (a, b, u)
+            break
+        if todo is None:
+            break
+        a, b, u = todo
+        predicted = float(np.interp(u, [a["speed"], b["speed"]], [a["factor"], b["factor"]]))
+        new = _measure(agent, label, bem_kwargs, speed_scale, u, *args)
+        points.append(new)
+        refinements.append({"speed": u, "predicted": predicted, "factor": new["factor"]})
+        if abs(new["factor"] - predicted) <= refine_tol:  # interpolation holds here
+            resolved.update({(a["speed"], u), (u, b["speed"])})
+    points.sort(key=lambda p: p["speed"])
+    return {"speeds": [p["speed"] for p in points], "factors": [p["factor"] for p in points],
+            "points": points, "refinements": refinements, "tol": tol, "cycles": cycles,
+            "settle": settle, "smoothing": smoothing, "refine_step": refine_step,
+            "refine_tol": refine_tol, "max_points": max_points}  # fmt: skip
