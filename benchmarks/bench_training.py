@@ -48,7 +48,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     summary["machine"]["load_average_before"] = load_before
     summary["machine"]["load_average_after"] = os.getloadavg()
-    summary["work_dir"] = str(work)
+    # result files carry no machine paths: the runs relative to the work folder
+    for result in summary["results"].values():
+        for key in ("run_dir", "evaluation"):
+            if isinstance(result.get(key), str):
+                result[key] = os.path.relpath(result[key], work)
+    summary["work_dir"] = args.out or "a temporary folder"
     atomic_write_json(args.results_file, summary)
     for coeffs, r in summary["results"].items():
         print(

@@ -108,6 +108,16 @@ def policy_episode(
     return {**rec, "cached": False}
 
 
+def _shown_path(path: Path) -> str:
+    """``path`` relative to the working folder when it lies below it (labels land in result
+    files, which must not carry machine paths), else as resolved."""
+    resolved = path.resolve()
+    try:
+        return str(resolved.relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(resolved)
+
+
 def _file_digest(path: Path) -> str:
     return hashlib.sha1(path.read_bytes()).hexdigest()[:16]
 
@@ -118,7 +128,7 @@ def load_policy(run_dir: str | Path, trusted: bool = False) -> tuple[Any, str]:
     pickle warning unless ``trusted`` (a run this process trained, or ``--trust``); the
     statistics always through the restricted unpickler (:func:`agents.load_agent`)."""
     zip_path, norm = find_model(run_dir)
-    label = f"{zip_path.resolve()}:{_file_digest(zip_path)}"
+    label = f"{_shown_path(zip_path)}:{_file_digest(zip_path)}"
     if norm is not None:
         label += f":{_file_digest(norm)}"
     return load_agent(run_dir, trusted=trusted), label
