@@ -528,3 +528,18 @@ def test_sweep_to_a_silent_server_is_one_error_within_its_timeout(tmp_path, monk
         sock.close()
     assert time.monotonic() - start < 30  # bounded (was: blocked for ever)
     assert list(out.iterdir()) == []
+
+
+def test_a_write_error_without_a_file_name_names_the_output_folder(capsys):
+    import argparse
+    import errno
+
+    from training.cli import run_command
+
+    def fails(args):  # what TensorBoard's writer raises past `ulimit -f`: no file name
+        raise OSError(errno.EFBIG, "File too large")
+
+    args = argparse.Namespace(resume=None, runs="my_runs")
+    assert run_command("swimenv-train", fails, args) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "swimenv-train: error: [Errno 27] File too large (while writing under my_runs)"

@@ -69,6 +69,10 @@ def error_line(exc: BaseException) -> str:
     return " ".join(text.split())
 
 
+#: The arguments that name where a command writes, in the order they take precedence.
+_OUTPUT_ARGS = ("resume", "out", "runs")
+
+
 def run_command(prog: str, func, args: argparse.Namespace) -> int:
     """``func(args)`` as an exit code; an expected failure (:data:`EXPECTED_ERRORS`: bad
     arguments, missing files, bad config/JSON/YAML, an output path that cannot be written,
@@ -83,7 +87,12 @@ def run_command(prog: str, func, args: argparse.Namespace) -> int:
     except OSError as exc:  # a full or read-only disk met while writing: not a bug
         if exc.errno not in OUTPUT_ERRNOS:
             raise
-        print(f"{prog}: error: {error_line(exc)}", file=sys.stderr)
+        line = error_line(exc)
+        if exc.filename is None:  # a library's writer (TensorBoard, a log) named no file
+            where = next((getattr(args, k) for k in _OUTPUT_ARGS if getattr(args, k, None)), None)
+            if where is not None:
+                line += f" (while writing under {where})"
+        print(f"{prog}: error: {line}", file=sys.stderr)
         return 2
 
 
