@@ -39,6 +39,32 @@ def test_verdict_names_each_goal_missed():
     assert not nan["passed"] and nan["failed"][0].startswith("episode failed")
 
 
+def test_seeds_summary_gives_each_seed_its_worst_values_and_failed_goals():
+    from training.learning.learn_bem import verdict
+    from training.learning.learn_bem_report import seeds_readme_rows, seeds_summary
+
+    def run(seed, rows):
+        pol = {"per_target": rows, **verdict(rows), "train_wall_time_s": 10.0}
+        return {"seed": seed, "task": {"aspect_ratio": 2.0, "lighthill": 0.1},
+                "policies": {"bem-calibrated": pol}}  # fmt: skip
+
+    # the top target listed first: its A* std is found by the target, not the position
+    steady = run(0, [_row(0.51, 0.003, std=2e-5), _row(0.14, -0.004, gap=0.011)])
+    zigzag = run(1, [_row(0.51, -0.0126, std=4.9e-2), _row(0.14, 0.002)])
+    seeds = seeds_summary([steady, zigzag])
+    pol = seeds["policies"]["bem-calibrated"]
+    assert seeds["seeds"] == [0, 1] and pol["passed"] == [True, False]
+    a, b = pol["per_seed"]
+    assert a["top_target"] == 0.51 and a["top_target_amplitude_std"] == 2e-5
+    assert a["max_abs_speed_error"] == 0.004 and a["max_power_gap"] == 0.011
+    assert a["failed_goals"] == [] and b["failed_goals"] == ["speed_error", "settled_gait_std"]
+    assert pol["max_abs_speed_error"] == 0.0126
+    assert seeds_readme_rows(seeds) == [
+        "| 0 | bem-calibrated | 0.40 % | +1.10 % | 2.0e-05 | PASS |",
+        "| 1 | bem-calibrated | 1.26 % | -1.00 % | 4.9e-02 | FAIL: speed_error, settled_gait_std |",
+    ]
+
+
 # -------------------------------------------------------------------- BEM cache
 def _cruise(k=0.3):
     return {"inputs": {"amplitude": 0.4}, "status": "ok", "amplitude": 0.4, "frequency": 1.5,

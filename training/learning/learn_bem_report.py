@@ -19,6 +19,7 @@ __all__ = [
     "plot_traces",
     "print_learn_bem",
     "readme_rows",
+    "seeds_readme_rows",
     "seeds_summary",
 ]
 
@@ -158,7 +159,8 @@ def readme_rows(summary: dict[str, Any]) -> list[str]:
 def seeds_summary(summaries: list[dict[str, Any]]) -> dict[str, Any]:
     """Per policy over the runs ``summaries`` (``learn.json`` of one task, other seeds):
     per target the settled speed errors, power gaps and gait stds of each seed, their
-    worst, and per seed the verdict with the goals it failed."""
+    worst, per seed the verdict with the goals it failed, and ``per_seed`` (one line per
+    seed: worst speed error and power gap, A* std at the top target, failed goals)."""
     seeds = [s.get("seed") for s in summaries]
     out: dict[str, Any] = {"seeds": seeds, "task": summaries[0]["task"], "policies": {}}
     for name in summaries[0]["policies"]:
@@ -181,8 +183,42 @@ def seeds_summary(summaries: list[dict[str, Any]]) -> dict[str, Any]:
             "passed": [bool(p["passed"]) for p in runs],
             "failed": [p.get("failed", []) for p in runs],
             "train_wall_time_s": [p["train_wall_time_s"] for p in runs],
+            "per_seed": [_seed_row(seed, p) for seed, p in zip(seeds, runs, strict=True)],
         }
     return out
+
+
+def _seed_row(seed: Any, policy: dict[str, Any]) -> dict[str, Any]:
+    """One seed's run of one policy in a line: its worst speed error and power gap, the
+    settled std of A* at the top target (where the period-2 oscillation shows) and the
+    names of the goals it failed."""
+    top = max(policy["per_target"], key=lambda r: r["target"])
+    return {
+        "seed": seed,
+        "max_abs_speed_error": policy["max_abs_speed_error"],
+        "max_power_gap": policy["max_power_gap"],
+        "top_target": top["target"],
+        "top_target_amplitude_std": top["settled_std"]["amplitude"],
+        "passed": bool(policy["passed"]),
+        "failed_goals": [f.split(":", 1)[0] for f in policy.get("failed", [])],
+    }
+
+
+def seeds_readme_rows(seeds: dict[str, Any]) -> list[str]:
+    """The README's seeds table rows (seed, policy, max |speed error|, max power gap,
+    settled A* std at the top target, verdict), one per seed and policy, from
+    ``seeds.json``; seed by seed, policies in their order."""
+    rows = []
+    for i, seed in enumerate(seeds["seeds"]):
+        for name, pol in seeds["policies"].items():
+            r = pol["per_seed"][i]
+            verdict = "PASS" if r["passed"] else "FAIL: " + ", ".join(r["failed_goals"])
+            rows.append(
+                f"| {seed} | {name} | {100 * r['max_abs_speed_error']:.2f} % | "
+                f"{100 * r['max_power_gap']:+.2f} % | {r['top_target_amplitude_std']:.1e} | "
+                f"{verdict} |"
+            )
+    return rows
 
 
 def plot_seeds(seeds: dict[str, Any], path: Path, goal: float = 0.01) -> Path:
