@@ -105,6 +105,7 @@ def _figures() -> list[tuple[str, str]]:
         ("compare power", span([-r["law_numerical_power_error"] for r in grid])),
         *[(f"BEM preset row {i}", row) for i, row in enumerate(_preset_rows())],
         *[(f"learn --backend bem row {i}", row) for i, row in enumerate(_learn_bem_rows())],
+        *[(f"learn --backend bem seeds row {i}", row) for i, row in enumerate(_seed_rows())],
         ("wake memory speed", span(_sequence_rms("speed"))),
         (
             "boundary layer step cost",
@@ -129,6 +130,12 @@ def _learn_bem_rows() -> list[str]:
     from training.learning.learn_bem_report import readme_rows
 
     return readme_rows(_json("learn_bem/learn.json"))
+
+
+def _seed_rows() -> list[str]:
+    from training.learning.learn_bem_report import seeds_readme_rows
+
+    return seeds_readme_rows(_json("learn_bem/seeds/seeds.json"))
 
 
 def _sequence_rms(quantity: str) -> list[float]:
