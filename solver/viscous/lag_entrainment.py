@@ -59,21 +59,18 @@ def green_cf(th: float, h: float, u: float, nu: float) -> tuple[float, float]:
     return cf0, cf0 * (0.9 / (h / h0 - 0.4) - 0.5)
 
 
-def green_ce_eq(th: float, h: float, u: float, nu: float) -> float:
-    """Equilibrium entrainment coefficient C_E,EQ (>= 0): the march's starting value."""
-    _, cf = green_cf(th, h, u, nu)
+def _ce_eq(h: float, cf: float) -> float:
+    """C_E,EQ from H and Cf (the arithmetic shared by the Python and compiled closures)."""
     h1 = 3.15 + 1.72 / (h - 1.0) - 0.01 * (h - 1.0) ** 2
     g_eq = 1.25 / h * (0.5 * cf - ((h - 1.0) / (6.432 * h)) ** 2)
     return max(h1 * (0.5 * cf - (h + 1.0) * g_eq), 0.0)
 
 
-def green_rhs(
-    th: float, h: float, ce: float, u: float, du: float, nu: float
+def _rates(
+    th: float, h: float, ce: float, u: float, du: float, cf0: float, cf: float
 ) -> tuple[float, float, float]:
-    """d theta/ds, dH/ds, dC_E/ds of the lag-entrainment equations (module docstring)."""
-    th = max(th, 1e-300)
-    ce = max(ce, 0.0)
-    cf0, cf = green_cf(th, h, u, nu)
+    """d theta/ds, dH/ds, dC_E/ds from the state and the closure's (Cf0, Cf) (the
+    arithmetic shared by the Python and compiled right-hand sides)."""
     g = th * du / u
     hm = h - 1.0
     h1 = 3.15 + 1.72 / hm - 0.01 * hm * hm
@@ -88,16 +85,32 @@ def green_rhs(
     return dth, dh, dce
 
 
+def green_ce_eq(th: float, h: float, u: float, nu: float) -> float:
+    """Equilibrium entrainment coefficient C_E,EQ (>= 0): the march's starting value."""
+    _, cf = green_cf(th, h, u, nu)
+    return _ce_eq(h, cf)
+
+
+def green_rhs(
+    th: float, h: float, ce: float, u: float, du: float, nu: float
+) -> tuple[float, float, float]:
+    """d theta/ds, dH/ds, dC_E/ds of the lag-entrainment equations (module docstring)."""
+    th = max(th, 1e-300)
+    ce = max(ce, 0.0)
+    cf0, cf = green_cf(th, h, u, nu)
+    return _rates(th, h, ce, u, du, cf0, cf)
+
+
 green_cf_nb = nb.njit(cache=True, inline="always")(green_cf)
+_ce_eq_nb = nb.njit(cache=True, inline="always")(_ce_eq)
+_rates_nb = nb.njit(cache=True, inline="always")(_rates)
 
 
 @nb.njit(cache=True)
 def green_ce_eq_nb(th: float, h: float, u: float, nu: float) -> float:
     """Compiled :func:`green_ce_eq` (the same expressions)."""
     _, cf = green_cf_nb(th, h, u, nu)
-    h1 = 3.15 + 1.72 / (h - 1.0) - 0.01 * (h - 1.0) ** 2
-    g_eq = 1.25 / h * (0.5 * cf - ((h - 1.0) / (6.432 * h)) ** 2)
-    return max(h1 * (0.5 * cf - (h + 1.0) * g_eq), 0.0)
+    return _ce_eq_nb(h, cf)
 
 
 @nb.njit(cache=True, inline="always")
@@ -108,18 +121,7 @@ def green_rhs_nb(
     th = max(th, 1e-300)
     ce = max(ce, 0.0)
     cf0, cf = green_cf_nb(th, h, u, nu)
-    g = th * du / u
-    hm = h - 1.0
-    h1 = 3.15 + 1.72 / hm - 0.01 * hm * hm
-    dth = 0.5 * cf - (h + 2.0) * g
-    dh = (ce - h1 * (0.5 * cf - (h + 1.0) * g)) / th * (-hm * hm / (1.72 + 0.02 * hm**3))
-    g_eq = 1.25 / h * (0.5 * cf - (hm / (6.432 * h)) ** 2)
-    ce_eq = max(h1 * (0.5 * cf - (h + 1.0) * g_eq), 0.0)
-    ct_eq = 0.024 * ce_eq + 1.2 * ce_eq * ce_eq + 0.32 * cf0
-    ct = 0.024 * ce + 1.2 * ce * ce + 0.32 * cf0
-    f = (0.02 * ce + ce * ce + 0.8 * cf0 / 3.0) / (0.01 + ce)
-    dce = f * (2.8 / (h + h1) * (math.sqrt(ct_eq) - math.sqrt(ct)) + g_eq - g) / th
-    return dth, dh, dce
+    return _rates_nb(th, h, ce, u, du, cf0, cf)
 
 
 @nb.njit(cache=True)
