@@ -76,7 +76,8 @@ def _edge(alpha: float, nc: int = 64, c: float = 0.1) -> list[tuple]:
     """(x, s, U_e) of the upper and lower surface of the 2D NACA 0012 at ``alpha`` deg from
     the stagnation point to x/c 0.99, from the project's steady panel solver."""
     r = steady_wing(1000.0, alpha, Resolution(nc, 6, 2, "cosine"), chord=c, speed=1.0)
-    v = surface_velocity(r.mesh, r.mu, np.array([1.0, 0.0, 0.0]))
+    a = np.deg2rad(alpha)  # the inclined free stream: mu is the perturbation of this onset
+    v = surface_velocity(r.mesh, r.mu, np.array([np.cos(a), np.sin(a), 0.0]))
     loop = np.arange(3 * 2 * nc, 4 * 2 * nc)
     qs = np.einsum("ij,ij->i", v[loop], r.mesh.frames[loop, 0])
     pts = r.mesh.centroids[loop, :2]
@@ -98,10 +99,11 @@ def test_naca0012_against_neuralfoil(alpha):
     # outside the project. e^9 + Green + short bubbles on our own inviscid edge velocity
     # (no viscous-inviscid interaction). Measured (Cd error, upper x_tr - NeuralFoil's):
     # 0 deg Re 3e5 -1.1 %, +0.030; 1e6 +12.7 %, -0.049; 3e6 +9.7 %, -0.033;
-    # 4 deg 1e6 +5.9 %, +0.029; 3e6 +8.4 %, +0.032 (3e5: +0.073, not asserted). The 10 %
-    # goal is missed at 0 deg Re 1e6 (the band there is 15 %). At Re 1e5 (both) and on the
-    # 4 deg lower side at 3e5 the bubble does not reattach (NeuralFoil's does not either: at
-    # Re 1e5, 0 deg its H rises to 8.4 at x/c 0.98, transition at 0.98).
+    # 4 deg (on the inclined stream's edge speed, the section check's own) 1e6 +8.2 %,
+    # -0.011; 3e6 +9.7 %, +0.005; 3e5 x_tr +0.016 (its lower bubble does not reattach: no
+    # Cd). The 10 % goal is missed at 0 deg Re 1e6 (the band there is 15 %). At Re 1e5
+    # (both incidences) the bubble does not reattach (NeuralFoil's does not either: at Re
+    # 1e5, 0 deg its H rises to 8.4 at x/c 0.98, transition at 0.98).
     c = 0.1
     ref = [r for r in json.loads(REF.read_text())["cases"] if r["alpha_deg"] == alpha]
     (xu, su, uu), (xl, sl, ul) = _edge(alpha)
@@ -115,8 +117,7 @@ def test_naca0012_against_neuralfoil(alpha):
             assert "bubble_not_reattached" in up.flags
             continue
         xtr = float(np.interp(up.s_transition, su, xu)) / c
-        if re >= 1e6 or alpha == 0.0:
-            assert abs(xtr - r["xtr_upper"]) < 0.05
+        assert abs(xtr - r["xtr_upper"]) < 0.05
         if re in bands:
             cd = squire_young([up, lo], c, 1.0)
             assert abs(cd / r["cd"] - 1.0) < bands[re]
