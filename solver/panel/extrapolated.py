@@ -33,7 +33,7 @@ from solver.panel import cycles
 from solver.panel.cycles import CruiseResult, CycleStats
 from solver.panel.geometry import Resolution
 from solver.panel.numerics import Numerics
-from solver.panel.presets import CUSTOM_RESOLUTION_STEPS, EXTRAPOLATED_LEVELS, MESH_PRESET_STEPS
+from solver.panel.presets import DEFAULT_RESOLUTION, EXTRAPOLATED_LEVELS, table_steps
 from solver.panel.state import SwimmerState
 from solver.panel.stepper import SimulationError, Swimmer
 
@@ -89,20 +89,23 @@ class ExtrapolatedPreset:
         return int(self.fine.steps_per_cycle)
 
 
-def _level(n_chord: int, n_span: int, n_tip: int, steps: int) -> Numerics:
-    # the free wake is one period long: 2 periods changed the cruise speed by 1e-4
-    # (20 x 10 panels, 30 steps, AR 2, A* 0.4) and cost 1.7x the time
-    res = Resolution(n_chord, n_span, n_tip, chordwise="half_cosine")
-    return Numerics(resolution=res, steps_per_cycle=steps, free_wake_cycles=1.0)
+def _level(spec: dict[str, Any], level: str) -> Numerics:
+    """The :class:`Numerics` of one level of a row of the preset table."""
+    n_chord, n_span, n_tip, steps = spec[level]
+    res = Resolution(n_chord, n_span, n_tip, chordwise=spec["chordwise"])
+    return Numerics(
+        resolution=res, steps_per_cycle=steps, free_wake_cycles=spec["free_wake_cycles"]
+    )
 
 
-#: The presets' levels built from the one table, :data:`solver.panel.presets.EXTRAPOLATED_LEVELS`.
+#: The presets' levels built from the one table, :data:`solver.panel.presets.EXTRAPOLATED_LEVELS`
+#: (the refinement ratio is the levels' n_chord ratio: panels and steps refine together).
 EXTRAPOLATED_PRESETS: dict[str, ExtrapolatedPreset] = {
     name: ExtrapolatedPreset(
         name=name,
-        coarse=_level(*spec["coarse"]),
-        fine=_level(*spec["fine"]),
-        ratio=spec["ratio"],
+        coarse=_level(spec, "coarse"),
+        fine=_level(spec, "fine"),
+        ratio=spec["fine"][0] / spec["coarse"][0],
         speed_order=spec["speed_order"],
         power_order=spec["power_order"],
     )
@@ -111,13 +114,15 @@ EXTRAPOLATED_PRESETS: dict[str, ExtrapolatedPreset] = {
 
 
 def default_steps(resolution: Any, steps_per_cycle: int | None = None) -> int:
-    """Steps per cycle for ``resolution``: ``steps_per_cycle`` (checked against an
-    extrapolated preset by :func:`preset_steps`), or when None the resolution's own."""
-    steps = preset_steps(resolution, steps_per_cycle)
-    if steps is None:
-        named = isinstance(resolution, str)
-        steps = MESH_PRESET_STEPS.get(resolution, CUSTOM_RESOLUTION_STEPS) if named else None
-    return int(CUSTOM_RESOLUTION_STEPS if steps is None else steps)
+    """Steps per cycle a swimmer of ``resolution`` runs: ``steps_per_cycle`` (checked
+    against an extrapolated preset by :func:`preset_steps`), or when None the table's
+    (:func:`solver.panel.presets.table_steps`: rl 20, coarse 30, paper 50, a Resolution 30;
+    ``resolution`` None is :data:`~solver.panel.presets.DEFAULT_RESOLUTION`). An unknown
+    preset name is a ValueError naming the choices."""
+    resolution = DEFAULT_RESOLUTION if resolution is None else resolution
+    steps = table_steps(resolution)  # validates a name
+    given = preset_steps(resolution, steps_per_cycle)
+    return steps if given is None else given  # a given value as given: its caller validates it
 
 
 def preset_steps(resolution: Any, steps_per_cycle: int | None) -> int | None:
@@ -152,7 +157,7 @@ class ExtrapolatedSwimmer:
     current speed; :meth:`state` and :attr:`mesh` are the fine level's (for drawing).
     """
 
-    def __init__(self, *args: Any, preset: str = "rl", **problem: Any) -> None:
+    def __init__(self, *args: Any, preset: str = DEFAULT_RESOLUTION, **problem: Any) -> None:
         if preset not in EXTRAPOLATED_PRESETS:
             raise ValueError(
                 f"unknown extrapolated preset {preset!r}; "
@@ -335,10 +340,15 @@ def make_swimmer(
 ) -> Swimmer | ExtrapolatedSwimmer:
     """A :class:`Swimmer`, or an :class:`ExtrapolatedSwimmer` when ``resolution`` names one.
 
-    For an extrapolated preset ``steps_per_cycle`` must be None or the preset's own
-    (:func:`preset_steps`) and no other numerics keyword is accepted (the preset was
-    validated as it is); anything else goes to :class:`Swimmer` unchanged.
+    ``resolution`` None is the default of solver and env,
+    :data:`~solver.panel.presets.DEFAULT_RESOLUTION` (the extrapolated pair ``rl``), unless
+    a ``numerics=`` object is passed (it names its own mesh). For an extrapolated preset
+    ``steps_per_cycle`` must be None or the preset's own (:func:`preset_steps`) and no other
+    numerics keyword is accepted (the preset was validated as it is); anything else goes to
+    :class:`Swimmer` unchanged (a mesh preset without ``steps_per_cycle`` runs the table's).
     """
+    if resolution is None and "numerics" not in kwargs:
+        resolution = DEFAULT_RESOLUTION
     if isinstance(resolution, str) and resolution in EXTRAPOLATED_PRESETS:
         preset_steps(resolution, kwargs.pop("steps_per_cycle", None))
         numerics = sorted(set(kwargs) & {f.name for f in dataclasses.fields(Numerics)})

@@ -15,7 +15,7 @@ from solver import validate
 from solver.panel.body import KUTTA_CONDITIONS
 from solver.panel.geometry import Resolution, resolve_resolution
 from solver.panel.kernels import FAR_FACTOR
-from solver.panel.presets import EXTRAPOLATED_LEVELS
+from solver.panel.presets import DEFAULT_RESOLUTION, EXTRAPOLATED_LEVELS, MESH_PRESETS, table_steps
 from solver.panel.wake import WakeParams
 
 __all__ = [
@@ -81,11 +81,15 @@ def _refuse_extrapolated(resolution: object) -> None:
 class Numerics:
     """Numerical parameters of a :class:`Swimmer` (the physics lives on the Swimmer).
 
-    ``resolution``: panel counts (a preset name or a :class:`Resolution`; stored resolved).
-    ``steps_per_cycle``: time steps per pitching period (>= 4). ``core``: Krasny core [m]
-    of the wake roll-up (None: ``CORE_CHORDS`` chords). Far-wake lumping: the newest
-    ``free_wake_cycles`` periods are free, older rows frozen and merged ``merge_rows`` at a
-    time (None: the largest divisor of the period up to a quarter of it), rows older than
+    ``resolution``: panel counts, a mesh preset of :data:`solver.panel.presets.MESH_PRESETS`
+    or a :class:`Resolution` (stored resolved); required, since one Swimmer is one mesh:
+    the default numerics of solver and env, the extrapolated pair ``rl``, is built by
+    :func:`solver.bem.make_swimmer`. ``steps_per_cycle``: time steps per pitching period
+    (>= 4; None: the preset's own from the table, coarse 30, paper 50, a Resolution 30).
+    ``core``: Krasny core [m] of the wake roll-up (None: ``CORE_CHORDS`` chords). Far-wake
+    lumping: the newest ``free_wake_cycles`` periods are free, older rows frozen and merged
+    ``merge_rows`` at a time (None: the largest divisor of the period up to a quarter of
+    it), rows older than
     ``wake_cycles`` periods dropped (``free_wake_cycles=None`` keeps the whole wake free,
     ``wake_cycles=None`` never drops). ``single_precision``: float32 roll-up Biot-Savart
     with float64 sums. ``te_factor``: attached Kutta panel length in U dt, in (0, 1] (see
@@ -97,8 +101,8 @@ class Numerics:
     ``wake_cycles``.
     """
 
-    resolution: str | Resolution = "coarse"
-    steps_per_cycle: int = 50
+    resolution: str | Resolution | None = None
+    steps_per_cycle: int | None = None
     core: float | None = None
     free_wake_cycles: float | None = 2.0
     wake_cycles: float | None = 10.0
@@ -111,8 +115,8 @@ class Numerics:
 
     def __post_init__(self) -> None:
         _refuse_extrapolated(self.resolution)
-        object.__setattr__(self, "resolution", resolve_resolution(self.resolution))
-        validate.integer("steps_per_cycle", self.steps_per_cycle, lo=MIN_STEPS_PER_CYCLE)
+        validate.optional(validate.integer, "steps_per_cycle", self.steps_per_cycle,
+                          lo=MIN_STEPS_PER_CYCLE)  # fmt: skip
         validate.optional(validate.non_negative, "core", self.core)
         for name in ("free_wake_cycles", "wake_cycles"):
             validate.optional(validate.in_range, name, getattr(self, name), 0.0, WAKE_CYCLES_MAX)
@@ -145,6 +149,18 @@ class Numerics:
                 f"single_precision must be True or False, got {self.single_precision!r}"
             )
         object.__setattr__(self, "single_precision", bool(self.single_precision))
+        # the mesh last, so that a bad value of another field is named whatever the mesh
+        if self.resolution is None:
+            raise ValueError(
+                "Numerics needs a resolution (a Swimmer simulates one mesh): one of the mesh "
+                f"presets {sorted(MESH_PRESETS)} or a Resolution; the default of the solver "
+                f"and the env, the extrapolated pair {DEFAULT_RESOLUTION!r}, is built by "
+                "solver.bem.make_swimmer(...) without a resolution"
+            )
+        steps = table_steps(self.resolution) if self.steps_per_cycle is None else None
+        object.__setattr__(self, "resolution", resolve_resolution(self.resolution))
+        if steps is not None:  # the table's steps of that preset (or of a custom mesh)
+            object.__setattr__(self, "steps_per_cycle", steps)
 
     def wake_params(self, chord: float) -> WakeParams:
         """The :class:`WakeParams` of these numerics for a wing of ``chord`` [m]."""

@@ -14,6 +14,7 @@ from typing import Any
 from solver import validate
 from solver.gait import GaitFamily, get_family
 from solver.laws.scaling import ScalingCoefficients, get_coefficients
+from solver.panel.presets import DEFAULT_RESOLUTION
 
 __all__ = [
     "BACKENDS",
@@ -49,10 +50,11 @@ MIN_BEM_STEPS = 8
 TARGET_HORIZON_MAX = 10_000
 #: Keywords that only the BEM backend uses, with their defaults there (None in the config
 #: of a surrogate env: passing one with backend="surrogate" is a ValueError).
-#: ``steps_per_cycle`` None resolves to the resolution's own (:func:`solver.bem.default_steps`:
-#: rl 20, its only validated value; coarse 30; paper 50).
+#: ``resolution`` is the solver's default (:data:`solver.panel.presets.DEFAULT_RESOLUTION`);
+#: ``steps_per_cycle`` None resolves to the resolution's own from the same table
+#: (:func:`solver.bem.default_steps`: rl 20, its only validated value; coarse 30; paper 50).
 BEM_DEFAULTS = {
-    "resolution": "rl",
+    "resolution": DEFAULT_RESOLUTION,
     "steps_per_cycle": None,
     "bem_threads": 1,
     "drag_model": "virtual_body",
@@ -240,15 +242,19 @@ class SwimmerConfig:
                 )
 
     def _validate_bem(self) -> None:
-        from solver.bem import EXTRAPOLATED_PRESETS, default_steps, preset_steps, resolve_resolution
+        from solver.bem import EXTRAPOLATED_PRESETS, default_steps, resolve_resolution
 
         for key, default in BEM_DEFAULTS.items():
             if getattr(self, key) is None:
                 object.__setattr__(self, key, default)
         res = self.resolution
-        extrapolated = isinstance(res, str) and res in EXTRAPOLATED_PRESETS
-        if self.steps_per_cycle is None:
-            object.__setattr__(self, "steps_per_cycle", default_steps(res))
+        try:  # the one preset table: names, and an extrapolated preset's own steps
+            steps = default_steps(res, self.steps_per_cycle)
+            if not (isinstance(res, str) and res in EXTRAPOLATED_PRESETS):
+                resolve_resolution(res)
+        except ValueError as exc:
+            raise ValueError(f"resolution: {exc}") from None
+        object.__setattr__(self, "steps_per_cycle", steps)
         if self.mass_ratio < BEM_MASS_RATIO_MIN:
             raise ValueError(
                 f"mass_ratio must be >= {BEM_MASS_RATIO_MIN:g} with backend='bem' (the explicit "
@@ -261,16 +267,6 @@ class SwimmerConfig:
                 f"got {self.amplitude_range!r}"
             )
 
-        try:
-            if extrapolated:
-                preset_steps(res, self.steps_per_cycle)
-            else:
-                resolve_resolution(res)
-        except ValueError as exc:
-            msg = str(exc)
-            if isinstance(res, str) and not extrapolated:  # an unknown name: list them all
-                msg += f" or the extrapolated {sorted(EXTRAPOLATED_PRESETS)}"
-            raise ValueError(f"resolution: {msg}") from None
         validate.integer("steps_per_cycle (for the BEM)", self.steps_per_cycle, lo=MIN_BEM_STEPS)
         validate.integer("bem_threads", self.bem_threads, lo=1)
         from solver.panel.viscous import ViscousModel

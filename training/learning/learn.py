@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from agents import LearnedAgent
+from solver.gait import FAMILIES
 from swimenv.envs.config import AR_RANGE, LIGHTHILL_MAX, SwimmerConfig
 from swimenv.envs.task import SwimmerTask
 from training.assess.evaluate import REFERENCE, run_evaluation
@@ -57,13 +58,17 @@ def run_learn(
     eval_freq: int = 100_000,
     save_freq: int = 100_000,
     show: bool = True,
+    gait: str = "sine",
 ) -> dict[str, Any]:
     """Train and evaluate one PPO policy per coefficient set; returns (and writes) the summary.
 
     ``timesteps`` overrides ``ppo.yml``'s budget; ``hyperparams`` overrides other entries
-    (e.g. ``{"n_envs": 8}`` for a smoke run). Training wall time is measured around
-    ``model.learn`` only.
+    (e.g. ``{"n_envs": 8}`` for a smoke run). ``gait`` names the gait family the policy
+    plays (:mod:`solver.gait`; the sine family, the default, leaves the env keywords as they
+    always were, so its runs are reused and compared as before). Training wall time is
+    measured around ``model.learn`` only.
     """
+    from training.learning.learn_gait import gait_kwargs
     from training.learning.train import train
 
     out = Path(out_dir)
@@ -74,6 +79,7 @@ def run_learn(
             "aspect_ratio": aspect_ratio,
             "lighthill": lighthill,
             "coefficients": coefficients,
+            **gait_kwargs(gait),
         }
         if show:
             print(f"== PPO on the surrogate, {coefficients} scaling laws (AR {aspect_ratio}, Li "
@@ -132,7 +138,12 @@ def run_learn(
             "evaluation": str(out / coefficients / "evaluation.json"),
         }
     summary = {
-        "task": {"aspect_ratio": aspect_ratio, "lighthill": lighthill, "backend": "surrogate"},
+        "task": {
+            "aspect_ratio": aspect_ratio,
+            "lighthill": lighthill,
+            "backend": "surrogate",
+            "gait": gait,
+        },
         "targets": {"speed": SPEED_TOLERANCE, "power": POWER_TOLERANCE},
         "reference": REFERENCE,
         "results": results,
@@ -207,6 +218,21 @@ def register(subparsers) -> None:
         "--runs", type=output_dir_arg, default="runs", help="root of the training run folders"
     )
     p.add_argument("--seed", type=seed_arg, default=0, help="random seed (0 to 2^32-1)")
+    p.add_argument(
+        "--gait", choices=tuple(FAMILIES), default="sine",
+        help="gait family the policy plays (solver.gait); with --backend bem and a family "
+        "other than sine: trained on the surrogate, fine-tuned and evaluated on the BEM "
+        "against the best sinusoid and the family's direct-search optimum "
+        "(training.learning.learn_gait)",
+    )  # fmt: skip
+    p.add_argument(
+        "--search", default=None, metavar="JSON",
+        help="with --gait and --backend bem: the direct-search optimum of the family "
+        "(default: the project's benchmarks/results/gait_search/search.json, if present)",
+    )  # fmt: skip
+    p.add_argument("--no-resolution-check", action="store_true",
+                   help="with --gait and --backend bem: skip the rl-vs-paper level check "
+                   "of each power difference")  # fmt: skip
     p.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
     bem = p.add_argument_group("--backend bem: policies that reach the BEM's optimum")
     bem.add_argument(
@@ -245,12 +271,19 @@ def register(subparsers) -> None:
 def check_learn_args(args) -> None:
     """Up-front checks of what argparse alone cannot see, before any training: every
     coefficient set with the AR and Li makes a valid env task, and with ``--backend bem``
-    the wake memory covers the AR. Raises ValueError naming the argument."""
+    the wake memory covers the AR; a gait family other than sine must be one the surrogate
+    runs (its policies are trained there first). Raises ValueError naming the argument."""
+    from training.learning.learn_gait import check_gait_task
+
+    gait = getattr(args, "gait", "sine")
     sets = ("numerical", "bem") if args.backend == "bem" else tuple(args.coefficients)
     for coefficients in sets:
         config = SwimmerConfig(aspect_ratio=args.aspect_ratio, lighthill=args.lighthill,
                                coefficients=coefficients)  # fmt: skip
         SwimmerTask(config)
+    if gait != "sine":
+        check_gait_task(gait, args.aspect_ratio, args.lighthill, args.backend,
+                        tuple(args.coefficients), getattr(args, "search", None))  # fmt: skip
     if args.backend == "bem":
         from solver.surrogate.wake_memory import load_wake_memory
 
@@ -265,6 +298,19 @@ def _main(args) -> int:
 
 def _learn(args) -> int:
     hp = {"n_envs": args.n_envs} if args.n_envs else None
+    if args.backend == "bem" and args.gait != "sine":
+        from training.learning.learn_gait import run_learn_gait
+
+        run_learn_gait(
+            args.gait, args.aspect_ratio, args.lighthill, out_dir=args.out,
+            runs_root=args.runs, seed=args.seed, surrogate_timesteps=args.timesteps,
+            finetune_timesteps=args.finetune_timesteps, n_bem_envs=args.n_bem_envs,
+            vec_env=args.vec_env, scheduler=args.scheduler, cycles=args.cycles,
+            n_targets=args.n_targets or 3, progress=not args.no_progress_bar,
+            hyperparams=hp, search=args.search,
+            resolution_check=not args.no_resolution_check,
+        )  # fmt: skip
+        return 0
     if args.backend == "bem":
         from training.learning.learn_bem import run_learn_bem
 
@@ -290,5 +336,6 @@ def _learn(args) -> int:
         tracking_changes=args.tracking_changes,
         progress_bar=not args.no_progress_bar,
         hyperparams=hp,
+        gait=args.gait,
     )
     return 0

@@ -338,9 +338,9 @@ def write_summary(
     resumed_from: int | None,
     torch_threads: int,
 ) -> dict[str, Any]:
-    """Write ``train.json`` (atomically) and return it: timesteps, wall time (summed over
-    the sessions of a resumed run), this session's wall and CPU time, the checkpoint it
-    resumed from, the torch threads and the CPU count."""
+    """Write ``train.json`` (atomically) and return it: the gait family, timesteps, wall
+    time (summed over the sessions of a resumed run), this session's wall and CPU time, the
+    checkpoint it resumed from, the torch threads and the CPU count."""
     path = check_inside(run.run_dir, run.run_dir / "train.json")
     previous = read_json(path) if path.is_file() else None  # None too when torn/foreign
     previous = previous if isinstance(previous, dict) else {}
@@ -349,6 +349,8 @@ def write_summary(
     summary = {
         "algo": run.algo,
         "env_id": run.env_id,
+        # the gait family the policy plays (its action's width): the sinusoid unless named
+        "gait": (run.entry.get("env_kwargs") or {}).get("gait", "sine"),
         "timesteps": int(timesteps),
         "wall_time_s": wall + float(previous.get("wall_time_s", 0.0)) * (resumed_from is not None),
         "wall_time_last_session_s": wall,

@@ -69,7 +69,7 @@ from training.learning.run_folder import (
     update_settings,
     write_summary,
 )
-from training.learning.train_args import add_train_arguments
+from training.learning.train_args import add_train_arguments, check_resume_gait
 from training.learning.vec_envs import check_init_from, init_model, make_env, make_eval_env
 
 __all__ = [
@@ -381,6 +381,8 @@ def train(
     ).items() if v is not None}  # fmt: skip
     if init_from is not None and resume is not None:
         raise ValueError("give --init-from (a new run) or --resume (the same run), not both")
+    if resume is not None and "gait" in (env_kwargs or {}):  # the policy's width is the run's
+        check_resume_gait(resume, env_kwargs["gait"])
     run, opts = _prepare_run(algo, env_id, env_kwargs, hyperparams, n_timesteps, runs_root,
                              seed, resume, conf_file, given, init_from)  # fmt: skip
     venv = eval_env = None
@@ -416,10 +418,13 @@ def train(
 
 # ------------------------------------------------------------------------------ CLI
 def _run(args: argparse.Namespace) -> int:
+    env_kwargs = parse_key_values(args.env_kwargs)
+    if getattr(args, "gait", None) is not None:
+        env_kwargs = {**(env_kwargs or {}), "gait": args.gait}
     result = train(
         algo=args.algo,
         env_id=args.env,
-        env_kwargs=parse_key_values(args.env_kwargs),
+        env_kwargs=env_kwargs,
         hyperparams=parse_key_values(args.hyperparams),
         n_timesteps=args.n_timesteps,
         runs_root=args.runs,

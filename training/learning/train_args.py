@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+from typing import Any
 
 import swimenv
 from agents.learned import ALGOS
+from solver.gait import FAMILIES, get_family
 from training.common.cli import MAX_TIMESTEPS, int_arg, output_dir_arg, seed_arg, threads_arg
 from training.common.cli import timesteps_arg as _budget
 from training.learning.hyperparameters import hyperparam_item, key_value_item
@@ -14,7 +17,31 @@ from training.learning.vec_envs import VEC_ENVS
 #: A frequency in env steps: 0 (off) up to the largest budget.
 _frequency = int_arg(0, MAX_TIMESTEPS, "0 turns it off")
 
-__all__ = ["add_train_arguments"]
+__all__ = ["add_train_arguments", "check_resume_gait", "gait_of"]
+
+
+def gait_of(entry: dict[str, Any]) -> str:
+    """The gait family a run's resolved hyperparameter entry plays (its ``env_kwargs``'
+    ``gait``; the env's default, the sinusoid, when it names none)."""
+    kwargs = entry.get("env_kwargs") or {}
+    return get_family(kwargs.get("gait", "sine")).name if isinstance(kwargs, dict) else "sine"
+
+
+def check_resume_gait(run_dir: str | Path, gait: Any) -> None:
+    """Before ``--resume RUN_DIR`` with a gait family given (``--gait`` or ``--env-kwargs
+    gait:...``): ValueError unless it is the family the run was trained with (its policy's
+    action has that family's width; a resumed run keeps its stored env keywords)."""
+    from training.learning.run_folder import read_config
+
+    given = get_family(gait)
+    stored = get_family(gait_of(read_config(run_dir)["hyperparams"]))
+    if given.name != stored.name:
+        raise ValueError(
+            f"--resume {run_dir}: that run plays the {stored.name!r} gait family "
+            f"({stored.width} action components {stored.param_names}), not {given.name!r} "
+            f"({given.width}): resume it without --gait, or start a new run with --gait "
+            f"{given.name}"
+        )
 
 
 def add_train_arguments(parser: argparse.ArgumentParser) -> None:
@@ -24,6 +51,11 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--env-kwargs", nargs="+", metavar="KEY:VALUE", type=key_value_item,
         help="env keywords (override YAML)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--gait", choices=tuple(FAMILIES), default=None,
+        help="gait family the policy plays (solver.gait; the env's gait keyword, default "
+        "sine); with --resume it must be the run's own",
     )  # fmt: skip
     parser.add_argument(
         "--hyperparams", nargs="+", metavar="KEY:VALUE", type=hyperparam_item,
