@@ -4,6 +4,12 @@ Everything a user of the panel method needs, importable from one place::
 
     from solver.bem import Swimmer, Numerics, steady_wing, Resolution, SimulationError
     from solver.bem import make_swimmer  # a Swimmer, or the extrapolated pair of resolution='rl'
+
+The named presets (``rl``, ``coarse``, ``paper``: meshes, steps per cycle, extrapolated
+pairs, and how far each is from the converged answer) sit in one table,
+:mod:`solver.panel.presets`. ``make_swimmer()`` without a resolution builds
+:data:`DEFAULT_RESOLUTION` (``rl``), the env's default too; a :class:`Swimmer` is one mesh
+and has no default (it needs ``resolution=`` a mesh preset or a :class:`Resolution`).
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ from solver.panel.extrapolated import (
 )
 from solver.panel.geometry import PanelMesh, Resolution, resolve_resolution, wing_mesh
 from solver.panel.numerics import Numerics
+from solver.panel.presets import DEFAULT_RESOLUTION, PRESET_NAMES
 from solver.panel.state import SwimmerState
 from solver.panel.steady import (
     SteadyResult,
@@ -40,6 +47,7 @@ from solver.panel.steady import (
 from solver.panel.stepper import SimulationError, Swimmer
 
 __all__ = [
+    "DEFAULT_RESOLUTION",
     "EXTRAPOLATED_PRESETS",
     "KUTTA_CONDITIONS",
     "BodySystem",
@@ -49,6 +57,7 @@ __all__ = [
     "ExtrapolatedSwimmer",
     "KuttaCoupling",
     "Numerics",
+    "PRESET_NAMES",
     "PanelMesh",
     "Resolution",
     "SimulationError",

@@ -37,8 +37,8 @@ def test_steady_limit_matches_steady_solver():
     # the steady panel solution (independent code path: steady Bernoulli, straight wake)
     alpha = np.deg2rad(4.0)
     u = 0.1
-    s = Swimmer(2.0, 0.0, resolution="coarse", mode="fixed_velocity", speed=u, wake_cycles=None,
-                free_wake_cycles=None)  # fmt: skip
+    s = Swimmer(2.0, 0.0, resolution="coarse", steps_per_cycle=50, mode="fixed_velocity", speed=u,
+                wake_cycles=None, free_wake_cycles=None)  # fmt: skip
     s.set_schedule(CallablePitch(lambda t: alpha, lambda t: 0.0), dt=C / (5 * u))
     for _ in range(40):
         rec = s.step()
@@ -179,7 +179,8 @@ def test_numerics_refuse_bad_values(kwargs, word):
 
 
 def test_numerics_accept_the_smallest_accurate_switches():
-    num = Numerics(far_factor=2.0, wake_far_factor=1.5, single_precision=np.bool_(False))
+    num = Numerics(resolution="coarse", far_factor=2.0, wake_far_factor=1.5,
+                   single_precision=np.bool_(False))  # fmt: skip
     assert num.single_precision is False
 
 

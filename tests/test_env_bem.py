@@ -240,7 +240,7 @@ def test_bem_backend_always_passes_the_start_speed(monkeypatch):
             made.append(kwargs)
             self.U = kwargs["initial_speed"]
 
-    backend = BEMBackend(aspect_ratio=2.0, lighthill=0.1, steps_per_cycle=12)
+    backend = BEMBackend(aspect_ratio=2.0, lighthill=0.1, resolution="coarse", steps_per_cycle=12)
     out = backend.run_cycle(np.array([1.0]), np.array([0.4]))  # never reset
     assert not out.ok and "not reset" in out.failure[0] and backend.swimmer is None
     monkeypatch.setattr(solver.bem, "make_swimmer", Recorder)
@@ -251,6 +251,7 @@ def test_bem_backend_always_passes_the_start_speed(monkeypatch):
             initial_speed=0.17,
             aspect_ratio=2.0,
             lighthill=0.1,
+            resolution="coarse",
             steps_per_cycle=12,
         )
     ]

@@ -135,7 +135,7 @@ def test_the_kutta_panel_range_keeps_the_validated_values():
     from solver.panel.numerics import TE_PANEL_FACTOR, Numerics
 
     for te in (0.01, 0.1, TE_PANEL_FACTOR, 1.0):
-        assert Numerics(te_factor=te).te_factor == te
+        assert Numerics(resolution="coarse", te_factor=te).te_factor == te
 
 
 def test_a_free_wake_longer_than_the_kept_wake_is_refused():
@@ -145,8 +145,11 @@ def test_a_free_wake_longer_than_the_kept_wake_is_refused():
         Numerics(free_wake_cycles=5.0, wake_cycles=2.0)
     with pytest.raises(ValueError, match="free_wake_cycles"):
         Swimmer(2.0, 0.1, initial_speed=0.2, free_wake_cycles=12.0)  # wake_cycles 10
-    assert Numerics(free_wake_cycles=2.0, wake_cycles=2.0).wake_params(C).free_steps == 100
-    assert Numerics(free_wake_cycles=20.0, wake_cycles=None).wake_cycles is None
+    num = Numerics(resolution="coarse", steps_per_cycle=50, free_wake_cycles=2.0, wake_cycles=2.0)
+    assert num.wake_params(C).free_steps == 100
+    assert (
+        Numerics(resolution="coarse", free_wake_cycles=20.0, wake_cycles=None).wake_cycles is None
+    )
 
 
 # -- transfer cache records go through the case files' schema ------------------------------

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from solver import validate
+from solver.panel.presets import MESH_PRESETS, check_preset_name
 from solver.panel.quads import quad_geometry
 
 __all__ = [
@@ -85,19 +86,13 @@ class Resolution:
         return 2 * self.n_chord * self.n_span + 2 * self.n_chord * self.n_tip
 
 
+#: The mesh presets as Resolutions, built from the one table
+#: (:data:`solver.panel.presets.MESH_PRESETS`, where each row says what it is and how far it
+#: is from the converged answer). The extrapolated ``rl`` pair is a name resolve_resolution
+#: refuses: it is two meshes (:mod:`solver.panel.extrapolated`).
 RESOLUTIONS: dict[str, Resolution] = {
-    # the former RL default (cosine, 384 panels; 21 % fast and 32 % over in power at 30 steps
-    # against the converged reference): the RL preset is now the extrapolated "rl" pair
-    # (solver.panel.extrapolated), a name resolve_resolution does not know
-    "coarse": Resolution(n_chord=16, n_span=10, n_tip=2),
-    # Ayancik et al. (Methods, appendix A): 20 spanwise x 40 chordwise per side. Half-cosine
-    # chordwise spacing (with the extrapolated Kutta condition it implies): measured
-    # (tests/test_bem_unsteady.py::test_convergence_paper_preset), it is the one of four
-    # spacing/Kutta variants whose mean thrust and power change by < 2 % both when dt is
-    # halved and when the panels are doubled
-    # (cosine spacing: -3.3 % thrust under dt halving, its tiny trailing-edge panels
-    # against a Kutta panel of 0.4 U dt).
-    "paper": Resolution(n_chord=40, n_span=20, n_tip=4, chordwise="half_cosine"),
+    name: Resolution(row["n_chord"], row["n_span"], row["n_tip"], chordwise=row["chordwise"])
+    for name, row in MESH_PRESETS.items()
 }
 
 
@@ -111,10 +106,11 @@ def resolve_resolution(resolution: str | Resolution) -> Resolution:
         return resolution
     if isinstance(resolution, str):
         try:
-            return RESOLUTIONS[resolution]
-        except KeyError:
+            return RESOLUTIONS[check_preset_name(resolution)]
+        except KeyError:  # a known name that is not one mesh (an extrapolated pair)
             raise ValueError(
-                f"unknown resolution {resolution!r}; presets are {sorted(RESOLUTIONS)}"
+                f"resolution={resolution!r} is a pair of extrapolated levels, not one mesh; "
+                f"the mesh presets are {sorted(RESOLUTIONS)}"
             ) from None
     raise ValueError(f"resolution must be a preset name or a Resolution, got {resolution!r}")
 

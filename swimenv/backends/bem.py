@@ -32,8 +32,9 @@ class BEMBackend(Backend):
     """A single self-propelled BEM swimmer behind the backend interface.
 
     ``swimmer_kwargs`` go to :func:`solver.bem.make_swimmer` (a :class:`solver.bem.Swimmer`,
-    or the Richardson-extrapolated pair of ``resolution="rl"``: aspect_ratio, lighthill,
-    mass_ratio, chord, density, resolution, steps_per_cycle, ...) except ``mode`` and
+    or the Richardson-extrapolated pair of ``resolution="rl"``, the default when none is
+    given: aspect_ratio, lighthill, mass_ratio, chord, density, resolution,
+    steps_per_cycle, ...) except ``mode`` and
     ``initial_speed``, which the backend sets (self-propelled, started at the speed given
     to :meth:`reset`). The solver's numba kernels run on ``bem_threads`` threads during a
     cycle (default 1: measured at the
@@ -58,12 +59,15 @@ class BEMBackend(Backend):
                 )
         self.swimmer_kwargs = dict(swimmer_kwargs)
         self.bem_threads = validate.optional(validate.integer, "bem_threads", bem_threads, lo=1)
-        from solver.bem import preset_steps
+        from solver.bem import default_steps
 
-        steps = preset_steps(
-            self.swimmer_kwargs.get("resolution"), self.swimmer_kwargs.get("steps_per_cycle")
-        )
-        self.steps_per_cycle = int(50 if steps is None else steps)
+        kw = self.swimmer_kwargs
+        steps, numerics = kw.get("steps_per_cycle"), kw.get("numerics")
+        if numerics is not None and kw.get("resolution") is None:  # it names its own mesh
+            steps = numerics.steps_per_cycle if steps is None else steps
+        else:  # the one preset table's (resolution None: make_swimmer's default, the env's)
+            steps = default_steps(kw.get("resolution"), steps)
+        self.steps_per_cycle = int(steps)
         self.swimmer = None
         self._dead: str | None = None
         viscous = self.swimmer_kwargs.get("drag_model", "virtual_body") != "virtual_body"

@@ -13,6 +13,14 @@ import os
 import re
 from collections.abc import Callable
 
+from solver.panel.presets import (
+    DEFAULT_RESOLUTION,
+    EXTRAPOLATED_LEVELS,
+    MESH_PRESETS,
+    PRESET_NAMES,
+    table_steps,
+)
+
 __all__ = [
     "BEM_RESOLUTIONS",
     "MAX_BEM_STEPS",
@@ -41,8 +49,9 @@ MAX_TIMESTEPS = 10**10
 MAX_CYCLES = 10_000
 #: BEM time steps per cycle: the env's minimum, and a maximum far beyond the paper's 50.
 MIN_BEM_STEPS, MAX_BEM_STEPS = 8, 2000
-#: The ``--resolution`` presets: the extrapolated pair ``rl`` and the mesh presets.
-BEM_RESOLUTIONS = ("rl", "coarse", "paper")
+#: The ``--resolution`` presets: the extrapolated pair ``rl`` and the mesh presets (the one
+#: table, :mod:`solver.panel.presets`).
+BEM_RESOLUTIONS = PRESET_NAMES
 
 _ROLE = re.compile(r":[a-z]+:`~?([^`]+)`")
 #: Help text that already states its default: "(default ...", "default: ...", "%(default)s".
@@ -99,15 +108,18 @@ def add_bem_numerics(p: argparse.ArgumentParser) -> None:
     resolution's own), the BEM numerics of every subcommand that runs the panel method."""
     p.add_argument(
         "--resolution",
-        default="rl",
+        default=DEFAULT_RESOLUTION,
         choices=BEM_RESOLUTIONS,
-        help="BEM numerics: rl (two extrapolated levels), or the mesh presets coarse, paper",
+        help=f"BEM numerics: {', '.join(EXTRAPOLATED_LEVELS)} (two extrapolated levels), or "
+        f"the mesh presets {', '.join(MESH_PRESETS)}",
     )
     p.add_argument(
         "--steps-per-cycle",
         type=int_arg(MIN_BEM_STEPS, MAX_BEM_STEPS),
         default=None,
-        help="BEM time steps per cycle (default: the resolution's own: rl 20, coarse 30, paper 50)",
+        help="BEM time steps per cycle (default: the resolution's own: "
+        + ", ".join(f"{name} {table_steps(name)}" for name in BEM_RESOLUTIONS)
+        + ")",
     )
 
 
