@@ -27,6 +27,7 @@ SUBCOMMANDS = [
     "training.study.fit",
     "training.study.fit_wake",
     "training.study.compare",
+    "training.study.gait_search_run",
     "training.transfer",
     "training.precompile",
 ]

@@ -298,6 +298,9 @@ def newton_jump(swimmer: Swimmer, st: CycleStats, previous: CycleStats) -> float
 class CruiseSearch:
     """One self-propelled cruise search of ``swimmer`` at gait (f, A*), a cycle at a time.
 
+    ``gait`` (a :class:`solver.gait.Gait`, keyword) plays that gait's cycles instead; f and
+    A* are then the gait's (given ones must equal them: ValueError otherwise).
+
     :meth:`advance` plays one cycle and, unless it met ``tol``, corrects the speed by
     :func:`newton_jump` (with ``accelerate``, from the second cycle on). :func:`run_to_cruise`
     drives one search; :class:`solver.panel.extrapolated.ExtrapolatedSwimmer` drives its
@@ -307,15 +310,22 @@ class CruiseSearch:
     def __init__(
         self,
         swimmer: Swimmer,
-        frequency: float,
-        amplitude: float,
+        frequency: float | None = None,
+        amplitude: float | None = None,
         tol: float = CRUISE_TOL,
         accelerate: bool = True,
+        *,
+        gait: Gait | None = None,
     ) -> None:
+        if gait is not None:  # validated before any cycle: a Gait, and f, A* its own
+            frequency, amplitude = _gait_pair(gait, frequency, amplitude, None)
+        elif frequency is None or amplitude is None:
+            raise ValueError("run_to_cruise needs a frequency and an amplitude, or gait=")
         if swimmer.mode != "self_propelled":
             raise ValueError("run_to_cruise needs mode='self_propelled'")
         _require_speed(swimmer)
         self.swimmer, self.frequency, self.amplitude = swimmer, frequency, amplitude
+        self.gait = gait
         self.tol = validate.positive("tol", tol)
         self.accelerate = bool(accelerate)
         self.history: list[CycleStats] = []
@@ -329,7 +339,10 @@ class CruiseSearch:
 
     def advance(self) -> CycleStats:
         """Play one cycle; jump the speed toward cruise unless this cycle met ``tol``."""
-        st = run_cycle(self.swimmer, self.frequency, self.amplitude)
+        if self.gait is None:  # today's call, unchanged
+            st = run_cycle(self.swimmer, self.frequency, self.amplitude)
+        else:
+            st = run_cycle(self.swimmer, gait=self.gait)
         self.history.append(st)
         if abs(st.C_T_net) <= self.tol:
             self.converged = True
@@ -417,12 +430,14 @@ def cruise_bar(label: str, progress: bool):
 
 def run_to_cruise(
     swimmer: Swimmer,
-    frequency: float,
-    amplitude: float,
+    frequency: float | None = None,
+    amplitude: float | None = None,
     tol: float = CRUISE_TOL,
     max_cycles: int = CRUISE_MAX_CYCLES,
     accelerate: bool = True,
     progress: bool = True,
+    *,
+    gait: Gait | None = None,
 ) -> CruiseResult:
     """Self-propelled cycles until the cycle-mean |C_T,net| <= ``tol`` (paper's criterion).
 
@@ -433,10 +448,12 @@ def run_to_cruise(
     (``Swimmer.shift_speed``); a cycle that meets ``tol`` is always a plain cycle of the
     paper's dynamics, so the stopping state is a true cruise state. A search that ends at
     ``max_cycles`` returns ``converged=False`` and emits a :class:`CruiseWarning` naming
-    the cause. ``progress`` shows a tqdm bar labelled with the mesh.
+    the cause. ``progress`` shows a tqdm bar labelled with the mesh. ``gait`` (a
+    :class:`solver.gait.Gait`, keyword) cruises on that gait's cycles (:func:`run_cycle`'s
+    ``gait=``); f and A* may then be omitted. Every argument is checked before a cycle.
     """
-    search = CruiseSearch(swimmer, frequency, amplitude, tol, accelerate)
     max_cycles = validate.integer("max_cycles", max_cycles, lo=1)
+    search = CruiseSearch(swimmer, frequency, amplitude, tol, accelerate, gait=gait)
     label = f"cruise ({mesh_label(swimmer)})"
     with cruise_bar(label, progress) as bar:
         while len(search.history) < max_cycles and not search.converged:

@@ -249,12 +249,14 @@ class ExtrapolatedSwimmer:
 
     def run_to_cruise(
         self,
-        frequency: float,
-        amplitude: float,
+        frequency: float | None = None,
+        amplitude: float | None = None,
         tol: float = cycles.CRUISE_TOL,
         max_cycles: int = cycles.CRUISE_MAX_CYCLES,
         accelerate: bool = True,
         progress: bool = True,
+        *,
+        gait: Gait | None = None,
     ) -> CruiseResult:
         """Each level to its own cruise (:class:`solver.panel.cycles.CruiseSearch`), combined.
 
@@ -264,11 +266,14 @@ class ExtrapolatedSwimmer:
         :class:`solver.panel.cycles.CruiseWarning` names the level and its cause);
         ``cycles`` is the larger count; ``history`` and ``speed_jumps`` pair the levels'
         cycles index by index (the shorter level's last cycle repeated, its missing jumps
-        zero) and extrapolate them.
+        zero) and extrapolate them. ``gait`` (a :class:`solver.gait.Gait`, keyword) cruises
+        both levels on that gait (:func:`solver.panel.cycles.run_to_cruise`).
         """
         max_cycles = validate.integer("max_cycles", max_cycles, lo=1)
+        kw = {} if gait is None else {"gait": gait}  # today's call unchanged without a gait
         searches = [
-            cycles.CruiseSearch(lv, frequency, amplitude, tol, accelerate) for lv in self.levels
+            cycles.CruiseSearch(lv, frequency, amplitude, tol, accelerate, **kw)
+            for lv in self.levels
         ]
         label = f"cruise {self.preset.name} ({' | '.join(map(cycles.mesh_label, self.levels))})"
         order = self.preset.speed_order
