@@ -12,8 +12,12 @@ from solver.gait import FAMILIES
 from swimenv.envs.config import SURROGATE_GAITS
 
 #: A cheap BEM for the training and episode checks (the coarse mesh, few steps).
-CHEAP_BEM = {"backend": "bem", "resolution": "coarse", "steps_per_cycle": 10,
-             "max_episode_steps": 4}  # fmt: skip
+CHEAP_BEM = {
+    "backend": "bem",
+    "resolution": "coarse",
+    "steps_per_cycle": 10,
+    "max_episode_steps": 4,
+}
 TINY_PPO = {"n_envs": 1, "n_steps": 4, "batch_size": 4, "n_epochs": 1}
 
 
@@ -51,14 +55,19 @@ def _fake_run(root, gait):
     run_dir = root / "ppo" / "PitchingSwimmer-v0_1"
     run_dir.mkdir(parents=True)
     env_kwargs = {"aspect_ratio": 2.0} | ({"gait": gait} if gait != "sine" else {})
-    config = {"algo": "ppo", "env_id": "swimenv/PitchingSwimmer-v0", "seed": 0,
-              "hyperparams": {"n_timesteps": 8, "env_kwargs": env_kwargs}}  # fmt: skip
+    config = {
+        "algo": "ppo",
+        "env_id": "swimenv/PitchingSwimmer-v0",
+        "seed": 0,
+        "hyperparams": {"n_timesteps": 8, "env_kwargs": env_kwargs},
+    }
     (run_dir / "config.yml").write_text(yaml.safe_dump(config))
     return run_dir
 
 
-@pytest.mark.parametrize(("stored", "given"), [("shaped", "fourier"), ("sine", "shaped"),
-                                               ("intermittent", "sine")])  # fmt: skip
+@pytest.mark.parametrize(
+    ("stored", "given"), [("shaped", "fourier"), ("sine", "shaped"), ("intermittent", "sine")]
+)
 def test_resume_with_another_family_is_refused_before_anything_runs(tmp_path, stored, given):
     from training.learning.train import train
 
@@ -83,9 +92,17 @@ def test_the_familys_width_reaches_the_policy_and_the_run_folder_records_it(tmp_
 
     from training.learning.train import train
 
-    res = train("ppo", env_kwargs={**CHEAP_BEM, "gait": "fourier"}, hyperparams=TINY_PPO,
-                n_timesteps=4, runs_root=tmp_path, eval_freq=0, save_freq=0,
-                progress_bar=False, vec_env="dummy")  # fmt: skip
+    res = train(
+        "ppo",
+        env_kwargs={**CHEAP_BEM, "gait": "fourier"},
+        hyperparams=TINY_PPO,
+        n_timesteps=4,
+        runs_root=tmp_path,
+        eval_freq=0,
+        save_freq=0,
+        progress_bar=False,
+        vec_env="dummy",
+    )
     model = PPO.load(res.model_path, device="cpu")
     assert model.action_space.shape == (FAMILIES["fourier"].width,) == (4,)
     config = yaml.safe_load((res.run_dir / "config.yml").read_text())
@@ -112,24 +129,51 @@ def test_gait_episode_on_the_bem_records_the_shape_and_the_equal_speed_power(tmp
     from training.learning.learn_gait_eval import gait_episode
 
     kw = {k: v for k, v in CHEAP_BEM.items() if k != "max_episode_steps"} | {"gait": "shaped"}
-    row = gait_episode(_Hold(3), 0.3, kw, "shaped", cycles=3, settle=2, label="hold",
-                       cache_dir=tmp_path)  # fmt: skip
+    row = gait_episode(
+        _Hold(3), 0.3, kw, "shaped", cycles=3, settle=2, label="hold", cache_dir=tmp_path
+    )
     assert row["gait"]["shape"] == [pytest.approx(2.0)]  # the middle of S in [0, 4]
     scale = 0.3 / row["speed"]
     assert row["power_equal_speed"] == pytest.approx(row["power"] * scale**3)
     assert row["gait_at_target"]["frequency"] == pytest.approx(row["gait"]["frequency"] * scale)
     assert set(row["settled_std"]) == {"frequency", "amplitude", "shape"}
-    again = gait_episode(_Hold(3), 0.3, kw, "shaped", cycles=3, settle=2, label="hold",
-                         cache_dir=tmp_path)  # fmt: skip
+    again = gait_episode(
+        _Hold(3), 0.3, kw, "shaped", cycles=3, settle=2, label="hold", cache_dir=tmp_path
+    )
     assert again["power"] == row["power"]  # from the cache
     assert len(list(tmp_path.glob("gaitep_*.json"))) == 1
 
 
-def _search_file(tmp_path, targets):
-    data = {"method": "Nelder-Mead over (A*, S) at U ~ f", "cases": [
-        {"family": "shaped", "aspect_ratio": 2.0, "lighthill": 0.1, "targets": [
-            {"target": t, "power": 0.01 * (1 + i), "frequency": 1.0 + i, "amplitude": 0.3,
-             "shape": [1.5]} for i, t in enumerate(targets)]}]}  # fmt: skip
+def _search_file(tmp_path, targets, aspect_ratio=2.0):
+    """A search.json in the direct search's schema (training.study.gait_search)."""
+
+    def row(family, i, t, shape):
+        return {
+            "family": family,
+            "target": t,
+            "feasible": True,
+            "power": 0.01 * (1 + i),
+            "frequency": 1.0 + i,
+            "amplitude": 0.3,
+            "shape": shape,
+            "fine": {"power": 0.011 * (1 + i)},
+        }
+
+    data = {
+        "schema": 1,
+        "what": "direct search",
+        "task": {
+            "aspect_ratio": aspect_ratio,
+            "lighthill": 0.1,
+            "resolution": "rl",
+            "fine_resolution": "paper",
+        },
+        "targets": targets,
+        "families": {
+            "sine": {"targets": [row("sine", i, t, []) for i, t in enumerate(targets)]},
+            "shaped": {"targets": [row("shaped", i, t, [1.5]) for i, t in enumerate(targets)]},
+        },
+    }
     path = tmp_path / "search.json"
     path.write_text(json.dumps(data))
     return path
@@ -141,35 +185,78 @@ def test_load_search_matches_the_targets_and_says_what_is_missing(tmp_path):
     path = _search_file(tmp_path, [0.144, 0.326])
     got = load_search(path, "shaped", 2.0, 0.1, targets=[0.144, 0.2, 0.326])
     assert [r and r["frequency"] for r in got["per_target"]] == [1.0, None, 2.0]
+    assert got["per_target"][0]["fine_power"] == pytest.approx(0.011)
+    assert got["per_target"][2]["search_sine_power"] == pytest.approx(0.02)
     assert load_search(path, "fourier", 2.0, 0.1) is None
-    with pytest.raises(ValueError, match="no case of the fourier family"):
+    with pytest.raises(ValueError, match="no fourier family"):
         load_search(path, "fourier", 2.0, 0.1, required=True)
+    with pytest.raises(ValueError, match="not AR 4"):
+        load_search(path, "shaped", 4.0, 0.1, required=True)
     with pytest.raises(ValueError, match="no such file"):
         load_search(tmp_path / "none.json", "shaped", 2.0, 0.1, required=True)
 
 
 def test_resolution_error_is_the_rl_over_paper_ratio_and_sets_the_finding(monkeypatch):
+    from swimenv.envs.config import SwimmerConfig
     from training.learning import learn_gait_eval as ev
 
-    # rl power: learned 1.0, sine 1.1; paper: learned 1.0, sine 1.0 -> rl says -9.1 %
-    power = {("shaped", "rl"): 1.0, ("sine", "rl"): 1.1, ("shaped", "paper"): 1.0,
-             ("sine", "paper"): 1.0}  # fmt: skip
-    monkeypatch.setattr(ev, "_fixed_power", lambda g, level, *a: {
-        "thrust": 0.0, "power": power[(g.family, level)]})  # fmt: skip
-    learned = {"power_equal_speed": 0.9, "speed": 0.3, "speed_error": 0.0, "settled_std": {},
-               "steady": True, "failure": None,
-               "gait_at_target": {"frequency": 1.2, "amplitude": 0.3, "shape": [1.0]}}  # fmt: skip
+    # rl power: learned 1.0, sine 1.1; paper: learned 1.0, sine 1.0 -> rl says -9.1 % of it
+    power = {
+        ("shaped", "rl"): 1.0,
+        ("sine", "rl"): 1.1,
+        ("shaped", "paper"): 1.0,
+        ("sine", "paper"): 1.0,
+    }
+    calls = []
+
+    def fake(family, amplitude, shape, target, config, level, cache):
+        calls.append((family, level))
+        return {
+            "frequency": 1.0,
+            "power": power[(family, level)],
+            "f_in_box": True,
+            "converged": True,
+            "error": None,
+        }
+
+    monkeypatch.setattr(ev, "stroke_power", fake)
+    learned = {
+        "power_equal_speed": 0.9,
+        "speed": 0.3,
+        "speed_error": 0.0,
+        "settled_std": {},
+        "steady": True,
+        "failure": None,
+        "gait_at_target": {"frequency": 1.2, "amplitude": 0.3, "shape": [1.0]},
+    }
     sine = {"frequency": 1.3, "amplitude": 0.3, "power": 1.0}
-    check = ev.resolution_check(learned, sine, None, "shaped", {"aspect_ratio": 2.0,
-                                "lighthill": 0.1}, 0.3)  # fmt: skip
-    assert check["errors"]["learned_vs_sine"] == pytest.approx(1.0 / 1.1 - 1.0)
-    row = ev.compare_target(0.3, learned, sine, None, check)
-    assert row["difference"]["learned_vs_sine"] == pytest.approx(-0.1)
-    assert row["finding"]["learned_vs_sine"] is True  # 10 % beyond a 9.1 % error
-    learned["power_equal_speed"] = 0.95
-    row = ev.compare_target(0.3, learned, sine, None, check)
-    assert row["finding"]["learned_vs_sine"] is False  # 5 % within it: not a finding
+    opt = {"frequency": 1.1, "amplitude": 0.3, "shape": [2.0], "power": 0.95, "fine_power": 1.0}
+    strokes = ev.target_strokes(
+        learned, sine, opt, "shaped", SwimmerConfig(), 0.3, ev.CHECK_LEVELS, None
+    )
+    assert ("shaped", "rl") in calls and len(calls) == 4  # the optimum's come from the search
+    row = ev.compare_target(0.3, learned, sine, opt, strokes)
+    assert row["difference"]["learned_vs_sine"] == pytest.approx(1.0 / 1.1 - 1.0)
+    assert row["resolution_error"]["learned_vs_sine"] == pytest.approx(1.0 / 1.1 - 1.0)
+    assert row["finding"]["learned_vs_sine"] is False  # no larger than its error
+    assert row["difference"]["learned_vs_optimum"] == pytest.approx(1.0 / 0.95 - 1.0)
+    assert row["resolution_error"]["learned_vs_optimum"] == pytest.approx(1.0 / 0.95 - 1.0)
+    power[("sine", "rl")] = 1.3  # the rl preset now overstates the sine by 8 %
+    power[("sine", "paper")] = 1.2
+    strokes = ev.target_strokes(
+        learned, sine, None, "shaped", SwimmerConfig(), 0.3, ev.CHECK_LEVELS, None
+    )
+    row = ev.compare_target(0.3, learned, sine, None, strokes)
+    assert row["difference"]["learned_vs_sine"] == pytest.approx(1.0 / 1.3 - 1.0)
+    assert row["resolution_error"]["learned_vs_sine"] == pytest.approx(1.2 / 1.3 - 1.0)
+    assert row["finding"]["learned_vs_sine"] is True  # -23 % beyond a -7.7 % error
     assert "learned_vs_optimum" not in row["difference"]  # no optimum: not compared
+    strokes = ev.target_strokes(
+        learned, sine, None, "shaped", SwimmerConfig(), 0.3, ev.CHECK_LEVELS[:1], None
+    )
+    row = ev.compare_target(0.3, learned, sine, None, strokes)
+    assert row["resolution_error"]["learned_vs_sine"] is None  # no check: no verdict
+    assert row["finding"]["learned_vs_sine"] is None
 
 
 def test_check_gait_task_refuses_a_missing_search_file(tmp_path):
@@ -187,15 +274,27 @@ def test_stroke_figure_and_table_from_a_summary(tmp_path):
     from training.learning.learn_gait_eval import compare_target
     from training.learning.learn_gait_report import learn_gait_table, plot_strokes
 
-    row = {"power_equal_speed": 0.02, "speed": 0.3, "speed_error": 0.01,
-           "settled_std": {"shape": 0.0}, "steady": True, "failure": None,
-           "gait_at_target": {"frequency": 1.2, "amplitude": 0.3, "shape": [2.5]}}  # fmt: skip
+    row = {
+        "power_equal_speed": 0.02,
+        "speed": 0.3,
+        "speed_error": 0.01,
+        "settled_std": {"shape": 0.0},
+        "steady": True,
+        "failure": None,
+        "gait_at_target": {"frequency": 1.2, "amplitude": 0.3, "shape": [2.5]},
+    }
     sine = {"frequency": 1.3, "amplitude": 0.35, "power": 0.021}
     opt = {"frequency": 1.1, "amplitude": 0.32, "shape": [1.5], "power": 0.0195}
-    comps = [compare_target(0.3, row, sine, opt, None)]
-    summary = {"task": {"gait": "shaped", "resolution": "rl", "aspect_ratio": 2.0,
-               "lighthill": 0.1}, "comparisons": comps,
-               "policies": {"bem-finetuned": {"per_target": [row]}}}  # fmt: skip
+    strokes = {
+        "learned": {"rl": {"power": 0.02, "error": None}},
+        "sine": {"rl": {"power": 0.021, "error": None}},
+    }
+    comps = [compare_target(0.3, row, sine, opt, strokes)]
+    summary = {
+        "task": {"gait": "shaped", "resolution": "rl", "aspect_ratio": 2.0, "lighthill": 0.1},
+        "comparisons": comps,
+        "policies": {"bem-finetuned": {"per_target": [row]}},
+    }
     path = plot_strokes(summary, tmp_path / "strokes.png")
     assert path.stat().st_size > 10_000
     assert learn_gait_table(summary).row_count == 1
@@ -209,16 +308,29 @@ def test_learn_gait_shaped_end_to_end_writes_the_expected_files(tmp_path):
     from training.learning.learn_gait import POLICIES, run_learn_gait
 
     search = _search_file(tmp_path, [])
-    summary = run_learn_gait("shaped", out_dir=tmp_path / "out", runs_root=tmp_path / "runs",
-                             surrogate_timesteps=512, finetune_timesteps=8, n_bem_envs=1,
-                             n_targets=2, cycles=3, settle=2, progress=False,
-                             hyperparams={"n_envs": 16}, search=search, check_cycles=1)  # fmt: skip
+    summary = run_learn_gait(
+        "shaped",
+        out_dir=tmp_path / "out",
+        runs_root=tmp_path / "runs",
+        surrogate_timesteps=512,
+        finetune_timesteps=8,
+        n_bem_envs=1,
+        n_targets=2,
+        cycles=3,
+        settle=2,
+        progress=False,
+        hyperparams={"n_envs": 16},
+        search=search,
+        check_cycles=1,
+    )
     assert list(summary["policies"]) == list(POLICIES)
     for c in summary["comparisons"]:
         assert np.isfinite(c["difference"]["learned_vs_sine"])
         assert np.isfinite(c["resolution_error"]["learned_vs_sine"])
     for name in ("learn_gait.json", "learn_gait_strokes.png"):
         assert (tmp_path / "out" / name).exists()
-    runs = {p.name: json.loads((p / "train.json").read_text())["gait"]
-            for p in (tmp_path / "runs" / "ppo").iterdir()}  # fmt: skip
+    runs = {
+        p.name: json.loads((p / "train.json").read_text())["gait"]
+        for p in (tmp_path / "runs" / "ppo").iterdir()
+    }
     assert set(runs.values()) == {"shaped"} and len(runs) == 2

@@ -51,14 +51,16 @@ from training.common.io import atomic_write_json
 from training.learning.learn_bem import FINETUNE_CONF, PROJECT_ROOT, _entry, relative
 from training.learning.learn_bem_stages import check_cache, pinned_threads, train_stage
 from training.learning.learn_gait_eval import (
+    CHECK_LEVELS,
     DEFAULT_SEARCH,
     compare_target,
     gait_episode,
     load_search,
-    resolution_check,
     sine_reference,
+    target_strokes,
 )
 from training.learning.learn_gait_report import plot_strokes, print_learn_gait
+from training.study.gait_search import PointCache
 
 __all__ = [
     "POLICIES",
@@ -123,24 +125,49 @@ def _stages(
 ) -> dict[str, Any]:
     """Train (or reuse, or resume) (s) and (f): {name: (TrainResult, how)}."""
     fam = gait_kwargs(gait)
-    sur = {"eval_freq": 0, "save_freq": 0, "hyperparams": hyperparams, "progress_bar": progress,
-           "trust": True}  # fmt: skip
+    sur = {
+        "eval_freq": 0,
+        "save_freq": 0,
+        "hyperparams": hyperparams,
+        "progress_bar": progress,
+        "trust": True,
+    }
     kwargs = {**base, **SURROGATE_STAGE, **fam}
     entry = _entry(None, hyperparams, kwargs, surrogate_timesteps)
-    trained = {"surrogate": train_stage("s", runs, seed, entry, {
-        "env_kwargs": kwargs, "n_timesteps": surrogate_timesteps, **sur})}  # fmt: skip
+    trained = {
+        "surrogate": train_stage(
+            "s",
+            runs,
+            seed,
+            entry,
+            {"env_kwargs": kwargs, "n_timesteps": surrogate_timesteps, **sur},
+        )
+    }
     if not finetune:
         return trained
     ft_hp = {"n_envs": n_bem_envs} if n_bem_envs else None
     kwargs = {**base, "coefficients": "bem", **fam}
     entry = _entry(FINETUNE_CONF, ft_hp, kwargs, finetune_timesteps)
     budget, n_envs = int(entry["n_timesteps"]), int(entry.get("n_envs", 1))
-    trained["bem-finetuned"] = train_stage("f", runs, seed, entry, {
-        "env_kwargs": kwargs, "n_timesteps": finetune_timesteps, "conf_file": FINETUNE_CONF,
-        "hyperparams": ft_hp, "init_from": trained["surrogate"][0].run_dir, "trust": True,
-        "vec_env": vec_env, "scheduler": scheduler, "eval_freq": 0, "progress_bar": progress,
-        "save_freq": max(budget // 4, n_envs),  # an interrupted fine-tune resumes
-    })  # fmt: skip
+    trained["bem-finetuned"] = train_stage(
+        "f",
+        runs,
+        seed,
+        entry,
+        {
+            "env_kwargs": kwargs,
+            "n_timesteps": finetune_timesteps,
+            "conf_file": FINETUNE_CONF,
+            "hyperparams": ft_hp,
+            "init_from": trained["surrogate"][0].run_dir,
+            "trust": True,
+            "vec_env": vec_env,
+            "scheduler": scheduler,
+            "eval_freq": 0,
+            "progress_bar": progress,
+            "save_freq": max(budget // 4, n_envs),  # an interrupted fine-tune resumes
+        },
+    )
     return trained
 
 
@@ -150,8 +177,13 @@ def _bem_env_kwargs(base: dict[str, Any], coefficients: str, gait: str) -> dict[
     from training.transfer.policy import env_kwargs
 
     config = SwimmerConfig(**base, coefficients=coefficients)
-    return env_kwargs(config, backend="bem", resolution="rl",
-                      steps_per_cycle=default_steps("rl", None), **gait_kwargs(gait))  # fmt: skip
+    return env_kwargs(
+        config,
+        backend="bem",
+        resolution="rl",
+        steps_per_cycle=default_steps("rl", None),
+        **gait_kwargs(gait),
+    )
 
 
 def run_learn_gait(
@@ -174,22 +206,38 @@ def run_learn_gait(
     search: str | Path | None = None,
     resolution_check: bool = True,
     finetune: bool = True,
-    check_cycles: int = 6,
 ) -> dict[str, Any]:
     """Train (s) and (f) playing ``gait``, evaluate them on the BEM against the best sinusoid
     and the family's direct-search optimum, write ``learn_gait.json`` and the stroke figure
     (module docstring); returns the summary. ``surrogate_timesteps`` and
     ``finetune_timesteps`` override the YAML budgets, ``hyperparams`` the surrogate run's
     other entries; ``search`` names the direct-search results (None: the project's, if
-    present); ``resolution_check`` runs each compared gait at U_t on the rl preset and the
-    paper level for ``check_cycles`` cycles; ``finetune=False`` leaves (f) out. One BLAS
-    and one torch thread throughout (reproducible on one machine)."""
+    present); ``resolution_check`` swims each compared stroke at U_t on the paper level
+    too (one cruise each); ``finetune=False`` leaves (f) out. One BLAS and one torch thread
+    throughout (reproducible on one machine)."""
     check_gait_task(gait, aspect_ratio, lighthill, "bem", search=search)
     with pinned_threads():
-        return _run(get_family(gait).name, aspect_ratio, lighthill, Path(out_dir),
-                    Path(runs_root), seed, surrogate_timesteps, finetune_timesteps, n_bem_envs,
-                    vec_env, scheduler, n_targets, cycles, settle, progress, hyperparams,
-                    search, resolution_check, finetune, check_cycles)  # fmt: skip
+        return _run(
+            get_family(gait).name,
+            aspect_ratio,
+            lighthill,
+            Path(out_dir),
+            Path(runs_root),
+            seed,
+            surrogate_timesteps,
+            finetune_timesteps,
+            n_bem_envs,
+            vec_env,
+            scheduler,
+            n_targets,
+            cycles,
+            settle,
+            progress,
+            hyperparams,
+            search,
+            resolution_check,
+            finetune,
+        )
 
 
 def _run(
@@ -212,7 +260,6 @@ def _run(
     search,
     do_check,
     finetune,
-    check_cycles,
 ) -> dict[str, Any]:
     from training.transfer.policy import load_policy
 
@@ -220,8 +267,20 @@ def _run(
     cache = out / "bem_eval" / "cache"
     check_cache(cache)
     base = {"aspect_ratio": aspect_ratio, "lighthill": lighthill}
-    trained = _stages(gait, base, runs, seed, progress, surrogate_timesteps, finetune_timesteps,
-                      n_bem_envs, vec_env, scheduler, hyperparams, finetune)  # fmt: skip
+    trained = _stages(
+        gait,
+        base,
+        runs,
+        seed,
+        progress,
+        surrogate_timesteps,
+        finetune_timesteps,
+        n_bem_envs,
+        vec_env,
+        scheduler,
+        hyperparams,
+        finetune,
+    )
     for name, (res, how) in trained.items():
         print(f"({name}) {how}: {res.timesteps} steps, {res.wall_time:.0f} s: {res.run_dir}")
     config = SwimmerConfig(**base)
@@ -236,8 +295,10 @@ def _run(
         agent, label = load_policy(res.run_dir, trusted=True)  # trained by this process
         zip_path = res.run_dir / "model.zip"
         label = label.replace(str(zip_path.resolve()), relative(zip_path))
-        rows = [gait_episode(agent, t, kw, gait, cycles, settle, label, cache, progress)
-                for t in targets]  # fmt: skip
+        rows = [
+            gait_episode(agent, t, kw, gait, cycles, settle, label, cache, progress)
+            for t in targets
+        ]
         policies[name] = {
             "run_dir": relative(res.run_dir),
             "timesteps": res.timesteps,
@@ -245,15 +306,14 @@ def _run(
             "per_target": rows,
         }
     learned = policies["bem-finetuned" if "bem-finetuned" in policies else "surrogate"]
+    points = PointCache(out / "bem_eval" / "points.json")
+    levels = CHECK_LEVELS if do_check else CHECK_LEVELS[:1]
     comparisons = []
     for i, t in enumerate(targets):
         row = learned["per_target"][i]
         opt = optimum["per_target"][i] if optimum else None
-        check = None
-        if do_check:
-            check = resolution_check(row, sine_best[i], opt, gait, base, t, check_cycles, cache,
-                                     progress)  # fmt: skip
-        comparisons.append(compare_target(t, row, sine_best[i], opt, check))
+        strokes = target_strokes(row, sine_best[i], opt, gait, config, t, levels, points, progress)
+        comparisons.append(compare_target(t, row, sine_best[i], opt, strokes))
     summary = {
         "task": {**base, "backend": "bem", "resolution": "rl", "gait": gait},
         "seed": seed,
@@ -263,13 +323,7 @@ def _run(
         "optimum_source": relative(search_path) if optimum else None,
         "optimum_method": optimum.get("method") if optimum else None,
         "comparisons": comparisons,
-        "resolution_check": {
-            "levels": ["rl", "paper"],
-            "cycles": check_cycles,
-            "mode": "fixed speed U_t",
-        }
-        if do_check
-        else None,  # fmt: skip
+        "levels": list(levels),
         "total_train_wall_time_s": sum(p["train_wall_time_s"] for p in policies.values()),
         "stages": {name: how for name, (_, how) in trained.items()},
         "evaluation_wall_time_s": time.perf_counter() - t_eval,

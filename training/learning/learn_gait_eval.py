@@ -6,9 +6,11 @@
   the time-scale invariance, as ``swimenv transfer``).
 * :func:`load_search`: the BEM's own optimum over the family at each target, from the
   direct search's results file.
-* :func:`resolution_check`: the compared gaits at U_t, fixed speed, on the rl preset and
-  the paper level; the error of each power ratio.
-* :func:`compare_target`: one target's comparison row (differences, errors, findings).
+* :func:`target_strokes`: the compared strokes (learned, best sinusoid, optimum) swum at
+  U_t on the rl preset and the paper level (one 1 Hz cruise each, the time-scale
+  invariance: the direct search's own evaluation, :func:`stroke_power`).
+* :func:`compare_target`: one target's comparison row (differences, their resolution
+  errors, findings).
 """
 
 from __future__ import annotations
@@ -35,8 +37,9 @@ __all__ = [
     "family_gait",
     "gait_episode",
     "load_search",
-    "resolution_check",
     "sine_reference",
+    "stroke_power",
+    "target_strokes",
 ]
 
 #: The direct search's results (the BEM's optimum over each family at the learn targets).
@@ -71,14 +74,23 @@ def gait_episode(
 
     family = get_family(gait)
     keys = (*TRACE_KEYS, *family.param_names[2:])
-    inputs = jsonable({"what": "gait episode", "target": float(target), "cycles": int(cycles),
-                       "settle": int(settle), "label": label, **env_kwargs})  # fmt: skip
+    inputs = jsonable(
+        {
+            "what": "gait episode",
+            "target": float(target),
+            "cycles": int(cycles),
+            "settle": int(settle),
+            "label": label,
+            **env_kwargs,
+        }
+    )
     path = None if cache_dir is None else Path(cache_dir) / f"{cache_key('gaitep', **inputs)}.json"
     rec = read_cache_record(path, inputs, episode_record_problems) if path else None
     if rec is None:
         start = time.perf_counter()
-        env = gym.make(swimenv.ENV_ID, target_speed=float(target), initial_speed=float(target),
-                       **env_kwargs)  # fmt: skip
+        env = gym.make(
+            swimenv.ENV_ID, target_speed=float(target), initial_speed=float(target), **env_kwargs
+        )
         if progress:
             print(f"  {label.split('|')[0][-40:]} at U_t = {target:.3f} m/s ({cycles} cycles)")
         ep = run_episode(env, agent, seed=0, cycles=cycles, keys=keys)
@@ -112,7 +124,7 @@ def gait_episode(
             "frequency": st["frequency"] * scale,
             "amplitude": st["amplitude"],
             "shape": shape,
-        },  # fmt: skip
+        },
         "settled_std": std,
         "steady": bool(max(std.values()) <= 5e-3),
         "failure": rec["failure"],
@@ -136,10 +148,15 @@ def sine_reference(
     from training.transfer.search import best_gait
     from training.transfer.study import bem_cruise, cruise_table
 
-    swimmer = {"aspect_ratio": config.aspect_ratio, "lighthill": config.lighthill,
-               "mass_ratio": config.mass_ratio, "chord": config.chord,
-               "density": config.density, "resolution": "rl",
-               "steps_per_cycle": default_steps("rl", None)}  # fmt: skip
+    swimmer = {
+        "aspect_ratio": config.aspect_ratio,
+        "lighthill": config.lighthill,
+        "mass_ratio": config.mass_ratio,
+        "chord": config.chord,
+        "density": config.density,
+        "resolution": "rl",
+        "steps_per_cycle": default_steps("rl", None),
+    }
     records = [bem_cruise(a, 1.5, swimmer, 1e-4, 40, cache_dir, progress, 15) for a in AMPLITUDES]
     table = cruise_table(records, config)
     best = [best_gait(table, t, config.frequency_range, config.chord) for t in targets]
@@ -158,10 +175,13 @@ def load_search(
     targets: list[float] | None = None,
     required: bool = False,
 ) -> dict | None:
-    """The direct search's optimum of family ``gait`` at (AR, Li): {"method", "per_target":
-    one entry per ``targets`` (None where the search has no such target: matched to 1e-6
-    relative), each {"target", "power", "frequency", "amplitude", "shape"}}. A missing file
-    or one without the case is None (``required``: ValueError saying what is missing)."""
+    """The direct search's optimum of family ``gait`` at (AR, Li) on the rl preset, from its
+    ``search.json`` (:mod:`training.study.gait_search` gives the schema): {"method",
+    "fine_resolution", "per_target": one entry per ``targets`` (None where the search has no
+    such target, matched to 1e-6 relative, or found no feasible stroke), each {"target",
+    "power", "frequency", "amplitude", "shape", "fine_power", "search_sine_power"}}. A
+    missing file, another task or no such family is None (``required``: ValueError saying
+    which)."""
     path = Path(path)
     data = read_json(path) if path.is_file() else None
 
@@ -170,96 +190,157 @@ def load_search(
             raise ValueError(f"--search {path}: {why}")
         return None
 
-    if not isinstance(data, dict):
-        return missing("no such file, or not a JSON mapping")
-    cases = [c for c in data.get("cases", []) if isinstance(c, dict)
-             and c.get("family") == gait and _close(c.get("aspect_ratio"), aspect_ratio)
-             and _close(c.get("lighthill"), lighthill)]  # fmt: skip
-    if not cases:
-        return missing(f"no case of the {gait} family at AR {aspect_ratio:g}, Li {lighthill:g}")
-    case = cases[0]
-    found = [r for r in case.get("targets", []) if isinstance(r, dict) and _number(r.get("target"))
-             and _number(r.get("power")) and r["power"] > 0]  # fmt: skip
+    if not isinstance(data, dict) or not isinstance(data.get("families"), dict):
+        return missing("no such file, or not a gait search's results (no 'families')")
+    task = data.get("task") if isinstance(data.get("task"), dict) else {}
+    if not (
+        _close(task.get("aspect_ratio"), aspect_ratio)
+        and _close(task.get("lighthill"), lighthill)
+        and task.get("resolution", "rl") == "rl"
+    ):
+        return missing(
+            f"a search at AR {task.get('aspect_ratio')}, Li {task.get('lighthill')}"
+            f", {task.get('resolution')!r}, not AR {aspect_ratio:g}, Li "
+            f"{lighthill:g} on the rl preset"
+        )
+    fam = data["families"].get(gait)
+    if not isinstance(fam, dict):
+        return missing(f"no {gait} family (it holds {sorted(data['families'])})")
+
+    def rows(name: str) -> list[dict]:
+        got = (data["families"].get(name) or {}).get("targets") or []
+        return [
+            r
+            for r in got
+            if isinstance(r, dict)
+            and _number(r.get("target"))
+            and _number(r.get("power"))
+            and r["power"] > 0
+            and r.get("feasible", True)
+        ]
+
+    found, sines = rows(gait), rows("sine")
     per_target = []
     for t in targets if targets is not None else [r["target"] for r in found]:
         r = next((r for r in found if _close(r["target"], t)), None)
-        per_target.append(None if r is None else {
-            "target": float(t), "power": float(r["power"]),
-            "frequency": float(r["frequency"]), "amplitude": float(r["amplitude"]),
-            "shape": [float(v) for v in r.get("shape", [])],
-        })  # fmt: skip
-    return {"method": data.get("method"), "per_target": per_target}
+        s = next((r for r in sines if _close(r["target"], t)), None)
+        fine = (r or {}).get("fine") if isinstance((r or {}).get("fine"), dict) else {}
+        per_target.append(
+            None
+            if r is None
+            else {
+                "target": float(t),
+                "power": float(r["power"]),
+                "frequency": float(r["frequency"]),
+                "amplitude": float(r["amplitude"]),
+                "shape": [float(v) for v in r.get("shape", [])],
+                "fine_power": fine.get("power") if _number(fine.get("power")) else None,
+                "search_sine_power": float(s["power"]) if s else None,
+            }
+        )
+    return {
+        "method": data.get("what"),
+        "fine_resolution": task.get("fine_resolution"),
+        "per_target": per_target,
+    }
 
 
 def _close(a: Any, b: float, rel: float = 1e-6) -> bool:
     return _number(a) and abs(float(a) - b) <= rel * max(abs(b), 1e-12)
 
 
-def _fixed_power(
-    gait: Gait, level: str, base: dict[str, Any], speed: float, cycles: int, cache_dir: Path | None
-) -> dict[str, float]:
-    """Last-cycle mean thrust [N] and power [W] of ``gait`` at a fixed ``speed`` on the BEM
-    at ``level`` (from rest in a fresh wake, ``cycles`` cycles); cached."""
-    from solver.bem import make_swimmer
+def stroke_power(
+    family: str,
+    amplitude: float,
+    shape: list[float],
+    target: float,
+    config: Any,
+    level: str,
+    cache: Any,
+) -> dict[str, Any]:
+    """The power [W] of the stroke (family, A*, shape) swum at ``target`` on the BEM at
+    ``level``: one self-propelled 1 Hz cruise (:class:`training.study.gait_search.BemCruise`,
+    the direct search's own evaluation, kept in ``cache``, a ``PointCache``), then f = U_t/U_1
+    and P = P_1 f^3 (:func:`training.study.gait_search.target_power`)."""
+    from training.study.gait_search import BemCruise, target_power
 
-    inputs = jsonable({"what": "fixed-speed cycle", "family": gait.family,
-                       "params": list(gait.params), "level": level, "speed": float(speed),
-                       "cycles": int(cycles), **base})  # fmt: skip
-    path = None if cache_dir is None else Path(cache_dir) / f"{cache_key('fixed', **inputs)}.json"
+    ev = BemCruise(
+        aspect_ratio=config.aspect_ratio,
+        lighthill=config.lighthill,
+        mass_ratio=config.mass_ratio,
+        chord=config.chord,
+        resolution=level,
+    )
+    rec = cache.get(
+        ev,
+        family,
+        float(amplitude),
+        [float(v) for v in shape],
+        key=ev.key(family, amplitude, shape),
+    )
+    got = target_power(rec, float(target), tuple(config.frequency_range))
+    return {
+        "frequency": got["frequency"],
+        "power": got["power"],
+        "f_in_box": bool(got["feasible"]),
+        "converged": bool(rec.get("converged")),
+        "error": rec.get("error"),
+    }
 
-    def problems(rec: Any) -> list[str]:
-        ok = isinstance(rec, dict) and all(_number(rec.get(k)) for k in ("thrust", "power"))
-        return [] if ok else ["no finite thrust and power"]
 
-    rec = read_cache_record(path, inputs, problems) if path else None
-    if rec is None:
-        s = make_swimmer(base["aspect_ratio"], base["lighthill"], resolution=level,
-                         mode="fixed_velocity", speed=float(speed))  # fmt: skip
-        for _ in range(cycles):
-            st = s.run_cycle(gait=gait)
-        rec = {"inputs": inputs, "thrust": float(st.thrust), "power": float(st.power)}
-        if path is not None:
-            atomic_write_json(path, rec)
-    return {"thrust": rec["thrust"], "power": rec["power"]}
-
-
-def resolution_check(
+def target_strokes(
     learned: dict[str, Any],
     sine: dict[str, Any] | None,
     optimum: dict[str, Any] | None,
     gait: str,
-    base: dict[str, Any],
+    config: Any,
     target: float,
-    cycles: int = 6,
-    cache_dir: Path | None = None,
+    levels: tuple[str, ...],
+    cache: Any,
     progress: bool = False,
-) -> dict[str, Any]:
-    """The compared gaits (the learned one scaled to U_t, the best sinusoid, the optimum)
-    at the fixed speed U_t on each of :data:`CHECK_LEVELS`; per comparison a vs b the
-    resolution error (P_a/P_b)_rl / (P_a/P_b)_paper - 1 of its power ratio."""
-    gaits: dict[str, Gait] = {"learned": family_gait(gait, learned["gait_at_target"])}
-    if sine is not None:
-        gaits["sine"] = get_family("sine").gait(sine["frequency"], sine["amplitude"])
-    if optimum is not None:
-        gaits["optimum"] = family_gait(gait, optimum)
-    runs = {}
-    for name, g in gaits.items():
-        if progress:
-            print(f"  resolution check at U_t = {target:.3f} m/s: {name} {g.params}")
-        runs[name] = {level: _fixed_power(g, level, base, target, cycles, cache_dir)
-                      for level in CHECK_LEVELS}  # fmt: skip
-    errors = {}
-    for key, a, b in COMPARISONS:
-        if a in runs and b in runs:
-            rl = runs[a]["rl"]["power"] / runs[b]["rl"]["power"]
-            fine = runs[a]["paper"]["power"] / runs[b]["paper"]["power"]
-            errors[key] = rl / fine - 1.0
-    return {
-        "gaits": {
-            n: {"family": g.family, "params": list(g.params), **runs[n]} for n, g in gaits.items()
-        },  # fmt: skip
-        "errors": errors,
+) -> dict:
+    """The strokes compared at one target, each swum at U_t on every ``levels`` preset
+    (:func:`stroke_power`): the learned one (its settled A* and shape), the best sinusoid's
+    and the optimum's; {name: {"family", "amplitude", "shape", level: {...}}}."""
+    strokes = {
+        "learned": (
+            gait,
+            learned["gait_at_target"]["amplitude"],
+            learned["gait_at_target"]["shape"],
+        )
     }
+    if sine is not None:
+        strokes["sine"] = ("sine", sine["amplitude"], [])
+    if optimum is not None:
+        strokes["optimum"] = (gait, optimum["amplitude"], optimum["shape"])
+    out = {}
+    for name, (fam, amp, shape) in strokes.items():
+        out[name] = {"family": fam, "amplitude": amp, "shape": list(shape)}
+        for level in levels:
+            # the search's own cruises of its optimum, where it ran them on this level
+            known = (
+                optimum.get({"rl": "power", "paper": "fine_power"}.get(level, ""))
+                if (name == "optimum")
+                else None
+            )
+            if known is not None:
+                f = optimum["frequency"] if level == "rl" else None
+                out[name][level] = {
+                    "frequency": f,
+                    "power": known,
+                    "f_in_box": True,
+                    "converged": True,
+                    "error": None,
+                    "from": "search",
+                }
+                continue
+            if progress:
+                print(
+                    f"  {name} stroke {fam} A* {amp:.4f} {list(shape)} at U_t = {target:.3f}"
+                    f" m/s, {level}"
+                )
+            out[name][level] = stroke_power(fam, amp, shape, target, config, level, cache)
+    return out
 
 
 def compare_target(
@@ -267,20 +348,25 @@ def compare_target(
     learned: dict[str, Any],
     sine: dict[str, Any] | None,
     optimum: dict[str, Any] | None,
-    check: dict[str, Any] | None,
+    strokes: dict[str, Any],
 ) -> dict:
-    """One target's row: the powers at equal speed of the learned gait, the best sinusoid and
-    the optimum, each difference P_a/P_b - 1, its resolution error, and whether it is a
-    finding (|difference| > |error|; None without the check)."""
-    power = {"learned": learned["power_equal_speed"],
-             "sine": sine["power"] if sine else None,
-             "optimum": optimum["power"] if optimum else None}  # fmt: skip
+    """One target's row: the powers at equal speed (the rl preset's cruise of each stroke at
+    U_t) of the learned stroke, the best sinusoid and the optimum; each difference
+    P_a/P_b - 1; its resolution error (P_a/P_b)_rl / (P_a/P_b)_paper - 1 when the strokes
+    ran on the paper level too; and whether it is a finding (|difference| > |error|)."""
+
+    def power(name: str, level: str) -> float | None:
+        run = (strokes.get(name) or {}).get(level)
+        return run["power"] if run and run["power"] and not run["error"] else None
+
     diffs, errs, finding = {}, {}, {}
     for key, a, b in COMPARISONS:
-        if power[a] is None or power[b] is None:
+        pa, pb = power(a, "rl"), power(b, "rl")
+        if pa is None or pb is None:
             continue
-        diffs[key] = power[a] / power[b] - 1.0
-        err = (check or {}).get("errors", {}).get(key)
+        diffs[key] = pa / pb - 1.0
+        fa, fb = power(a, CHECK_LEVELS[1]), power(b, CHECK_LEVELS[1])
+        err = None if fa is None or fb is None else (pa / pb) / (fa / fb) - 1.0
         errs[key] = err
         finding[key] = None if err is None else bool(abs(diffs[key]) > abs(err))
     return {
@@ -296,14 +382,14 @@ def compare_target(
                 "steady",
                 "failure",
             )
-        },  # fmt: skip
+        },
         "sine": None
         if sine is None
         else {k: sine.get(k) for k in ("frequency", "amplitude", "power", "active_bound")},
         "optimum": optimum,
-        "power": power,
+        "power": {name: power(name, "rl") for name in ("learned", "sine", "optimum")},
         "difference": diffs,
         "resolution_error": errs,
         "finding": finding,
-        "check": check,
+        "strokes": strokes,
     }

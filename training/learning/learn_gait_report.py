@@ -36,9 +36,18 @@ def learn_gait_table(summary: dict[str, Any]) -> Any:
     t = new_table(
         f"{gait} gaits on the BEM ({summary['task']['resolution']} preset), power at equal "
         "speed; (err) = rl vs paper level on that ratio; * = beyond its error",
-        ("U_t [m/s]", "learned f, A*, shape", "U/U_t-1", "P learned", "P sine", "P optimum",
-         "learned vs sine", "learned vs opt", "opt vs sine"),
-    )  # fmt: skip
+        (
+            "U_t [m/s]",
+            "learned f, A*, shape",
+            "U/U_t-1",
+            "P learned",
+            "P sine",
+            "P optimum",
+            "learned vs sine",
+            "learned vs opt",
+            "opt vs sine",
+        ),
+    )
     for c in summary["comparisons"]:
         cells = []
         for key, _, _ in COMPARISONS:
@@ -48,12 +57,16 @@ def learn_gait_table(summary: dict[str, Any]) -> Any:
             cells.append("-" if d is None else f"{d:+.1%}{mark} ({_pct(e)})")
         p = c["power"]
         add_row(
-            t, f"{c['target']:.3f}", _gait_text(c["learned"]["gait_at_target"]),
+            t,
+            f"{c['target']:.3f}",
+            _gait_text(c["learned"]["gait_at_target"]),
             f"{c['learned']['speed_error']:+.2%}",
-            *(f"{1e3 * p[k]:.2f}" if p[k] is not None else "-"
-              for k in ("learned", "sine", "optimum")),
+            *(
+                f"{1e3 * p[k]:.2f}" if p[k] is not None else "-"
+                for k in ("learned", "sine", "optimum")
+            ),
             *cells,
-        )  # fmt: skip
+        )
     return t
 
 
@@ -75,8 +88,10 @@ def plot_strokes(summary: dict[str, Any], path: str | Path) -> Path:
     comps = summary["comparisons"]
     fig, axes = plt.subplots(1, len(comps), figsize=(4.2 * len(comps), 3.6), squeeze=False)
     for i, (ax, c) in enumerate(zip(axes[0], comps, strict=True)):
-        for name, style in (("surrogate", dict(color="0.55", ls="--", lw=1.2)),
-                            ("bem-finetuned", dict(color="C0", lw=2.0))):  # fmt: skip
+        for name, style in (
+            ("surrogate", dict(color="0.55", ls="--", lw=1.2)),
+            ("bem-finetuned", dict(color="C0", lw=2.0)),
+        ):
             pol = summary["policies"].get(name)
             if pol is None:
                 continue
@@ -91,23 +106,35 @@ def plot_strokes(summary: dict[str, Any], path: str | Path) -> Path:
             )
         if c["sine"] is not None:
             s = family_gait("sine", {**c["sine"], "shape": []})
-            ax.plot(PHASES, np.degrees(s.theta(PHASES / s.frequency)), color="k", lw=1.2,
-                    label=f"best sine {_gait_text({**c['sine'], 'shape': []})}: "
-                    f"{1e3 * c['sine']['power']:.1f} mW")  # fmt: skip
+            ax.plot(
+                PHASES,
+                np.degrees(s.theta(PHASES / s.frequency)),
+                color="k",
+                lw=1.2,
+                label=f"best sine {_gait_text({**c['sine'], 'shape': []})}: "
+                f"{1e3 * c['sine']['power']:.1f} mW",
+            )
         if c["optimum"] is not None:
             o = family_gait(gait, c["optimum"])
-            ax.plot(PHASES, np.degrees(o.theta(PHASES / o.frequency)), color="C3", ls=":",
-                    lw=2.0, label=f"optimum {_gait_text(c['optimum'])}: "
-                    f"{1e3 * c['optimum']['power']:.1f} mW")  # fmt: skip
+            ax.plot(
+                PHASES,
+                np.degrees(o.theta(PHASES / o.frequency)),
+                color="C3",
+                ls=":",
+                lw=2.0,
+                label=f"optimum {_gait_text(c['optimum'])}: {1e3 * c['optimum']['power']:.1f} mW",
+            )
         ax.axhline(0.0, color="0.85", lw=0.8)
         ax.set_title(f"U_t = {c['target']:.3f} m/s")
         ax.set_xlabel("phase t f")
         if i == 0:
             ax.set_ylabel("pitch theta [deg]")
         ax.legend(fontsize=6.5, loc="lower left")
-    fig.suptitle(f"{gait} strokes learned on the BEM ({summary['task']['resolution']} preset, "
-                 f"AR {summary['task']['aspect_ratio']:g}, Li {summary['task']['lighthill']:g})",
-                 fontsize=10)  # fmt: skip
+    fig.suptitle(
+        f"{gait} strokes learned on the BEM ({summary['task']['resolution']} preset, "
+        f"AR {summary['task']['aspect_ratio']:g}, Li {summary['task']['lighthill']:g})",
+        fontsize=10,
+    )
     fig.tight_layout()
     out = atomic_savefig(fig, path, dpi=120)
     plt.close(fig)
