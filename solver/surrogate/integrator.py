@@ -24,6 +24,7 @@ import math
 
 import numba as nb
 import numpy as np
+from numba.extending import overload
 
 import solver.laws.scaling
 import solver.nondim
@@ -32,6 +33,7 @@ from solver.nondim import body_drag_nb, thrust_scale_nb
 from solver.numba_cache import depend_on
 
 __all__ = [
+    "N_GAIT_COEFFS",
     "dp5_power",
     "dp5_step",
     "net_force",
@@ -83,14 +85,65 @@ def _x_of(u, f, chord):
     return x
 
 
+#: Length of the gait-coefficient tuple a non-sinusoidal stroke passes as ``c`` (the
+#: sinusoid passes the six law constants c1..c6): slots ``G_*``.
+N_GAIT_COEFFS = 12
+# slots of that tuple: the thrust law's constant and form-drag constants, the power law's
+# three, the weights of the circulatory term at the cycle's harmonic groups (group 0 is
+# the fundamental) and the reciprocal harmonic numbers 1/m of groups 1..3
+G_K1, G_K3, G_K4, G_K5, G_K6, G_W0, G_W1, G_W2, G_W3, G_X1, G_X2, G_X3 = range(N_GAIT_COEFFS)
+
+
+def _thrust_terms(x, c, psi, w_max):  # pragma: no cover - compiled through the overload
+    """(circulatory term, c1, c2, c3) of the thrust law at x = 1/k for constants ``c``."""
+    raise NotImplementedError
+
+
+@overload(_thrust_terms, inline="always", jit_options={"fastmath": FASTMATH})
+def _thrust_terms_impl(x, c, psi, w_max):
+    # chosen by the length of ``c`` when the kernel is typed: the sinusoid's six constants
+    # keep today's arithmetic bit for bit; a gait's tuple sums Theodorsen's term over its
+    # harmonic groups, phi2(m k) = psi(w(x/m)) (1 + (x/m)^2), weights c2 W_j folded in
+    if len(c) == 6:
+
+        def sine(x, c, psi, w_max):
+            phi = _interp(psi, x / (1.0 + x), w_max) * (1.0 + x * x)
+            return phi, c[0], c[1], c[2]
+
+        return sine
+
+    def gait(x, c, psi, w_max):
+        phi = c[G_W0] * (_interp(psi, x / (1.0 + x), w_max) * (1.0 + x * x))
+        for j in range(3):
+            w_j = c[G_W1 + j]
+            if w_j != 0.0:
+                xm = x * c[G_X1 + j]
+                phi += w_j * (_interp(psi, xm / (1.0 + xm), w_max) * (1.0 + xm * xm))
+        return phi, c[G_K1], 1.0, c[G_K3]
+
+    return gait
+
+
+def _power_constants(c):  # pragma: no cover - compiled through the overload
+    """(c4, c5, c6) of the power law for constants ``c``."""
+    raise NotImplementedError
+
+
+@overload(_power_constants, inline="always", jit_options={"fastmath": FASTMATH})
+def _power_constants_impl(c):
+    if len(c) == 6:
+        return lambda c: (c[3], c[4], c[5])
+    return lambda c: (c[G_K4], c[G_K5], c[G_K6])
+
+
 @nb.njit(cache=True, fastmath=FASTMATH, inline="always")
 def net_force(u, f, a, p, c, psi, w_max):
     """Thrust and drag [N] at speed u for gait (f, A*) (the thrust law is held at its
     U = 0 value below zero speed: the integrator never accepts U < 0)."""
     x = _x_of(u, f, p[_C])
-    phi = _interp(psi, x / (1.0 + x), w_max) * (1.0 + x * x)
+    phi, c1, c2, c3 = _thrust_terms(x, c, psi, w_max)
     scale = thrust_scale_nb(p[_RHO], p[_SP], f, a * p[_C])
-    thrust = scale * thrust_law_nb(phi, a, p[_AM], p[_CIRC], p[_INVAM], c[0], c[1], c[2])
+    thrust = scale * thrust_law_nb(phi, a, p[_AM], p[_CIRC], p[_INVAM], c1, c2, c3)
     drag = body_drag_nb(p[_RHO], p[_LI], p[_SP], u)
     return thrust, drag
 
@@ -104,7 +157,8 @@ def power(u, f, a, p, c, gtab):
         g = 1.0
     else:
         g = _interp(gtab, q / (1.0 + q), 1.0) / min(q, 1.0)
-    x_cp = power_law_x_nb(x, a, g, p[_AM], p[_CIRC], c[3], c[4], c[5])
+    c4, c5, c6 = _power_constants(c)
+    x_cp = power_law_x_nb(x, a, g, p[_AM], p[_CIRC], c4, c5, c6)
     return p[_RHO] * p[_SP] * (f * p[_C]) ** 3 * a * a * x_cp
 
 

@@ -172,10 +172,18 @@ def one_cycle(
     # reference counting of an array argument on every call
     pt = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8])
     ct = (c[0], c[1], c[2], c[3], c[4], c[5])
+    integrate_cycle(i, u0, f, a, n_sub, pt, ct, psi, gtab, w_max, out, trace)
+
+
+@nb.njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
+def integrate_cycle(i, u0, f, a, n_sub, pt, ct, psi, gtab, w_max, out, trace):
+    """The body of :func:`one_cycle` from a finite u0 >= 0, with the model's parameters
+    ``pt`` and law constants ``ct`` as tuples: c1..c6 for the sinusoid, or a gait's
+    ``N_GAIT_COEFFS`` coefficients (``solver.laws.gait_laws``), compiled once for each."""
     period = 1.0 / f
     h_node = period / n_sub
-    inv_m = 1.0 / p[_M]
-    u_ref = f * p[_C]  # one chord per cycle
+    inv_m = 1.0 / pt[_M]
+    u_ref = f * pt[_C]  # one chord per cycle
     tol_abs = TOL * u_ref
     du = FD_STEP_CHORDS * u_ref
     u = u0

@@ -1,0 +1,330 @@
+"""Cycle-mean thrust and power of every gait family: the scaling laws generalised per stroke.
+
+The 3D laws (:mod:`solver.laws.scaling`) hold for theta0 sin(2 pi f t). For a stroke of
+the same (f, A*) but another shape w(phase) (unit peak, :mod:`solver.gait`), each term
+of the laws is carried over by the physics it stands for, as a ratio to the sinusoid's:
+
+* added mass, c1 (thrust) and c4 (power): the mean of -theta theta'' = <theta'^2>, so
+  R = <w'^2> / <(2 pi cos)^2> = sum_n n^2 |a_n|^2 over the harmonics a_n of w;
+* circulation, c2 phi2*: Theodorsen's term per harmonic (linear theory adds harmonics
+  without cross terms in the mean), sum_n n^2 |a_n|^2 phi2(n k) (AR+1)/(AR+2); the
+  harmonics are kept in four groups (the fundamental, n = 2-3, 4-5, n >= 6, each at its
+  weighted mean n), which for the Fourier family are its harmonics 1, 3, 5 exactly;
+* the trailing-edge form drag, c3 phi3*: velocity squared times excursion,
+  R3 = <w'^2 |w|> over the sinusoid's;
+* the large-amplitude power terms from the stroke's own velocities: the separating shear
+  layer c5 phi5* (velocity cubed, R5 = <|w'|^3>) and vortex proximity c6 phi6* (fourth
+  power, R6 = <w'^4>), each over the sinusoid's.
+
+What this theory does not fix is identified from BEM runs (``swimenv fit-gait``): one
+factor eps_i per term and family scales the term's departure from the sinusoid,
+c_i [R_i + eps_i (R_i - 1)] (for phi2*: c2 [(1 + eps2) sum_j W_j phi2(m_j k) - eps2 phi2(k)]),
+so every stroke at its sine shape is the law of today whatever eps (S = 0, b3 = b5 = 0).
+
+The intermittent family is a burst and a coast: within its cycle 1/f the wing pitches one
+sinusoid at f_b = f / duty, then coasts at theta = 0 with no thrust, only drag. The burst
+is the sinusoid's law at f_b with its constants scaled by 1 + eps_i (1/duty - 1) (a burst
+starts into the wake the last burst left and that the coast let drift away: the BEM gives
+eps); the coast is M dU/dt = -D(U), solved exactly. At duty 1 it is the sinusoid.
+
+The per-stroke descriptors are tabulated over each family's shape box (linear in S, the
+duty; bilinear in b3, b5, with the sine shape on a node) so that the compiled kernels get
+them in a few operations per cycle; :func:`gait_constants` evaluates those same tables.
+"""
+
+from __future__ import annotations
+
+import json
+from functools import cache, lru_cache
+from pathlib import Path
+from typing import Any
+
+import numba as nb
+import numpy as np
+
+from solver.gait import Gait, GaitFamily, fourier_peak, get_family
+from solver.laws.coefficients import DATA_DIR, ScalingCoefficients, get_coefficients
+from solver.surrogate.integrator import (
+    G_K1,
+    G_K3,
+    G_K4,
+    G_K5,
+    G_K6,
+    G_W0,
+    G_X1,
+    N_GAIT_COEFFS,
+)
+
+__all__ = [
+    "CODES",
+    "DESCRIPTORS",
+    "EPS_NAMES",
+    "GAIT_DATA",
+    "N_GAIT_COEFFS",
+    "descriptors",
+    "family_pack",
+    "gait_constants",
+    "load_corrections",
+    "surrogate_families",
+]
+
+#: Family codes of the packed family vector (slot 0): the kernels branch on them.
+CODES = {"sine": 0, "shaped": 1, "fourier": 2, "intermittent": 3}
+#: Descriptor columns of a stroke: R, the four harmonic-group weights W0..W3 (sum R),
+#: the reciprocal harmonic numbers 1/m of groups 1..3, R3, R5, R6.
+DESCRIPTORS = ("R", "W0", "W1", "W2", "W3", "X1", "X2", "X3", "R3", "R5", "R6")
+_D = {name: j for j, name in enumerate(DESCRIPTORS)}
+#: Names of the fitted factors, one per law term (c1 .. c6).
+EPS_NAMES = ("eps1", "eps2", "eps3", "eps4", "eps5", "eps6")
+#: The shipped fit (``swimenv fit-gait`` writes it).
+GAIT_DATA = DATA_DIR / "gait_coefficients.json"
+#: Table nodes over each shape box: S in [0, 4]; b3, b5 in [-0.5, 0.5] (odd, so 0 is a
+#: node); the duty needs none (the burst is the sinusoid's law).
+TABLE_NODES = {"shaped": (161,), "fourier": (41, 41)}
+#: Samples per cycle of the descriptor means: exact for the Fourier family's trigonometric
+#: polynomials, spectrally accurate for the (analytic) shaped stroke.
+SAMPLES = 4096
+#: Harmonic groups (first and last n of each; the last group is open-ended).
+GROUPS = ((1, 1), (2, 3), (4, 5), (6, SAMPLES // 2 - 1))
+# header of the packed family vector: code, width, table grid sizes n0, n1 and boxes
+# (lo0, hi0, lo1, hi1), eps1..6, then the action box of the shape (alo0, ahi0, alo1, ahi1)
+_H_CODE, _H_WIDTH, _H_N0, _H_N1, _H_LO0, _H_HI0, _H_LO1, _H_HI1, _H_EPS = range(9)
+H_ACTION = _H_EPS + 6
+HEADER = H_ACTION + 4
+
+
+def _means(w: np.ndarray, w1: np.ndarray) -> np.ndarray:
+    """<w'^2>, <w'^2 |w|>, <|w'|^3>, <w'^4> of samples of a stroke and its phase rate."""
+    r2 = w1 * w1
+    return np.array([np.mean(r2), np.mean(r2 * np.abs(w)), np.mean(r2 * np.abs(w1)),
+                     np.mean(r2 * r2)])  # fmt: skip
+
+
+@lru_cache(maxsize=1)
+def _sine_means() -> np.ndarray:
+    """The sinusoid's :func:`_means` on the same samples: the ratios are then exactly 1 at
+    every family's sine shape (|w| and |w'| have kinks, whose sampled means are only
+    second-order accurate; the same samples cancel that error in the ratio)."""
+    x = 2.0 * np.pi * np.arange(SAMPLES) / SAMPLES
+    return _means(np.sin(x), 2.0 * np.pi * np.cos(x))
+
+
+def surrogate_families() -> tuple[str, ...]:
+    """The gait families the surrogate runs (all of :data:`solver.gait.FAMILIES`)."""
+    return tuple(CODES)
+
+
+def descriptors(gait: Gait) -> np.ndarray:
+    """The stroke's descriptors (:data:`DESCRIPTORS`) from its waveform, sampled.
+
+    The intermittent family's are those of its burst over the whole cycle (reported for
+    reference: its law is the burst's sinusoid, not these)."""
+    phase = np.arange(SAMPLES) / SAMPLES
+    w, w1, _ = gait.waveform(phase)
+    out = np.empty(len(DESCRIPTORS))
+    out[_D["R"]], out[_D["R3"]], out[_D["R5"]], out[_D["R6"]] = _means(w, w1) / _sine_means()
+    amp = np.abs(np.fft.rfft(w))[1 : SAMPLES // 2] * (2.0 / SAMPLES)
+    n = np.arange(1, amp.size + 1)
+    weight = (n * amp) ** 2
+    for j, (lo, hi) in enumerate(GROUPS):
+        sel = slice(lo - 1, hi)
+        wj = float(np.sum(weight[sel]))
+        out[_D["W0"] + j] = wj
+        if j:
+            m = float(np.sum(n[sel] * weight[sel]) / wj) if wj > 0 else 0.5 * (lo + hi)
+            out[_D["X1"] + j - 1] = 1.0 / m
+    return out
+
+
+def _fourier_descriptors(b3: float, b5: float) -> np.ndarray:
+    """Closed-form harmonics of the Fourier stroke (1, 3, 5 exactly in groups 0-2)."""
+    gait = get_family("fourier").gait(1.0, 0.5, b3, b5)
+    out = descriptors(gait)
+    peak = fourier_peak(b3, b5)
+    weights = np.array([1.0, 9.0 * b3 * b3, 25.0 * b5 * b5, 0.0]) / peak**2
+    out[_D["W0"] : _D["W0"] + 4] = weights
+    out[_D["X1"] : _D["X1"] + 3] = (1.0 / 3.0, 1.0 / 5.0, 1.0 / 7.0)
+    out[_D["R"]] = float(np.sum(weights))
+    return out
+
+
+@cache
+def _table(family: str) -> np.ndarray:
+    """Descriptors on the family's shape grid: (n0, n1, len(DESCRIPTORS))."""
+    fam = get_family(family)
+    if family == "shaped":
+        (n0,) = TABLE_NODES[family]
+        grid = np.linspace(*fam.shape[0].box, n0)
+        rows = [descriptors(fam.gait(1.0, 0.5, float(s))) for s in grid]
+        return np.array(rows)[:, None, :]
+    if family == "fourier":
+        n0, n1 = TABLE_NODES[family]
+        g3 = np.linspace(*fam.shape[0].box, n0)
+        g5 = np.linspace(*fam.shape[1].box, n1)
+        return np.array([[_fourier_descriptors(b3, b5) for b5 in g5] for b3 in g3])
+    return np.zeros((0, 0, len(DESCRIPTORS)))
+
+
+def load_corrections(path: str | Path | None = None) -> dict[str, np.ndarray]:
+    """The fitted factors eps1..eps6 of each family ({} entries: zeros, pure theory).
+
+    ``path`` defaults to the shipped :data:`GAIT_DATA`; a missing default file means no
+    fit yet (zeros). ValueError for a file whose factors are not six finite numbers."""
+    p = GAIT_DATA if path is None else Path(path)
+    if not p.exists():
+        if path is not None:
+            raise FileNotFoundError(f"gait corrections file not found: {p}")
+        return {}
+    data = json.loads(p.read_text())
+    out = {}
+    for family, entry in data.get("families", {}).items():
+        get_family(family)
+        eps = np.array([float(entry["eps"][name]) for name in EPS_NAMES])
+        if not np.all(np.isfinite(eps)) or np.any(np.abs(eps) > 100):
+            raise ValueError(f"gait corrections of {family!r} must be finite and |eps| <= 100")
+        out[family] = eps
+    return out
+
+
+def family_pack(
+    family: str | GaitFamily, corrections: dict[str, np.ndarray] | None = None
+) -> np.ndarray:
+    """The family as the kernels take it: a float64 vector of a header (code, action width,
+    table grid sizes and boxes, eps1..eps6, the shape's action box) and the flattened
+    descriptor table.
+
+    ``family`` may carry a narrower action box than the shipped family (an env's
+    ``shape_range``); ValueError, naming the box, if it reaches outside the box the tables
+    and the fit cover. ``corrections`` defaults to :func:`load_corrections`."""
+    fam = get_family(family)
+    base = get_family(fam.name)
+    for p, q in zip(fam.shape, base.shape, strict=True):
+        if not (q.box[0] <= p.box[0] <= p.box[1] <= q.box[1]):
+            raise ValueError(
+                f"the surrogate runs the {fam.name} gait's {p.name} in [{q.box[0]:g}, "
+                f"{q.box[1]:g}] (the box its laws were fitted on), got the range {p.box}"
+            )
+    eps = (load_corrections() if corrections is None else corrections).get(fam.name)
+    table = _table(fam.name)
+    head = np.zeros(HEADER)
+    head[_H_CODE], head[_H_WIDTH] = CODES[fam.name], fam.width
+    head[_H_N0], head[_H_N1] = table.shape[0], table.shape[1]
+    for j, (p, q) in enumerate(zip(fam.shape, base.shape, strict=True)):
+        head[_H_LO0 + 2 * j], head[_H_HI0 + 2 * j] = q.box
+        head[H_ACTION + 2 * j], head[H_ACTION + 2 * j + 1] = p.box
+    head[_H_EPS:H_ACTION] = 0.0 if eps is None else eps
+    return np.concatenate([head, table.reshape(-1)])
+
+
+@nb.njit(cache=True, inline="always")
+def _node(v, lo, hi, n):
+    """(cell index, weight of the next node) of v on n uniform nodes over [lo, hi]."""
+    s = (v - lo) / (hi - lo) * (n - 1)
+    j = int(s)
+    if j >= n - 1:
+        j = n - 2
+    if j < 0:
+        j = 0
+    return j, s - j
+
+
+@nb.njit(cache=True)
+def descriptor_row(pack, s0, s1):
+    """The stroke's descriptors at shape (s0, s1), interpolated in the packed table
+    (linear in s0 for one shape parameter, bilinear for two; a node is exact)."""
+    nd = 11
+    n0, n1 = int(pack[_H_N0]), int(pack[_H_N1])
+    tab = pack[HEADER:]
+    out = np.empty(nd)
+    j0, t0 = _node(s0, pack[_H_LO0], pack[_H_HI0], n0)
+    if n1 == 1:
+        for d in range(nd):
+            a, b = tab[j0 * nd + d], tab[(j0 + 1) * nd + d]
+            out[d] = a if t0 == 0.0 else a * (1.0 - t0) + b * t0
+        return out
+    j1, t1 = _node(s1, pack[_H_LO1], pack[_H_HI1], n1)
+    for d in range(nd):
+        v00 = tab[(j0 * n1 + j1) * nd + d]
+        v01 = tab[(j0 * n1 + j1 + 1) * nd + d]
+        v10 = tab[((j0 + 1) * n1 + j1) * nd + d]
+        v11 = tab[((j0 + 1) * n1 + j1 + 1) * nd + d]
+        if t0 == 0.0 and t1 == 0.0:
+            out[d] = v00
+        else:
+            lo = v00 * (1.0 - t1) + v01 * t1
+            hi = v10 * (1.0 - t1) + v11 * t1
+            out[d] = lo * (1.0 - t0) + hi * t0
+    return out
+
+
+@nb.njit(cache=True)
+def stroke_constants(pack, c, s0, s1):
+    """The gait-coefficient tuple (``N_GAIT_COEFFS``, slots ``G_*``) of a shaped or Fourier
+    stroke at shape (s0, s1) for law constants ``c`` (c1..c6)."""
+    d = descriptor_row(pack, s0, s1)
+    e = pack[_H_EPS : _H_EPS + 6]
+    r, r3, r5, r6 = d[0], d[8], d[9], d[10]
+    k1 = c[0] * (r + e[0] * (r - 1.0))
+    k3 = c[2] * (r3 + e[2] * (r3 - 1.0))
+    k4 = c[3] * (r + e[3] * (r - 1.0))
+    k5 = c[4] * (r5 + e[4] * (r5 - 1.0))
+    k6 = c[5] * (r6 + e[5] * (r6 - 1.0))
+    scale = c[1] * (1.0 + e[1])
+    w0 = scale * d[1] - c[1] * e[1]
+    return (k1, k3, k4, k5, k6, w0, scale * d[2], scale * d[3], scale * d[4], d[5], d[6], d[7])
+
+
+@nb.njit(cache=True)
+def burst_constants(pack, c, duty):
+    """The burst's law constants (c1..c6 scaled by 1 + eps_i (1/duty - 1))."""
+    x = 1.0 / duty - 1.0
+    e = pack[_H_EPS : _H_EPS + 6]
+    return (
+        c[0] * (1.0 + e[0] * x),
+        c[1] * (1.0 + e[1] * x),
+        c[2] * (1.0 + e[2] * x),
+        c[3] * (1.0 + e[3] * x),
+        c[4] * (1.0 + e[4] * x),
+        c[5] * (1.0 + e[5] * x),
+    )
+
+
+def check_shape(family: GaitFamily, shape: Any) -> np.ndarray:
+    """Shape parameters (n, n_shape) inside the family's action box, as float64; ValueError
+    naming the box (the surrogate's tables and fit cover the box, not the wider limits)."""
+    arr = np.asarray(shape, dtype=float)
+    arr = arr.reshape(-1, len(family.shape)) if family.shape else np.zeros((arr.size, 0))
+    for j, p in enumerate(family.shape):
+        col = arr[:, j]
+        if not np.all(np.isfinite(col)) or np.any(col < p.box[0]) or np.any(col > p.box[1]):
+            raise ValueError(
+                f"the surrogate runs the {family.name} gait's {p.name} in "
+                f"[{p.box[0]:g}, {p.box[1]:g}] (the action box it was fitted on), got "
+                f"{col.tolist()}"
+            )
+    return arr
+
+
+def gait_constants(
+    gait: Gait,
+    coeffs: ScalingCoefficients | str = "numerical",
+    corrections: dict[str, np.ndarray] | None = None,
+) -> tuple[float, ...]:
+    """The constants the surrogate's kernel uses for ``gait``: c1..c6 for the sinusoid,
+    the burst's scaled c1..c6 for the intermittent family, else the ``N_GAIT_COEFFS``
+    tuple (slots ``G_*`` of :mod:`solver.surrogate.integrator`)."""
+    fam = get_family(gait.family)
+    c = get_coefficients(coeffs).as_array()
+    if fam.name == "sine":
+        return tuple(float(v) for v in c)
+    shape = check_shape(fam, [gait.shape])[0]
+    pack = family_pack(fam, corrections)
+    if fam.name == "intermittent":
+        return burst_constants(pack, c, shape[0])
+    s1 = shape[1] if shape.size > 1 else 0.0
+    return stroke_constants(pack, c, shape[0], s1)
+
+
+# slot names for callers that read the tuple (kept here beside the physics they encode)
+SLOTS = {"K1": G_K1, "K3": G_K3, "K4": G_K4, "K5": G_K5, "K6": G_K6, "W0": G_W0, "X1": G_X1}
+assert N_GAIT_COEFFS == 12
