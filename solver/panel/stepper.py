@@ -111,12 +111,11 @@ class Swimmer(VTKOutput):
 
     Numerics: a :class:`Numerics` (``numerics=``) and/or its fields as keywords
     (``Swimmer(2.0, 0.1, resolution="coarse", steps_per_cycle=30)``); keywords override
-    the fields of ``numerics``. There is no default mesh: without ``numerics`` a
-    ``resolution`` is required, and a mesh preset runs its own steps per cycle
-    (:mod:`solver.panel.presets`) unless ``steps_per_cycle`` is given; the default of
-    solver and env, the extrapolated pair ``rl``, is :func:`solver.bem.make_swimmer`'s.
-    Drive it with :meth:`step` after :meth:`set_schedule`, or by whole periods with
-    :meth:`run_cycle` / :meth:`run_to_cruise`. :meth:`state` is the public read-only view;
+    the fields of ``numerics``. No default mesh: without ``numerics``, ``resolution`` is
+    required (a mesh preset runs its table steps unless ``steps_per_cycle`` is given; the
+    default pair ``rl`` is :func:`solver.bem.make_swimmer`'s). Drive it with :meth:`step`
+    after :meth:`set_schedule`, or by whole periods with :meth:`run_cycle` /
+    :meth:`run_to_cruise`. :meth:`state` is the public read-only view;
     :meth:`add_step_callback` hooks per-step output (VTK).
     """
 
@@ -155,10 +154,8 @@ class Swimmer(VTKOutput):
         initial_speed = validate.optional(validate.positive, "initial_speed", initial_speed)
         self.viscous = ViscousModel(drag_model, viscosity, rod_diameter, rod_length, transition,
                                     n_crit, turbulent_closure, laminar_separation)  # fmt: skip
-        if numerics is None:  # the keywords alone: a mesh preset runs its table steps
-            self.numerics = Numerics(**numerics_kwargs)
-        else:
-            self.numerics = dataclasses.replace(numerics, **numerics_kwargs)
+        kw = numerics_kwargs  # without numerics=, the keywords alone (a preset's table steps)
+        self.numerics = Numerics(**kw) if numerics is None else dataclasses.replace(numerics, **kw)
         self.wake_params = self.numerics.wake_params(self.chord)
         with compile_group("the panel method's kernels", 30):  # compiled at first use
             self._build_body(validate.in_range("thickness", thickness, 0.0, 1.0, hi_closed=False))
