@@ -15,6 +15,7 @@ from solver import validate
 from solver.panel.body import KUTTA_CONDITIONS
 from solver.panel.geometry import Resolution, resolve_resolution
 from solver.panel.kernels import FAR_FACTOR
+from solver.panel.near_wake import check_near_wake
 from solver.panel.presets import DEFAULT_RESOLUTION, EXTRAPOLATED_LEVELS, MESH_PRESETS, table_steps
 from solver.panel.wake import WakeParams
 
@@ -27,6 +28,7 @@ __all__ = [
     "WAKE_CYCLES_MAX",
     "WAKE_FAR_FACTOR",
     "WAKE_FAR_FACTOR_MIN",
+    "WAKE_MODELS",
     "Numerics",
 ]
 
@@ -62,6 +64,8 @@ WAKE_FAR_FACTOR_MIN = 1.5
 #: Largest free_wake_cycles / wake_cycles [periods]: a wake this long already holds
 #: steps_per_cycle x 1000 rows, far past where the far-wake lumping stops mattering.
 WAKE_CYCLES_MAX = 1000.0
+#: Wake models: rolled up by the local velocity, or convected at the swimming speed.
+WAKE_MODELS = ("free", "convected")
 
 
 def _refuse_extrapolated(resolution: object) -> None:
@@ -98,7 +102,11 @@ class Numerics:
     ``FAR_FACTOR_MIN``). ``kutta``: the Kutta condition of
     :func:`solver.panel.body.kutta_operator` (None: ``"extrapolated"`` for half-cosine
     chordwise spacing, else ``"panel"``). ``free_wake_cycles`` may not exceed
-    ``wake_cycles``.
+    ``wake_cycles``. ``near_wake``: ``"constant"`` (the attached constant-doublet Kutta
+    panel) or ``"linear"`` (the newest ``near_wake_rows`` wake steps as linear-doublet strips
+    of ``near_wake_subrows`` filaments each; needs ``te_factor=1``:
+    :mod:`solver.panel.near_wake`). ``wake_model``: ``"free"`` (roll-up as above) or
+    ``"convected"`` (no roll-up: the wake stays where it was shed, convected at U).
     """
 
     resolution: str | Resolution | None = None
@@ -112,6 +120,10 @@ class Numerics:
     far_factor: float = FAR_FACTOR
     wake_far_factor: float = WAKE_FAR_FACTOR
     kutta: str | None = None
+    near_wake: str = "constant"
+    near_wake_rows: int = 4
+    near_wake_subrows: int = 4
+    wake_model: str = "free"
 
     def __post_init__(self) -> None:
         _refuse_extrapolated(self.resolution)
@@ -144,6 +156,9 @@ class Numerics:
             "wake_far_factor", self.wake_far_factor, WAKE_FAR_FACTOR_MIN, lo_closed=True
         )
         validate.optional(validate.one_of, "kutta", self.kutta, KUTTA_CONDITIONS)
+        check_near_wake(self.near_wake, self.near_wake_rows, self.near_wake_subrows,
+                        self.te_factor)  # fmt: skip
+        validate.one_of("wake_model", self.wake_model, WAKE_MODELS)
         if not isinstance(self.single_precision, bool | np.bool_):
             raise ValueError(
                 f"single_precision must be True or False, got {self.single_precision!r}"
@@ -170,7 +185,10 @@ class Numerics:
             # the largest divisor of the period not above a quarter of it: merged groups
             # then tile whole periods (drops stay phase-aligned)
             merge_rows = max(d for d in range(1, n // 4 + 1) if n % d == 0)
-        if self.free_wake_cycles is None:
+        if self.wake_model == "convected":
+            free = 0
+            max_steps = None if self.wake_cycles is None else max(round(self.wake_cycles * n), 1)
+        elif self.free_wake_cycles is None:
             free, max_steps = None, None
         else:
             free = max(1, int(round(self.free_wake_cycles * n)))
@@ -187,4 +205,7 @@ class Numerics:
             # one unmerged frozen period between the free and the merged wake: merging
             # right behind the free rows changed mean thrust by 1.5 % (AR 2, k = 1)
             merge_after=None if free is None else free + n,
+            near_wake=self.near_wake,
+            near_rows=self.near_wake_rows,
+            near_subrows=self.near_wake_subrows,
         )

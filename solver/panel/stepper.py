@@ -32,9 +32,9 @@ from solver.panel.friction import strip_loops
 from solver.panel.geometry import naca00_half_thickness, wing_mesh
 from solver.panel.io import VTKOutput
 from solver.panel.kinematics import PitchSchedule, bdf2_derivative, rotation_z
+from solver.panel.near_wake import attached_columns
 from solver.panel.numerics import Numerics
 from solver.panel.state import SwimmerState
-from solver.panel.steady import steady_wake
 from solver.panel.velocity import body_velocity
 from solver.panel.viscous import ViscousModel, viscous_loads
 from solver.panel.wake import Wake, doublet_potential, vortex_velocity
@@ -235,8 +235,7 @@ class Swimmer(VTKOutput):
         if self._kutta is not None and 1 / _KUTTA_DRIFT < target / self._te_len < _KUTTA_DRIFT:
             return
         self._te_len = target
-        quads = steady_wake(self.mesh, np.array([1.0, 0.0, 0.0]), target)
-        w = self.system.wake_columns(quads)
+        w = attached_columns(self.system, target, self.wake_params)
         # dense (D + W E^T)^-1: one gemv per step (BodySystem.kutta_inverse)
         self._kutta, self._ainv = self.system.kutta_inverse(w, self._kutta_et)
         self._src_solution = self._ainv @ (self.system.smat @ self._sigma_basis)
@@ -310,7 +309,7 @@ class Swimmer(VTKOutput):
         if wake.n_rows > 1:
             cen_i = pose.xle + mesh.centroids @ rot.T
             far = self.numerics.wake_far_factor
-            wpot = doublet_potential(cen_i, wake.quads(1), wake.mu[1:], far)
+            wpot = doublet_potential(cen_i, *wake.shed_quads(), far)
             mu -= matvec(self._ainv, wpot)
         if not np.all(np.isfinite(mu)):
             raise SimulationError("non-finite doublet strengths", n)
@@ -372,7 +371,7 @@ class Swimmer(VTKOutput):
         t_new = t + dt
         te, far = self._body_rows(float(self.schedule.theta(t_new)), x_new)
         nf = v.shape[0] // te.shape[0]
-        self.wake.shed((v * dt).reshape(nf, -1, 3), te, far)
+        self.wake.shed((v * dt).reshape(nf, te.shape[0], 3), te, far)
         rec = {
             "step": n,
             "t": t,

@@ -41,6 +41,7 @@ import solver.panel.kernels
 from solver import validate
 from solver.numba_cache import depend_on
 from solver.panel.kernels import FAR_FACTOR, _tri_solid_angle
+from solver.panel.near_wake import NEAR_WAKE_ROWS_MAX, NEAR_WAKE_SUBROWS_MAX, NEAR_WAKES, sheet
 from solver.panel.quads import quad_area, quad_cross
 
 __all__ = [
@@ -66,6 +67,10 @@ class WakeParams:
     merged (None: as soon as frozen; merging right next to the free rows perturbs them by
     collapsing each group's vorticity onto its edges). ``single``: float32 roll-up kernel
     with float64 accumulation (error ~1e-4 of the maximum velocity, tests/test_wake.py).
+    ``free_steps=0``: no row is advected (the wake stays where it was shed in the inertial
+    frame: convected at the swimming speed). ``near_wake``: ``"constant"`` (the lattice
+    as it is) or ``"linear"`` (the first ``near_rows`` rows read as linear-doublet strips
+    of ``near_subrows`` filaments each, :mod:`solver.panel.near_wake`).
     """
 
     core: float
@@ -75,10 +80,16 @@ class WakeParams:
     drop_chunk: int = 1
     single: bool = False
     merge_after: int | None = None
+    near_wake: str = "constant"
+    near_rows: int = 1
+    near_subrows: int = 1
 
     def __post_init__(self) -> None:
         validate.non_negative("core", self.core)
-        validate.optional(validate.integer, "free_steps", self.free_steps, lo=1)
+        validate.optional(validate.integer, "free_steps", self.free_steps, lo=0)
+        validate.one_of("near_wake", self.near_wake, NEAR_WAKES)
+        validate.integer("near_rows", self.near_rows, lo=1, hi=NEAR_WAKE_ROWS_MAX)
+        validate.integer("near_subrows", self.near_subrows, lo=1, hi=NEAR_WAKE_SUBROWS_MAX)
         validate.integer("merge_rows", self.merge_rows, lo=1)
         validate.integer("drop_chunk", self.drop_chunk, lo=1)
         validate.optional(validate.integer, "max_steps", self.max_steps, lo=1)
@@ -300,11 +311,40 @@ class Wake:
         """How many vertex rows after the trailing edge are advected (the Kutta edge first)."""
         r = self.n_rows
         fs = self.params.free_steps
-        return r if fs is None else min(r, fs + 1)
+        return r if fs is None else (0 if fs == 0 else min(r, fs + 1))
+
+    @property
+    def linear(self) -> bool:
+        """Whether the near wake is a linear-doublet sheet (``near_wake="linear"``)."""
+        return self.params.near_wake == "linear"
+
+    def sheet(self) -> tuple[np.ndarray, np.ndarray]:
+        """Vertex rows and constant strengths the wake is evaluated as: the lattice itself,
+        or with its near rows split into linear-doublet sub-rows (:func:`near_wake.sheet`)."""
+        if not self.linear:
+            return self.grid, self.mu
+        p = self.params
+        return sheet(self.grid, self.mu, self.count, p.near_rows, p.near_subrows)
+
+    def shed_quads(self) -> tuple[np.ndarray, np.ndarray]:
+        """Panels (n, 4, 3) and strengths (n,) of the wake less the unknown Kutta strength.
+
+        Constant: the shed rows 1 ..; linear: the whole sheet with the part of the attached
+        strip's sub-rows that is the unknown ``m_0`` taken out (what is left is the newest
+        shed strength ``nu_1``'s part, :func:`solver.panel.near_wake.kutta_columns`).
+        """
+        if not self.linear:
+            return self.quads(1), self.mu[1:]
+        grid, mu = self.sheet()
+        k = self.params.near_subrows
+        mu = mu.copy()
+        mu[: k + 1] -= (1.0 - np.arange(k + 1) / k)[:, None] * self.mu[0]
+        return _quads(grid).reshape(-1, 4, 3), mu.ravel()
 
     def segments(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Shared-edge segments of the whole wake (see :func:`lattice_segments`)."""
-        return lattice_segments(self.grid, self.mu)
+        """Shared-edge segments of the whole wake (see :func:`lattice_segments`), of the
+        sub-row sheet for a linear near wake."""
+        return lattice_segments(*self.sheet())
 
     def set_body_rows(self, te_row: np.ndarray, kutta_row: np.ndarray) -> None:
         """Place the trailing-edge and Kutta far-edge rows (inertial) for the current step."""
@@ -320,10 +360,11 @@ class Wake:
         """
         nf = displacement.shape[0]
         old = self.grid[1:].copy()
-        old[:nf] += displacement
-        # frozen rows keep their shape but move with the last free row: a frozen wake
-        # left at rest would be run into by the free wake's jet and crumple
-        old[nf:] += displacement[-1].mean(axis=0)
+        if nf:  # (no free row: the wake stays where it was shed)
+            old[:nf] += displacement
+            # frozen rows keep their shape but move with the last free row: a frozen wake
+            # left at rest would be run into by the free wake's jet and crumple
+            old[nf:] += displacement[-1].mean(axis=0)
         self.grid = np.concatenate([te_row[None], kutta_row[None], old])
         # the attached panel keeps the last Kutta strength until the next solve, so the
         # bookkeeping of bound + shed circulation holds between steps too
