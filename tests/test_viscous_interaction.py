@@ -1,5 +1,5 @@
 """Viscous-inviscid interaction (solver/panel/viscous_interaction.py): the transpiration model's
-limits, its equivalence with a thickened body, the iteration, and NACA 0012 against
+limits, its equivalence with a thickened body, the direct iteration, and NACA 0012 against
 NeuralFoil 0.3.3 (benchmarks/results/neuralfoil_naca0012_bl.json, run outside the project)."""
 
 from __future__ import annotations
@@ -76,13 +76,13 @@ def test_transpiration_equals_thickening():
 
 
 def test_iteration_converges_and_refuses_to_stop_early(panels0):
-    r = coupled_section(0.0, 3e6, panels=panels0)
+    r = coupled_section(0.0, 3e6, panels=panels0, coupling="direct")
     assert r.residuals[-1] < 1e-4 and r.iterations >= 3
     assert r.upper.attached and np.isfinite(r.cd)
     inv = coupled_section(0.0, 3e6, panels=panels0, coupled=False)
     assert inv.iterations == 0 and np.array_equal(inv.qs, inv.qs_inviscid)
     with pytest.raises(InteractionNotConverged, match="sweeps"):
-        coupled_section(0.0, 3e6, panels=panels0, max_iter=2)
+        coupled_section(0.0, 3e6, panels=panels0, coupling="direct", max_iter=2)
 
 
 @pytest.mark.parametrize(
@@ -94,7 +94,7 @@ def test_iteration_converges_and_refuses_to_stop_early(panels0):
 def test_bad_input(kw, panels0):
     args = {"reynolds": 1e6, **kw}
     with pytest.raises(ValueError):
-        coupled_section(0.0, args.pop("reynolds"), panels=panels0, **args)
+        coupled_section(0.0, args.pop("reynolds"), panels=panels0, coupling="direct", **args)
 
 
 #: (alpha, Re) -> measured coupled (Cd error, upper x_tr - NeuralFoil's), 64 panels a side,
@@ -122,7 +122,7 @@ def test_naca0012_coupled_against_neuralfoil(alpha, re, panels0):
         if r["alpha_deg"] == alpha and r["reynolds"] == re
     )  # fmt: skip
     p = panels0 if alpha == 0.0 else section_panels(alpha)
-    r = coupled_section(alpha, re, panels=p)
+    r = coupled_section(alpha, re, panels=p, coupling="direct")
     cd_err, xtr_err = r.cd / case["cd"] - 1.0, r.xtr_upper - case["xtr_upper"]
     assert cd_err == pytest.approx(MEASURED[alpha, re][0], abs=0.01)
     assert xtr_err == pytest.approx(MEASURED[alpha, re][1], abs=0.01)
@@ -131,8 +131,9 @@ def test_naca0012_coupled_against_neuralfoil(alpha, re, panels0):
         assert abs(cd_err) < 0.10 and abs(xtr_err) < 0.05
 
 
-def test_re_1e5_bubble_still_long(panels0):
-    # at Re 1e5 the coupled bubble still does not reattach on either surface (NeuralFoil's
-    # layer does not either: H 8.4 at x/c 0.98): no drag figure, reported as such
-    r = coupled_section(0.0, 1e5, panels=panels0)
+def test_re_1e5_bubble_still_long_with_the_direct_coupling(panels0):
+    # at Re 1e5 the directly coupled bubble does not reattach on either surface (Thwaites'
+    # march cannot pass the separation): no drag figure, reported as such; the
+    # quasi-simultaneous coupling computes it (test_viscous_interaction_qs.py)
+    r = coupled_section(0.0, 1e5, panels=panels0, coupling="direct")
     assert "bubble_not_reattached" in r.upper.flags and np.isnan(r.cd)

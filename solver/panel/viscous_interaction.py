@@ -42,8 +42,10 @@ from solver.panel.body import kutta_operator
 from solver.panel.geometry import Resolution
 from solver.panel.steady import steady_wake, steady_wing, surface_velocity
 from solver.viscous.boundary_layer import SurfaceBL, solve_surface, squire_young
+from solver.viscous.transition import N_CRIT, check_n_crit
 
 __all__ = [
+    "COUPLINGS",
     "CoupledSection",
     "InteractionNotConverged",
     "SectionPanels",
@@ -54,6 +56,8 @@ __all__ = [
 ]
 
 
+#: Viscous-inviscid couplings of :func:`coupled_section`.
+COUPLINGS = ("quasi_simultaneous", "direct")
 #: Length, in momentum thicknesses at transition, over which the displacement thickness's
 #: drop at the march's H restart is spread for the blowing (see :func:`_mass_defect`).
 RELAX_THETAS = 20.0
@@ -264,8 +268,9 @@ def coupled_section(
     reynolds: float,
     *,
     coupled: bool = True,
+    coupling: str = "quasi_simultaneous",
     panels: SectionPanels | None = None,
-    relaxation: float = 0.1,
+    relaxation: float | None = None,
     tol: float = 1e-4,
     max_iter: int = 200,
     x_max: float = 0.99,
@@ -275,13 +280,28 @@ def coupled_section(
 ) -> CoupledSection:
     """Boundary layers of the 2D NACA 0012 at ``alpha_deg`` and chord Reynolds number
     ``reynolds`` on the transpiration-coupled edge velocity (``coupled=False``: the
-    inviscid one, one march). ``panels`` reuses a :func:`section_panels` system (its
-    incidence wins); ``relaxation`` (0, 1] under-relaxes the mass defect between sweeps,
-    ``tol`` the edge-speed change / U_inf that ends them, ``max_iter`` sweeps at most
-    (else :class:`InteractionNotConverged`); ``bl_options`` go to
-    :func:`solver.viscous.boundary_layer.solve_surface` (default here: short bubbles,
-    ``on_laminar_separation="transition"``)."""
+    inviscid one: the Thwaites march of :func:`solver.viscous.boundary_layer.solve_surface`,
+    once). ``coupling`` one of :data:`COUPLINGS`: ``"quasi_simultaneous"`` (default; the
+    two-equation layer marched with the interaction law of :mod:`solver.panel.viscous_qs`,
+    which computes separation bubbles through reattachment; its only boundary-layer option
+    is ``n_crit``) or ``"direct"`` (this module's fixed point on the Thwaites/Green march,
+    ``bl_options`` going to ``solve_surface``, default short bubbles
+    ``on_laminar_separation="transition"``; ``anderson`` and ``relax_thetas`` apply to it
+    alone). ``panels`` reuses a :func:`section_panels` system (its incidence wins);
+    ``relaxation`` (0, 1] under-relaxes the mass defect between sweeps (None: 0.5
+    quasi-simultaneous, 0.1 direct), ``tol`` the edge-speed change / U_inf that ends them,
+    ``max_iter`` sweeps at most (else :class:`InteractionNotConverged`)."""
+    if not isinstance(coupling, str) or coupling not in COUPLINGS:
+        raise ValueError(f"unknown coupling {coupling!r}; choose from {COUPLINGS}")
+    qs = coupled and coupling == "quasi_simultaneous"
+    if qs and set(bl_options) - {"n_crit"}:
+        raise ValueError(
+            f"the quasi-simultaneous coupling takes n_crit alone of the boundary-layer "
+            f"options, got {sorted(bl_options)}; use coupling='direct' for the others"
+        )
     re = validate.in_range("reynolds", reynolds, 1e3, 1e9)
+    if relaxation is None:
+        relaxation = 0.5 if qs else 0.1
     w = validate.in_range("relaxation", relaxation, 0.0, 1.0, lo_closed=False)
     tol = validate.positive("tol", tol)
     if not isinstance(max_iter, (int, np.integer)) or isinstance(max_iter, bool) or max_iter < 1:
@@ -292,7 +312,13 @@ def coupled_section(
         raise ValueError(
             f"anderson must be an integer >= 0 (0: plain relaxation), got {anderson!r}"
         )
+    n_crit = check_n_crit(bl_options.get("n_crit", N_CRIT))
     p = panels if panels is not None else section_panels(alpha_deg)
+    if qs:
+        from solver.panel.viscous_qs import qs_section  # it imports this module
+
+        return qs_section(p, re, relaxation=w, tol=tol, max_iter=int(max_iter), x_max=x_max,
+                          n_crit=n_crit)  # fmt: skip
     nu = p.speed * p.chord / re
     opts = {"on_laminar_separation": "transition", **bl_options}
     qs0 = p.edge_speed()

@@ -14,7 +14,9 @@ values, the station itself implicitly; the rest of A (downstream, the other surf
 iterated: after each sweep m is under-relaxed and the edge speed recomputed from the full
 panel solution, until it changes by less than ``tol`` U_inf.
 
-Drag by Squire-Young at the last station (x/c ``x_max``), as the direct coupling. What is
+Drag by Squire-Young at the last station (x/c ``x_max``), as the direct coupling, also
+where a layer is still separated there (flag ``separated_at_trailing_edge``: the formula
+is then an extrapolation, read it with the flags). What is
 simplified: no wake layer and no wake sources (the trailing-edge defect's far-field
 displacement only); the stations end at x/c ``x_max``; transition by the e^N envelope at
 H_k with a split interval (XFOIL solves the split interval simultaneously).
@@ -104,11 +106,15 @@ def qs_section(
     max_iter: int = 200,
     x_max: float = 0.99,
     n_crit: float = 9.0,
+    interaction: bool = True,
 ) -> CoupledSection:
     """The quasi-simultaneous coupled section (module docstring) of the panels ``p`` at
     chord Reynolds number ``reynolds`` (validated by the caller); ``relaxation`` of the
     mass defect between sweeps, ``tol`` the edge-speed change / U_inf that ends them, else
-    :class:`InteractionNotConverged` after ``max_iter`` sweeps."""
+    :class:`InteractionNotConverged` after ``max_iter`` sweeps. ``interaction=False`` marches
+    the same layer on the prescribed U_base (A = 0: the direct iteration with this march,
+    which has the same fixed point where it converges; it needs a smaller relaxation and
+    fails at a laminar separation)."""
     nu = p.speed * p.chord / reynolds
     b = influence(p)
     q0 = p.edge_speed()
@@ -125,10 +131,11 @@ def qs_section(
         a_full = sgn[:, None] * (b @ d)[rows, :]
         marches, bls, m_new = [], [], []
         off = 0
-        for idx, x, s, u in surf:
+        for idx, _x, s, u in surf:
             n = idx.size
             blk = np.zeros((n + 1, n + 1))
-            blk[1:, 1:] = a_full[off : off + n, off : off + n]
+            if interaction:
+                blk[1:, 1:] = a_full[off : off + n, off : off + n]
             mp = np.r_[0.0, m_loop[idx]]
             r = march_interacting(s, u, blk, mp, nu, n_crit)
             marches.append(r)

@@ -19,8 +19,8 @@ H_k jump); 2 delta_a ln(S2/S1) = ds [K_C (S_EQ - S) + 2 delta_a (U_q - ln(U2/U1)
 Transition: the e^N envelope of :func:`solver.viscous.transition.envelope_rate` at H_k,
 N integrated by the trapezoidal rule; at N = n_crit the interval is split, the turbulent
 part starting from the interpolated state with C_tau^1/2 = 1.8 exp(-3.3 / (H_k - 1))
-C_tau,EQ^1/2 (XFOIL's). The first station (next to the stagnation point) takes Thwaites'
-stagnation-flow theta and Hiemenz's H = 2.216.
+C_tau,EQ^1/2 (XFOIL's). From the stagnation point to the suction peak the layer is
+Thwaites' (:mod:`solver.viscous.boundary_layer`), the two-equation march starting there.
 
 References: M. Drela & M. B. Giles, AIAA J. 25, 1347 (1987); M. Drela, XFOIL, in Low
 Reynolds Number Aerodynamics, Springer Lecture Notes in Eng. 54 (1989); A. E. P. Veldman,
@@ -34,8 +34,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import PchipInterpolator
 
-from solver.viscous.transition import envelope_rate_nb
+from solver.viscous.boundary_layer import _thwaites
+from solver.viscous.transition import envelope_rate_nb, n_factor
 
 __all__ = [
     "IBLMarch",
@@ -52,14 +54,19 @@ CTRCON, CTRCEX = 1.8, 3.3  # C_tau at transition relative to equilibrium
 CTCON = 0.5 / (GACON**2 * GBCON)
 HDMAX = 12.0  # delta <= 12 theta
 HK_MIN = 1.05
-H_HIEMENZ = 2.216  # plane stagnation flow
+STIFF_THETAS = 20.0  # steps longer than this many theta are weighted towards implicit
 
 
 def hs_laminar(hk: float) -> float:
     """Laminar kinetic-energy shape factor H*(H_k) (Falkner-Skan fit, Drela & Giles)."""
     if hk < 4.35:
         t = hk - 4.35
-        return 0.0111 * t * t / (hk + 1.0) - 0.0278 * t**3 / (hk + 1.0) + 1.528 - 0.0002 * (t * hk) ** 2
+        return (
+            0.0111 * t * t / (hk + 1.0)
+            - 0.0278 * t**3 / (hk + 1.0)
+            + 1.528
+            - 0.0002 * (t * hk) ** 2
+        )
     return 0.015 * (hk - 4.35) ** 2 / hk + 1.528
 
 
@@ -123,7 +130,9 @@ def _secondary(th: float, ds: float, u: float, st: float, turb: bool, nu: float)
     return h, hk, hs, cf, di, sq, de, rt, us
 
 
-def _residual(z: np.ndarray, one: tuple, law: tuple, dx: float, turb: bool, nu: float) -> np.ndarray:
+def _residual(
+    z: np.ndarray, one: tuple, law: tuple, dx: float, turb: bool, nu: float
+) -> np.ndarray:
     """Residuals of the station equations for the station-2 unknowns ``z`` = (theta,
     delta*, U[, S]) given the station-1 state ``one`` = (theta, delta*, U, S) and the
     interaction law ``law`` = (c, a, m_prev): U = c + a (U delta* - m_prev)."""
@@ -144,6 +153,9 @@ def _residual(z: np.ndarray, one: tuple, law: tuple, dx: float, turb: bool, nu: 
     r_mom = math.log(th2 / th1) + (2.0 + ha) * ulog - 0.5 * dx * cfx
     hl = math.log(hk2 / hk1)
     upw = 1.0 - 0.5 * math.exp(-min(hl * hl, 15.0) * 5.0 / (hk2 * hk2))
+    # a step of many theta (the stagnation region on panel-centroid stations) makes the
+    # shape equation stiff: lean towards the implicit end there (no odd-even H oscillation)
+    upw = max(upw, 1.0 - 0.5 * min(1.0, STIFF_THETAS * tha / dx))
     src = (1.0 - upw) * (0.5 * cf1 - di1) / th1 + upw * (0.5 * cf2 - di2) / th2
     r_en = math.log(hs2 / hs1) + (1.0 - ha) * ulog + dx * src
     c, a, mp = law
@@ -238,14 +250,19 @@ def march_interacting(
     nn, cf, hh = np.zeros(n), np.zeros(n), np.full(n, np.nan)
     turb = np.zeros(n, dtype=bool)
     bad: list[int] = []
-    # first station: Thwaites' stagnation-flow theta (U_e ~ s), Hiemenz's H
-    ue[1] = u_base[1]
-    th[1] = math.sqrt(0.075 * nu * s[1] / ue[1])
-    ds[1] = H_HIEMENZ * th[1]
-    hh[0] = hh[1] = H_HIEMENZ
-    th[0], ds[0] = th[1], ds[1]
+    # up to the suction peak (a favourable gradient, where Thwaites' one-equation method is
+    # accurate and the stagnation region's few stations span a tenfold rise of U_e) the
+    # layer is Thwaites' on U_base (White's fit), without interaction; N by the envelope
+    peak = 2
+    while peak + 1 < n and u_base[peak + 1] > u_base[peak]:
+        peak += 1
+    lam = _thwaites(s, u_base, PchipInterpolator(s, u_base), nu, "white")
+    th[: peak + 1] = lam["theta"][: peak + 1]
+    ds[: peak + 1] = (lam["H"] * lam["theta"])[: peak + 1]
+    ue[: peak + 1] = u_base[: peak + 1]
+    nn[: peak + 1] = n_factor(s, lam["H"], lam["theta"], u_base * lam["theta"] / nu)[: peak + 1]
     dm = np.zeros(n)
-    dm[1] = ue[1] * ds[1] - m_prev[1]
+    dm[1 : peak + 1] = ue[1 : peak + 1] * ds[1 : peak + 1] - m_prev[1 : peak + 1]
     s_tr = None
     trip = np.inf if s_trip is None else float(s_trip)
 
@@ -257,7 +274,7 @@ def march_interacting(
             bad.append(i)
         return z
 
-    for i in range(2, n):
+    for i in range(peak + 1, n):
         one = (th[i - 1], ds[i - 1], ue[i - 1], st[i - 1])
         if not turb[i - 1]:
             z = solve(i, one, s[i - 1], False, np.array([th[i - 1], ds[i - 1], ue[i - 1]]))
