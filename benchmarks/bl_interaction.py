@@ -112,6 +112,8 @@ def qs_row(p, case: dict) -> dict:
            "cd_neuralfoil": cd_nf, "xtr_neuralfoil": xtr_nf, "converged": ok,
            "iterations": r.iterations, "residual": r.residuals[-1], "cd": r.cd,
            "cd_error": float(r.cd / cd_nf - 1.0) if np.isfinite(r.cd) else None,
+           "cd_wake": r.cd_wake,
+           "cd_wake_error": None if r.cd_wake is None else r.cd_wake / cd_nf - 1.0,
            "xtr_upper": r.xtr_upper, "xtr_lower": r.xtr_lower,
            "xtr_error": None if r.xtr_upper is None else r.xtr_upper - xtr_nf,
            "flags_upper": list(r.upper.flags), "flags_lower": list(r.lower.flags),

@@ -214,7 +214,9 @@ class CoupledSection:
     edge speed, ``qs_inviscid`` without transpiration, ``sigma`` the blowing per loop panel;
     ``residuals`` max |delta U_e| / U_inf per sweep; ``cd`` Squire-Young (NaN when a
     surface separates), ``xtr_upper``, ``xtr_lower`` transition x/c (None if none);
-    ``history`` (cd, xtr_upper) after each sweep."""
+    ``history`` (cd, xtr_upper) after each sweep; ``cd_wake`` (quasi-simultaneous coupling
+    only, else None) the drag from the wake marched one chord (:func:`solver.panel.
+    viscous_qs.wake_drag`)."""
 
     alpha_deg: float
     reynolds: float
@@ -231,6 +233,7 @@ class CoupledSection:
     xtr_upper: float | None
     xtr_lower: float | None
     history: list[tuple[float, float | None]] = field(default_factory=list)
+    cd_wake: float | None = None
 
 
 class _Anderson:

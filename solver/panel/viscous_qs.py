@@ -29,6 +29,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from solver.panel.steady import steady_wake
+from solver.panel.velocity import body_velocity, ring_velocity
 from solver.panel.viscous_interaction import (
     CoupledSection,
     InteractionNotConverged,
@@ -37,7 +39,7 @@ from solver.panel.viscous_interaction import (
     transpiration_sources,
 )
 from solver.viscous.boundary_layer import LAMINAR, TURBULENT, SurfaceBL, squire_young
-from solver.viscous.two_equation import IBLMarch, march_interacting
+from solver.viscous.two_equation import IBLMarch, march_interacting, march_wake
 
 __all__ = ["influence", "qs_section"]
 
@@ -70,6 +72,43 @@ def _source_matrix(p: SectionPanels, s0: float, surf: list) -> np.ndarray:
             ms[k][j] = 1.0
             cols.append(transpiration_sources(p, s0, [(surf[i][0], ms[i]) for i in (0, 1)]))
     return np.array(cols).T
+
+
+def wake_drag(p: SectionPanels, sigma: np.ndarray, marches: list[IBLMarch], nu: float,
+              length: float = 1.0, n: int = 40) -> float | None:  # fmt: skip
+    """Profile drag from the wake: the two surfaces' last states merged at the trailing edge
+    (theta and delta* summed, C_tau theta-weighted) and marched by :func:`solver.viscous.
+    two_equation.march_wake` ``length`` chords down the wake centre line on the panel
+    solution's speed there (with the blowing ``sigma`` per loop panel; the wake carries no
+    sources), then Squire-Young at its end, where H is near 1 and U_e near U_inf."""
+    r = p.result
+    mesh = r.mesh
+    sig = r.sigma.copy()
+    nl = p.loop.size
+    for j in range(p.n_span):
+        sig[j * nl : (j + 1) * nl] += sigma
+    mu = r.system.solve(-r.system.smat @ sig, p.kutta)
+    quads = p.extra.get("wake_quads")
+    if quads is None:
+        span = mesh.info["span"]
+        quads = p.extra["wake_quads"] = steady_wake(mesh, p.onset, 100.0 * max(span, p.chord))
+    d = p.onset / np.linalg.norm(p.onset)
+    te = np.array([p.chord, 0.0, float(mesh.centroids[p.loop, 2].mean())])
+    xw = p.chord * np.geomspace(0.01, length, n)
+    pts = te[None, :] + xw[:, None] * d[None, :]
+    v = p.onset + body_velocity(pts, r.system.panels, sig, mu)
+    v = v + ring_velocity(pts, quads, p.kutta.et @ mu)
+    uw = v @ d
+    th = [m.theta[-1] for m in marches]
+    th0 = th[0] + th[1]
+    ds0 = marches[0].delta_star[-1] + marches[1].delta_star[-1]
+    ct0 = (th[0] * marches[0].ctau_sqrt[-1] ** 2 + th[1] * marches[1].ctau_sqrt[-1] ** 2) / th0
+    u0 = 0.5 * (marches[0].u_e[-1] + marches[1].u_e[-1])
+    tw, dw, _, ok = march_wake(np.r_[0.0, xw], np.r_[u0, uw], th0, ds0, np.sqrt(ct0), nu)
+    if not ok:
+        return None
+    h_end = dw[-1] / tw[-1]
+    return float(2.0 * tw[-1] / p.chord * (uw[-1] / p.speed) ** (0.5 * (h_end + 5.0)))
 
 
 def _surface_bl(r: IBLMarch, nu: float) -> tuple[SurfaceBL, list[str]]:
@@ -160,6 +199,7 @@ def qs_section(
                               history=history)  # fmt: skip
         history.append((last.cd, last.xtr_upper))
         if residuals[-1] < tol:
+            last.cd_wake = wake_drag(p, sigma, marches, nu)
             return last
     err = InteractionNotConverged(
         f"edge speed still changes by {residuals[-1]:.2e} U_inf after {max_iter} sweeps "

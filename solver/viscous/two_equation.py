@@ -47,13 +47,15 @@ __all__ = [
     "hs_laminar",
     "hs_turbulent",
     "march_interacting",
+    "march_wake",
 ]
 
 GACON, GBCON, GCCON, SCCON = 6.70, 0.75, 18.0, 5.6  # XFOIL's G-beta locus and lag constants
 CTRCON, CTRCEX = 1.8, 3.3  # C_tau at transition relative to equilibrium
 CTCON = 0.5 / (GACON**2 * GBCON)
 HDMAX = 12.0  # delta <= 12 theta
-HK_MIN = 1.05
+HK_MIN, HK_MIN_WAKE = 1.05, 1.00005
+ALD_WAKE = 0.9  # the wake's lag constant (XFOIL's DLCON)
 STIFF_THETAS = 20.0  # steps longer than this many theta are weighted towards implicit
 
 
@@ -105,13 +107,25 @@ def cf_turbulent(hk: float, rt: float) -> float:
     return max(cf0 + 1.1e-4 * (math.tanh(4.0 - hk / 0.875) - 1.0), cf_laminar(hk, rt))
 
 
-def _secondary(th: float, ds: float, u: float, st: float, turb: bool, nu: float) -> tuple:
-    """(H, H_k, H*, Cf, 2CD/H*, S_EQ, delta, Re_theta) at one station."""
+def _secondary(
+    th: float, ds: float, u: float, st: float, turb: bool, nu: float, wake: bool = False
+) -> tuple:
+    """(H, H_k, H*, Cf, 2CD/H*, S_EQ, delta, Re_theta, U_s) at one station (the last four
+    zero when laminar); ``wake``: the turbulent wake's closure (no wall, both halves)."""
     h = ds / th
-    hk = max(h, HK_MIN)
+    hk = max(h, HK_MIN_WAKE if wake else HK_MIN)
     rt = max(u * th / nu, 1.0)
+    if wake:
+        hs = hs_turbulent(hk, rt)
+        us = min(0.5 * hs * (1.0 - (hk - 1.0) / (GBCON * h)), 0.99995)
+        hkc = hk - 1.0
+        sq = math.sqrt(CTCON * hs * (hk - 1.0) * hkc * hkc / ((1.0 - us) * h * hk * hk))
+        di = st * st * (0.995 - us) * 2.0 / hs + 0.15 * (0.995 - us) ** 2 / rt * 2.0 / hs
+        de = min((3.15 + 1.72 / (hk - 1.0)) * th + ds, HDMAX * th)
+        return h, hk, hs, 0.0, 2.0 * di, sq, de, rt, us
     if not turb:
-        return h, hk, hs_laminar(hk), cf_laminar(hk, rt), dissipation_laminar(hk, rt), 0.0, 0.0, rt
+        di = dissipation_laminar(hk, rt)
+        return h, hk, hs_laminar(hk), cf_laminar(hk, rt), di, 0.0, 0.0, rt, 0.0
     hs = hs_turbulent(hk, rt)
     cf = cf_turbulent(hk, rt)
     us = 0.5 * hs * (1.0 - (hk - 1.0) / (GBCON * h))
@@ -131,7 +145,7 @@ def _secondary(th: float, ds: float, u: float, st: float, turb: bool, nu: float)
 
 
 def _residual(
-    z: np.ndarray, one: tuple, law: tuple, dx: float, turb: bool, nu: float
+    z: np.ndarray, one: tuple, law: tuple, dx: float, turb: bool, nu: float, wake: bool = False
 ) -> np.ndarray:
     """Residuals of the station equations for the station-2 unknowns ``z`` = (theta,
     delta*, U[, S]) given the station-1 state ``one`` = (theta, delta*, U, S) and the
@@ -139,8 +153,8 @@ def _residual(
     th1, d1, u1, s1 = one
     th2, d2, u2 = z[0], z[1], z[2]
     s2 = z[3] if turb else 0.0
-    v1 = _secondary(th1, d1, u1, s1, turb, nu)
-    v2 = _secondary(th2, d2, u2, s2, turb, nu)
+    v1 = _secondary(th1, d1, u1, s1, turb, nu, wake)
+    v2 = _secondary(th2, d2, u2, s2, turb, nu, wake)
     h1, hk1, hs1, cf1, di1 = v1[:5]
     h2, hk2, hs2, cf2, di2 = v2[:5]
     ha = 0.5 * (h1 + h2)
@@ -148,7 +162,10 @@ def _residual(
     tha = 0.5 * (th1 + th2)
     rta = 0.5 * (v1[7] + v2[7])
     hka = 0.5 * (hk1 + hk2)
-    cfm = cf_turbulent(hka, rta) if turb else cf_laminar(hka, rta)
+    if wake:
+        cfm = 0.0
+    else:
+        cfm = cf_turbulent(hka, rta) if turb else cf_laminar(hka, rta)
     cfx = 0.5 * cfm / tha + 0.25 * (cf1 / th1 + cf2 / th2)
     r_mom = math.log(th2 / th1) + (2.0 + ha) * ulog - 0.5 * dx * cfx
     hl = math.log(hk2 / hk1)
@@ -167,29 +184,32 @@ def _residual(
     sa = (1.0 - upw) * s1 + upw * s2
     cqa = (1.0 - upw) * sq1 + upw * sq2
     dea, da = 0.5 * (de1 + de2), 0.5 * (d1 + d2)
-    hkc = max(hka - 1.0 - GCCON / rta, 0.01)
-    hr = hkc / (GACON * hka)
+    ald = ALD_WAKE if wake else 1.0
+    hkc = hka - 1.0 if wake else max(hka - 1.0 - GCCON / rta, 0.01)
+    hr = hkc / (GACON * ald * hka)
     uq = (0.5 * 0.5 * (cf1 + cf2) - hr * hr) / (GBCON * da)
     scc = SCCON * 1.333 / (1.0 + 0.5 * (us1 + us2))
-    r_lag = scc * (cqa - sa) * dx - 2.0 * dea * math.log(s2 / s1) + 2.0 * dea * (uq * dx - ulog)
+    r_lag = (
+        scc * (cqa - sa * ald) * dx - 2.0 * dea * math.log(s2 / s1) + 2.0 * dea * (uq * dx - ulog)
+    )
     return np.array([r_mom, r_en, r_int, r_lag])
 
 
-def _newton(z0: np.ndarray, one: tuple, law: tuple, dx: float, turb: bool, nu: float
-            ) -> tuple[np.ndarray, bool]:  # fmt: skip
+def _newton(z0: np.ndarray, one: tuple, law: tuple, dx: float, turb: bool, nu: float,
+            wake: bool = False) -> tuple[np.ndarray, bool]:  # fmt: skip
     """Solve the station equations by Newton's method (finite-difference Jacobian, steps
     limited to 50 % of theta and delta*, 30 % of U, H_k kept >= 1.05)."""
     z = z0.copy()
     n = z.size
     scale = np.array([1.0, 1.0, 1.0, 1.0][:n])
     for _ in range(40):
-        r = _residual(z, one, law, dx, turb, nu)
+        r = _residual(z, one, law, dx, turb, nu, wake)
         jac = np.empty((n, n))
         for k in range(n):
             h = 1e-7 * abs(z[k]) + 1e-14
             zp = z.copy()
             zp[k] += h
-            jac[:, k] = (_residual(zp, one, law, dx, turb, nu) - r) / h
+            jac[:, k] = (_residual(zp, one, law, dx, turb, nu, wake) - r) / h
         try:
             dz = -np.linalg.solve(jac, r)
         except np.linalg.LinAlgError:
@@ -198,8 +218,9 @@ def _newton(z0: np.ndarray, one: tuple, law: tuple, dx: float, turb: bool, nu: f
         lim = np.array([0.5, 0.5, 0.3, 0.5][:n])
         f = min(1.0, float(np.min(lim / np.maximum(rel, 1e-300))))
         z = z + f * dz
-        if z[1] < HK_MIN * z[0]:
-            z[1] = HK_MIN * z[0]
+        hmin = HK_MIN_WAKE if wake else HK_MIN
+        if z[1] < hmin * z[0]:
+            z[1] = hmin * z[0]
         if float(np.max(rel * scale)) < 1e-9:
             return z, True
     return z, float(np.max(np.abs(r))) < 1e-6
@@ -309,3 +330,27 @@ def march_interacting(
         hh[i], cf[i] = v[0], v[3]
     return IBLMarch(s=s, theta=th, delta_star=ds, u_e=ue, H=hh, Cf=cf, ctau_sqrt=st, n=nn,
                     turbulent=turb, s_transition=s_tr, unconverged=bad)  # fmt: skip
+
+
+def march_wake(
+    s: np.ndarray, u: np.ndarray, theta0: float, dstar0: float, ctau_sqrt0: float, nu: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+    """The turbulent wake from the trailing-edge state (``theta0``, ``dstar0``: both
+    surfaces' sums; ``ctau_sqrt0``) at ``s[0]`` along the stations ``s`` (m) on the
+    prescribed centre-line speed ``u`` (m/s), XFOIL's wake closure (no wall shear, the
+    outer-layer dissipation of both halves, lag constant 0.9): theta, delta*, C_tau^1/2,
+    and whether the march stayed regular (every station solved, H never 50 % above its
+    start: a wake whose H grows on the prescribed speed has met the singularity a direct
+    march cannot pass, as behind a bubble that closes at the trailing edge)."""
+    n = s.size
+    ok = True
+    th, ds, st = np.zeros(n), np.zeros(n), np.zeros(n)
+    th[0], ds[0], st[0] = theta0, dstar0, max(ctau_sqrt0, 1e-4)
+    for i in range(1, n):
+        one = (th[i - 1], ds[i - 1], u[i - 1], st[i - 1])
+        law = (float(u[i]), 0.0, 0.0)  # no interaction: the speed is prescribed
+        z, conv = _newton(np.array([th[i - 1], ds[i - 1], u[i], st[i - 1]]), one, law,
+                          s[i] - s[i - 1], True, nu, wake=True)  # fmt: skip
+        th[i], ds[i], st[i] = z[0], z[1], z[3]
+        ok = ok and conv and ds[i] / th[i] < 1.5 * dstar0 / theta0
+    return th, ds, st, ok
