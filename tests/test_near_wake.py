@@ -86,11 +86,12 @@ def test_kutta_columns_tile_the_attached_panel():
     system = BodySystem.from_mesh(mesh)
     te = mesh.vertices[mesh.te_vertices]
     full = system.wake_columns(steady_wake(mesh, np.array([1.0, 0.0, 0.0]), 0.01))
+    far = te + [0.01, 0.0, 0.0]
     for k in (1, 4):
-        w0, w1 = kutta_columns(system, te, 0.01, k)
+        w0, w1 = kutta_columns(system, te, far, k)
         np.testing.assert_allclose(w0 + w1, full, atol=1e-12 * np.abs(full).max())
-    w0, _ = kutta_columns(system, te, 0.01, 64)
-    w0f, _ = kutta_columns(system, te, 0.01, 128)
+    w0, _ = kutta_columns(system, te, far, 64)
+    w0f, _ = kutta_columns(system, te, far, 128)
     np.testing.assert_allclose(w0, w0f, atol=2e-4 * np.abs(full).max())
 
 
@@ -117,10 +118,42 @@ def test_convected_wake_stays_where_it_was_shed():
                 speed=0.1, wake_model="convected", **LINEAR)  # fmt: skip
     assert s.wake_params.free_steps == 0
     s.run_cycle(1.0, 0.4)
-    before = s.wake.grid[1:].copy()
+    before = s.wake.grid.copy()
     s.step()
-    # every shed vertex row is where it was (inertial frame); a new row is put in front
-    np.testing.assert_array_equal(s.wake.grid[2:], before)
+    # every shed vertex row is where it was (inertial frame); the trailing edge of the step
+    # before is the attached strip's far edge, a new trailing edge is put in front
+    np.testing.assert_array_equal(s.wake.grid[1:], before)
+    assert not np.array_equal(s.wake.grid[0], before[0])
+
+
+def _dt_sequence(steps, **kw):
+    out = []
+    for n in steps:
+        s = Swimmer(1000.0, 0.0, chord=C, resolution=Resolution(12, 2, 2), steps_per_cycle=n,
+                    mode="fixed_velocity", speed=C / 0.5, free_wake_cycles=1.0,
+                    wake_model="convected", **kw)  # fmt: skip
+        for _ in range(3):
+            st = s.run_cycle(1.0, 0.05)
+        out.append((st.C_T, st.C_P))
+    return np.array(out)
+
+
+def _clean_order(seq, ratio):
+    """Whether both C_T and C_P converge monotonically with steps shrinking by ``ratio``."""
+    d = np.diff(seq, axis=0)
+    return bool(np.all(d[0] * d[1] > 0) and np.all(np.abs(d[1] / d[0]) < ratio))
+
+
+def test_linear_near_wake_converges_in_dt_where_the_constant_panel_does_not():
+    # the 2D section (AR 1000, NACA 0012, A* 0.05, k 0.5, convected wake) at 12 panels a
+    # side, 24 / 48 / 96 steps per cycle. Measured: linear C_T 0.5819, 0.5384, 0.5260
+    # and C_P 5.2462, 5.1643, 5.1444 (differences shrink 3.5 and 4.1 times: order 1.8 and
+    # 2.0); the constant 0.4 U dt panel C_T 0.5761, 0.5251, 0.5162, C_P 5.1434, 5.0893,
+    # 5.1005 (C_P turns back: no order), and 5.1156 at 192 steps
+    lin = _dt_sequence((24, 48, 96), **LINEAR)
+    const = _dt_sequence((24, 48, 96))
+    assert _clean_order(lin, 1 / 3), lin  # observed order > 1.58 in both
+    assert not _clean_order(const, 1 / 3), const
 
 
 def test_linear_near_wake_keeps_the_frequency_invariance():

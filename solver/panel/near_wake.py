@@ -1,30 +1,33 @@
-"""The near wake as a linear-doublet sheet: sub-rows of the shed lattice, and its Kutta columns.
+"""The near wake as a linear-doublet sheet: sub-rows of the shed lattice, and its Kutta strip.
 
 The lattice of :mod:`solver.panel.wake` holds one strength ``m_i`` per panel row (row 0 the
-attached Kutta panel, whose strength is the unknown of the step, rows 1 .. shed and
-frozen). With the attached panel one step long (``te_factor = 1``: its far edge sits where
-the fluid that left the trailing edge one step ago is), vertex row ``j`` is that fluid
-point ``j`` steps later and carries the doublet value ``nu_j = m_j`` (``nu_0`` the current
-Kutta jump at the trailing edge, ``nu_R = 0`` past the last row). ``near="linear"`` reads
-the panel rows as strips whose doublet varies linearly from ``nu_j`` to ``nu_{j+1}``: the
-first ``rows`` strips finely (below), the other one-step rows with one filament at their
-midpoint, where the vorticity shed between two steps lies (a constant row ``m_j`` between
-vertex rows ``j`` and ``j + 1`` puts it at the vertex row, half a step downstream: an error
-first order in dt). Merged far-wake rows stay constant panels.
+attached Kutta strip, whose strength is the unknown of the step, rows 1 .. shed and
+frozen). With ``near_wake="linear"`` the vertex rows are material: row 0 the trailing edge,
+row ``j`` the trailing edge of ``j`` steps before as the wake has carried it (the newest
+row stays where the trailing edge left it for its first step: convected at U over U dt;
+then free or convected as the wake model says). Row ``j`` carries the doublet value
+``nu_j = m_j`` shed at that step (``nu_0`` the current Kutta jump, ``nu_R = 0`` past the
+last row), and each panel row is a strip whose doublet varies linearly from ``nu_j`` to
+``nu_{j+1}``: a uniform vortex sheet.
 
-A linear strip is a uniform vortex sheet. It is evaluated as ``subrows`` + 1 constant
-sub-rows whose edges (the vortex filaments) sit at the composite midpoints
-``(k - 1/2) / K`` of the strip, k = 1 .. K, each carrying ``(nu_j - nu_{j+1}) / K``: the
-midpoint rule of the sheet's vorticity (far field error O(K^-2); no filament at the
-trailing edge, where the body's own doublet jump meets the sheet's ``nu_0``; none at the
-material vertex rows, where the roll-up velocity is taken). Sub-row vertices are linear in
-the strip's two vertex rows. Every operation telescopes, so the total circulation is the
-Kutta jump as before (Kelvin).
+Evaluation. The first ``rows`` strips are ``subrows`` + 1 constant sub-rows whose edges
+(the vortex filaments) sit at the composite midpoints ``(k - 1/2) / K`` of the strip,
+k = 1 .. K, each carrying ``(nu_j - nu_{j+1}) / K``: the midpoint rule of the sheet's
+vorticity (far field error O(K^-2); no filament at the trailing edge, where the body's own
+doublet jump meets the sheet's ``nu_0``, none at the vertex rows, where the roll-up
+velocity is taken). The other one-step strips carry one filament at their midpoint, where
+the vorticity shed between two steps lies (a constant row ``m_j`` between vertex rows
+``j`` and ``j + 1`` puts it on the vertex row, half a step downstream: an error first
+order in dt). Merged far-wake rows stay constant panels. Every operation telescopes, so
+the total circulation is the Kutta jump (Kelvin).
 
-The unknown ``m_0`` enters only the body-fixed strip 0 with weights ``1 - k/K`` on its
-sub-rows k = 0 .. K, so the Kutta coupling stays a rank-``n_span`` Woodbury update built once
-per U dt (:func:`kutta_columns`); the known part of strip 0 (weights ``k/K`` on ``nu_1``)
-is evaluated with the rest of the wake.
+Kutta coupling. The unknown ``m_0`` enters only strip 0 with weights ``1 - k/K`` on its
+sub-rows k = 0 .. K (its ``nu_1`` part, weights ``k/K``, is evaluated with the rest of the
+wake). Strip 0 ends on a material row, so it is not fixed in the body frame: its rank
+``n_span`` Woodbury coupling is rebuilt every step (:func:`strip_coupling`). A strip fixed
+along the chord line (the constant scheme's attached panel) misplaces every shed row
+sideways by dt (v_TE + U theta): measured in a 2D section, C_T converged at order 1.1-1.3
+in dt with it, 1.8 with the material strip.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ __all__ = [
     "NEAR_WAKE_ROWS_MAX",
     "NEAR_WAKE_SUBROWS_MAX",
     "attached_columns",
+    "strip_coupling",
     "check_near_wake",
     "kutta_columns",
     "nodal_values",
@@ -61,9 +65,9 @@ def check_near_wake(kind: str, rows: int, subrows: int, te_factor: float) -> Non
     validate.integer("near_wake_subrows", subrows, lo=1, hi=NEAR_WAKE_SUBROWS_MAX)
     if kind == "linear" and te_factor != 1.0:
         raise ValueError(
-            f"near_wake='linear' needs te_factor=1.0, got {te_factor!r}: the attached strip's "
-            "far edge must sit where the fluid that left the trailing edge one step ago is, "
-            "so that each wake vertex row carries the Kutta jump of the step it was shed at"
+            f"near_wake='linear' needs te_factor=1.0, got {te_factor!r}: its attached strip is "
+            "the sheet shed in one step, from the trailing edge to where the trailing edge "
+            "was one step before (about U dt behind), from the first step on"
         )
 
 
@@ -112,19 +116,19 @@ def sheet(
 
 
 def kutta_columns(
-    system, te_row: np.ndarray, length: float, subrows: int
+    system, te_row: np.ndarray, far_row: np.ndarray, subrows: int
 ) -> tuple[np.ndarray, np.ndarray]:
     """Body-frame influence (np, S) of the attached strip per unit ``m_0`` and per unit
     ``nu_1``.
 
-    ``system`` a :class:`solver.panel.body.BodySystem`, ``te_row`` (S + 1, 3) the trailing
-    edge in the body frame, ``length`` the strip length along +x (U dt). The first matrix
-    is the Woodbury coupling of the unknown, the second the fixed map of the newest shed
-    strength into the wake potential at the collocation points.
+    ``system`` a :class:`solver.panel.body.BodySystem`, ``te_row`` and ``far_row``
+    (S + 1, 3) the strip's trailing-edge and far vertex rows in the body frame. The first
+    matrix is the Woodbury coupling of the unknown, the second the influence of the newest
+    shed strength through the same strip.
     """
     tau, c = _fractions(subrows)
-    far = te_row + np.array([float(length), 0.0, 0.0])
-    rows = np.concatenate([te_row[None], te_row + tau[:, None, None] * (far - te_row), far[None]])
+    te, far = te_row, far_row
+    rows = np.concatenate([te[None], te + tau[:, None, None] * (far - te), far[None]])
     quads = np.stack([rows[:-1, :-1], rows[:-1, 1:], rows[1:, 1:], rows[1:, :-1]], axis=2)
     w = system.wake_columns(quads.reshape(-1, 4, 3))
     w = w.reshape(w.shape[0], c.size, -1)  # (np, K + 1, S)
@@ -141,7 +145,25 @@ def attached_columns(system, length: float, params) -> np.ndarray:
     mesh = system.mesh
     if params.near_wake == "linear":
         te = mesh.vertices[mesh.te_vertices]
-        return kutta_columns(system, te, length, params.near_subrows)[0]
+        return kutta_columns(system, te, te + [length, 0.0, 0.0], params.near_subrows)[0]
     from solver.panel.steady import steady_wake
 
     return system.wake_columns(steady_wake(mesh, np.array([1.0, 0.0, 0.0]), length))
+
+
+def strip_coupling(swimmer, pose) -> tuple:
+    """The Woodbury data, dense inverse and source solution of a
+    :class:`solver.panel.stepper.Swimmer` whose attached strip runs from the trailing edge
+    to the wake's vertex row 1 (the trailing edge of the step before, a material row).
+
+    The strip is not fixed in the body frame, so its coupling is rebuilt every step
+    (:meth:`solver.panel.body.BodySystem.kutta_inverse`: about 3 np^2 n_span operations).
+    """
+    system = swimmer.system
+    rows = (swimmer.wake.grid[:2] - pose.xle) @ pose.rot  # body frame
+    w = kutta_columns(system, rows[0], rows[1], swimmer.wake_params.near_subrows)[0]
+    kutta, ainv = system.kutta_inverse(w, swimmer._kutta_et)
+    sb = system.extra.get("source_basis")
+    if sb is None:  # the sources' part of the right-hand side per onset coefficient
+        sb = system.extra["source_basis"] = system.smat @ swimmer._sigma_basis
+    return kutta, ainv, ainv @ sb

@@ -32,7 +32,7 @@ from solver.panel.friction import strip_loops
 from solver.panel.geometry import naca00_half_thickness, wing_mesh
 from solver.panel.io import VTKOutput
 from solver.panel.kinematics import PitchSchedule, bdf2_derivative, rotation_z
-from solver.panel.near_wake import attached_columns
+from solver.panel.near_wake import attached_columns, strip_coupling
 from solver.panel.numerics import Numerics
 from solver.panel.state import SwimmerState
 from solver.panel.velocity import body_velocity
@@ -305,6 +305,8 @@ class Swimmer(VTKOutput):
         # source part of the solution is the precomputed (D + W E^T)^-1 S B times c
         coef = np.array([-U * rot[0, 0], -U * rot[0, 1], -U * rot[0, 2], pose.rate])
         sigma = self._sigma_basis @ coef
+        if wake.linear:  # the attached strip ends on a material row: coupled every step
+            self._kutta, self._ainv, self._src_solution = strip_coupling(self, pose)
         mu = -matvec(self._src_solution, coef)
         if wake.n_rows > 1:
             cen_i = pose.xle + mesh.centroids @ rot.T

@@ -10,6 +10,10 @@ rows ordered newest first:
 * panel rows 1 .. are shed panels with frozen strengths (Kelvin): each step the Kutta
   strength of the step just solved is shed into a new row 1.
 
+With a linear near wake (:mod:`solver.panel.near_wake`) vertex row 1 is instead the
+trailing edge of the step before (material), and the rows are evaluated as a
+linear-doublet sheet (:meth:`Wake.sheet`).
+
 A panel (i, j) has vertices (i, j), (i, j+1), (i+1, j+1), (i+1, j), so its normal points to
 the upper (+y) side as the steady wake of :func:`solver.bem.steady_wake`. As vortex rings
 (the velocity of a constant doublet panel) neighbouring panels share edges, so the lattice
@@ -347,9 +351,11 @@ class Wake:
         return lattice_segments(*self.sheet())
 
     def set_body_rows(self, te_row: np.ndarray, kutta_row: np.ndarray) -> None:
-        """Place the trailing-edge and Kutta far-edge rows (inertial) for the current step."""
+        """Place the trailing-edge and Kutta far-edge rows (inertial) for the current step
+        (a linear near wake keeps its row 1: the material trailing edge of the step before)."""
         self.grid[0] = te_row
-        self.grid[1] = kutta_row
+        if not self.linear:
+            self.grid[1] = kutta_row
 
     def shed(self, displacement: np.ndarray, te_row: np.ndarray, kutta_row: np.ndarray) -> None:
         """Advect the free vertex rows by ``displacement`` and shed the Kutta strength.
@@ -365,7 +371,10 @@ class Wake:
             # frozen rows keep their shape but move with the last free row: a frozen wake
             # left at rest would be run into by the free wake's jet and crumple
             old[nf:] += displacement[-1].mean(axis=0)
-        self.grid = np.concatenate([te_row[None], kutta_row[None], old])
+        # a linear near wake's newest row is the trailing edge it leaves (convected at U
+        # over its first step), not the body-fixed far edge
+        far = self.grid[0] if self.linear else kutta_row
+        self.grid = np.concatenate([te_row[None], far[None], old])
         # the attached panel keeps the last Kutta strength until the next solve, so the
         # bookkeeping of bound + shed circulation holds between steps too
         self.mu = np.concatenate([self.mu[:1], self.mu])
