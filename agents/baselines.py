@@ -6,26 +6,55 @@ Evaluation code treats learned policies and these baselines alike:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import lru_cache
 from typing import Any
 
 import numpy as np
 
+from solver import validate
 from solver.laws.cruise import Gait, optimal_gait
 from swimenv.envs.task import SwimmerConfig, SwimmerTask
 
 __all__ = ["FixedGaitAgent", "RandomAgent", "ScalingOptimalAgent", "gait_to_action"]
 
 
-def gait_to_action(config: SwimmerConfig, frequency: float, amplitude: float) -> np.ndarray:
-    """The normalised action in [-1, 1]^width that selects the sinusoid (f [Hz], A*) in
-    ``config`` (with a ``gait`` family, its shape components select the family's sinusoid)."""
+def gait_to_action(
+    config: SwimmerConfig,
+    frequency: float,
+    amplitude: float,
+    shape: Sequence[float] | None = None,
+) -> np.ndarray:
+    """The normalised action in [-1, 1]^width that selects the gait (f [Hz], A*, *shape)
+    in ``config``.
+
+    ``shape`` (the family's shape parameters, :attr:`~solver.gait.GaitFamily.param_names`
+    after f and A*) defaults to the family's sinusoid (:attr:`~solver.gait.GaitFamily.sine_shape`),
+    so that a sinusoid baseline plays the same stroke in every family. f and A* outside
+    the box are clipped onto it; a shape outside the env's shape box (``shape_range``) is a
+    ValueError naming the box, also when it is the default and the box excludes the sinusoid.
+    """
     (f_lo, f_hi), (a_lo, a_hi) = config.frequency_range, config.amplitude_range
     nf = 2.0 * (frequency - f_lo) / (f_hi - f_lo) - 1.0 if f_hi > f_lo else 0.0
     na = 2.0 * (amplitude - a_lo) / (a_hi - a_lo) - 1.0 if a_hi > a_lo else 0.0
     fam = config.family
-    shape = fam.to_action([f_lo, a_lo, *fam.sine_shape], (f_lo, f_hi), (a_lo, a_hi))[2:]
-    return np.clip(np.array([nf, na, *shape], dtype=np.float32), -1.0, 1.0)
+    try:
+        values = fam.sine_shape if shape is None else tuple(shape)
+    except TypeError:
+        raise ValueError(f"shape must be a sequence {fam.param_names[2:]}, got {shape!r}") from None
+    if len(values) != len(fam.shape):
+        raise ValueError(
+            f"the {fam.name} gait takes shape parameters {fam.param_names[2:]}, got {values!r}"
+        )
+    low, high = fam.box((f_lo, f_hi), (a_lo, a_hi))
+    for name, v, lo, hi in zip(fam.param_names[2:], values, low[2:], high[2:], strict=True):
+        if not (validate.is_real(v) and lo <= v <= hi):
+            raise ValueError(
+                f"{name} = {v!r} is outside this env's {fam.name} shape box [{lo:g}, {hi:g}]"
+                + (" (the box excludes the sinusoid; pass shape)" if shape is None else "")
+            )
+    norm = fam.to_action([f_lo, a_lo, *values], (f_lo, f_hi), (a_lo, a_hi))[2:]
+    return np.clip(np.array([nf, na, *norm], dtype=np.float32), -1.0, 1.0)
 
 
 def _config_of(env_or_config: Any) -> SwimmerConfig:
@@ -44,7 +73,7 @@ class _Agent:
     def __init__(self, env_or_config: Any) -> None:
         self.config = _config_of(env_or_config)
 
-    def _act(self, obs: np.ndarray) -> np.ndarray:  # (N_OBS,) -> (2,)
+    def _act(self, obs: np.ndarray) -> np.ndarray:  # (n_obs,) -> (width,)
         raise NotImplementedError
 
     def predict(
@@ -54,7 +83,7 @@ class _Agent:
         episode_start: np.ndarray | None = None,
         deterministic: bool = True,
     ) -> tuple[np.ndarray, None]:
-        """Action(s) for one observation (N_OBS,) or a batch (n, N_OBS); state is unused."""
+        """Action(s) for one observation (n_obs,) or a batch (n, n_obs); state is unused."""
         obs = np.asarray(observation, dtype=np.float64)
         if obs.ndim == 1:
             return self._act(obs), None
@@ -99,9 +128,19 @@ def _optimal(target, aspect_ratio, lighthill, chord, bounds, coeffs, density) ->
 
 
 class FixedGaitAgent(_Agent):
-    """Always the same gait (f [Hz], A*), whatever the observation."""
+    """Always the same gait (f [Hz], A*, *shape), whatever the observation.
 
-    def __init__(self, env_or_config: Any, frequency: float, amplitude: float) -> None:
+    ``shape``: the env's gait family's shape parameters (none for the sinusoid; default
+    the family's sinusoid); ValueError outside the env's box.
+    """
+
+    def __init__(
+        self,
+        env_or_config: Any,
+        frequency: float,
+        amplitude: float,
+        shape: Sequence[float] | None = None,
+    ) -> None:
         super().__init__(env_or_config)
         (f_lo, f_hi), (a_lo, a_hi) = self.config.frequency_range, self.config.amplitude_range
         if not (f_lo <= frequency <= f_hi and a_lo <= amplitude <= a_hi):
@@ -110,7 +149,13 @@ class FixedGaitAgent(_Agent):
                 f"{self.config.frequency_range} x {self.config.amplitude_range}"
             )
         self.frequency, self.amplitude = float(frequency), float(amplitude)
-        self._action = gait_to_action(self.config, frequency, amplitude)
+        self._action = gait_to_action(self.config, frequency, amplitude, shape)
+        family = self.config.family
+        params = family.to_params(
+            self._action, *(self.config.frequency_range, self.config.amplitude_range)
+        )
+        #: The shape parameters played (after float32 rounding of the action).
+        self.shape = tuple(params[2:].tolist())
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
         return self._action.copy()
@@ -156,5 +201,5 @@ class RandomAgent(_Agent):
             self.rng = np.random.default_rng([self.seed or 0, env_seed])
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
-        self._sync()
-        return self.rng.uniform(-1.0, 1.0, 2).astype(np.float32)
+        self._sync()  # one draw per component: the sine family's stream as before
+        return self.rng.uniform(-1.0, 1.0, self.config.family.width).astype(np.float32)

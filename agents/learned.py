@@ -57,7 +57,8 @@ VECNORMALIZE_CLASSES = frozenset(
     {
         ("stable_baselines3.common.vec_env.vec_normalize", "VecNormalize"),
         ("stable_baselines3.common.running_mean_std", "RunningMeanStd"),
-        ("swimenv.envs.pitching_swimmer", "ActionBox"),
+        ("swimenv.envs.spaces", "ActionBox"),
+        ("swimenv.envs.pitching_swimmer", "ActionBox"),  # its home in earlier files
         ("collections", "OrderedDict"),
         ("numpy", "dtype"),
         ("numpy", "ndarray"),

@@ -65,11 +65,15 @@ def _sub_env_class() -> type:
             import numba
 
             env = self.env
-            return True, dict(
-                observation_space=env.observation_space,
-                action_space=env.action_space,
-                failure_reward=-float(env.unwrapped.config.speed_weight),  # as the env's
-                numba_threads=numba.config.NUMBA_NUM_THREADS,
+            return (
+                True,
+                dict(
+                    observation_space=env.observation_space,
+                    action_space=env.action_space,
+                    failure_reward=-float(env.unwrapped.config.speed_weight),  # as the env's
+                    numba_threads=numba.config.NUMBA_NUM_THREADS,
+                    shape_names=env.unwrapped.config.family.param_names[2:],
+                ),
             )
 
         def reset(self, seed: int | None, options: dict | None):

@@ -156,6 +156,8 @@ class DaskVecEnv(VecEnv):
             raise
         self.failure_reward: float = spec["failure_reward"]
         self.worker_numba_threads: int = spec["numba_threads"]
+        #: The numeric info keys of every step (INFO_KEYS, then the gait's shape parameters).
+        self.info_keys: tuple[str, ...] = (*INFO_KEYS, *spec.get("shape_names", ()))
         self._last_obs = np.zeros((num_envs, *spec["observation_space"].shape), np.float32)
         super().__init__(num_envs, spec["observation_space"], spec["action_space"])
 
@@ -363,13 +365,14 @@ class DaskVecEnv(VecEnv):
         return results, lost
 
     def step_async(self, actions: np.ndarray) -> None:
-        """Send the batch of actions (real numbers, shape (num_envs, 2)) to the actors.
+        """Send the batch of actions (real numbers, shape (num_envs, width): the env's gait
+        family's action width) to the actors.
 
         ValueError for another shape or non-real values; the step raises
         :class:`gymnasium.error.ResetNeeded` before the first :meth:`reset`.
         """
         self._check_open()
-        actions = as_actions(actions, (self.num_envs, 2))
+        actions = as_actions(actions, (self.num_envs, *self.action_space.shape))
         self._pending = self._send_all("step", [(a,) for a in actions])
 
     def step_wait(self):
@@ -385,7 +388,8 @@ class DaskVecEnv(VecEnv):
             seeds = [int(self._respawn_rng.integers(2**31)) for _ in lost]
             fresh = self._replace(list(lost), seeds, [None] * len(lost))
             for (i, why), (obs, reset_info) in zip(lost.items(), fresh, strict=True):
-                info = {**dict.fromkeys(INFO_KEYS, float("nan")), FAILURE_KEY: why}
+                # the keys of the sub-env's own info: the family's shape parameters too
+                info = {**dict.fromkeys(self.info_keys, float("nan")), FAILURE_KEY: why}
                 info["terminal_observation"] = self._last_obs[i].copy()
                 info["TimeLimit.truncated"] = False
                 results[i] = (obs, self.failure_reward, True, info, reset_info)

@@ -1,7 +1,8 @@
 """Frames of the swimmer, with the speed and power traces of the episode so far.
 
 Surrogate backend (no wake): side view of the pitching section over the last cycle and its
-trailing-edge path. BEM backend (when the renderer is given the backend): the wake sheet
+trailing-edge path, drawn with the env's gait family's stroke (the step's f, A* and
+shape). BEM backend (when the renderer is given the backend): the wake sheet
 the solver computed. A side view shows the trace of the wake vertex row nearest mid-span
 coloured by doublet strength, with the section at its current pitch; a plan view (x-z)
 shows every wake panel coloured by strength with the wing planform, and the sheet's tip
@@ -254,9 +255,8 @@ class SwimmerRenderer:
             self._draw_wake(wake_view(self.backend))
         elif history:
             last = history[-1]
-            theta0 = np.arcsin(min(last["amplitude"] / 2.0, 1.0))
             for line, phase in zip(self.ghosts, _PHASES, strict=True):
-                line.set_data(*self._section_at(theta0 * np.sin(2 * np.pi * phase)))
+                line.set_data(*self._section_at(self._theta(last, phase)))
             self.body.set_data(*self._section_at(0.0))
             self.te_path.set_data(*self._te_path(history[-_PATH_CYCLES:]))
         if history:
@@ -304,6 +304,22 @@ class SwimmerRenderer:
         lim = symmetric_limit(view)
         self.wake_plan.set_clim(-lim, lim)  # the shared norm: side view and colorbar too
 
+    def _theta(self, step: dict[str, Any], phase: Any) -> Any:
+        """Pitch [rad] at ``phase`` (fraction of the cycle) of the gait one step played.
+
+        The step's gait family (the env's ``gait``) with its f, A* and shape parameters
+        from the step's info; the sinusoid's own expression for the sine family.
+        """
+        phase = np.asarray(phase, dtype=float)
+        family = self.config.family
+        if not family.shape:
+            theta0 = np.arcsin(min(step["amplitude"] / 2.0, 1.0))
+            return theta0 * np.sin(2 * np.pi * phase)
+        gait = family.gait(
+            step["frequency"], step["amplitude"], *(step[n] for n in family.param_names[2:])
+        )
+        return gait.theta(phase / gait.frequency)
+
     def _te_path(self, cycles: list[dict[str, Any]]) -> tuple[np.ndarray, np.ndarray]:
         """Trailing-edge path of the last cycles in a frame fixed to the fluid at rest.
 
@@ -319,7 +335,7 @@ class SwimmerRenderer:
             trace = np.interp(t, t_nodes, h["trace"])
             # distance swum since the start of this cycle (trapezoid of the speed trace)
             dist = np.concatenate([[0.0], np.cumsum(0.5 * (trace[1:] + trace[:-1]) * np.diff(t))])
-            theta = np.arcsin(min(h["amplitude"] / 2.0, 1.0)) * np.sin(2 * np.pi * t / period)
+            theta = self._theta(h, t / period)
             xs.append(offset + (dist[-1] - dist) + c * np.cos(theta))
             ys.append(-c * np.sin(theta))
             offset += dist[-1]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import gymnasium as gym
@@ -10,6 +11,7 @@ import pytest
 
 import swimenv  # noqa: F401 - registers the env ids
 from solver.gait import FAMILIES, get_family
+from swimenv.envs.config import BACKEND_GAITS
 from swimenv.envs.pitching_swimmer import PitchingSwimmerEnv
 
 BEM = {"backend": "bem", "resolution": "coarse", "steps_per_cycle": 8}
@@ -66,8 +68,7 @@ def test_check_env_passes_for_every_bem_family(name):
             r"gait must be one of \('sine', 'shaped', 'fourier', 'intermittent'\)",
         ),
         ({"gait": 2}, "gait must be one of"),
-        ({"gait": "shaped"}, "the surrogate runs the sine family only for now; use backend='bem'"),
-        ({"gait": "intermittent", "dynamics": "wake_lag"}, "surrogate runs the sine family"),
+        ({"gait": None}, "gait must be one of"),
     ],
 )
 def test_bad_gait_keyword(kwargs, match):
@@ -75,12 +76,12 @@ def test_bad_gait_keyword(kwargs, match):
         PitchingSwimmerEnv(**kwargs)
 
 
-def test_surrogate_backend_refuses_gaits():
-    env = PitchingSwimmerEnv()
-    with pytest.raises(ValueError, match="sine family only"):
-        env.backend.run_cycle(
-            np.ones(1), np.full(1, 0.4), [get_family("shaped").gait(1.0, 0.4, 1.0)]
-        )
+@pytest.mark.parametrize("name", [n for n in FAMILIES if n not in BACKEND_GAITS["surrogate"]])
+@pytest.mark.parametrize("dynamics", ["quasi_steady", "wake_lag"])
+def test_a_family_the_surrogate_cannot_run_is_refused_naming_the_choices(name, dynamics):
+    runs = re.escape(repr(BACKEND_GAITS["surrogate"]))
+    with pytest.raises(ValueError, match=f"not run by backend='surrogate', which runs {runs}"):
+        PitchingSwimmerEnv(gait=name, dynamics=dynamics)
 
 
 def test_baseline_actions_select_the_familys_sinusoid():

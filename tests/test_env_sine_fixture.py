@@ -2,7 +2,11 @@
 gait families reached the env's action and observation (``tests/data/sine_episodes.json``).
 
 Each episode records every observation, reward, termination flag and numeric ``info`` value;
-they must come back as the same float64 numbers (JSON keeps a float's repr exactly). Run
+they must come back as the same float64 numbers (JSON keeps a float's repr exactly). The
+BEM episodes are compared to ``BEM_RTOL``: a process that compiles the panel method's
+kernels (an empty numba cache) and one that loads them from the cache differ in the last
+bits from the second cycle on (measured on the recorded coarse episode: 1e-16 at cycle 2,
+at most 1e-14 relative over 20 cycles; the warm-cache run is the recording bit for bit). Run
 ``python tests/test_env_sine_fixture.py`` to print the records (only to rebuild the file
 on purpose: a change of these numbers is a change of the sine family).
 """
@@ -18,6 +22,8 @@ import numpy as np
 import pytest
 
 FIXTURE = Path(__file__).parent / "data" / "sine_episodes.json"
+#: Relative tolerance of the BEM episodes (cold and warm numba caches differ by <= 1e-14).
+BEM_RTOL = 1e-12
 STEPS = 20
 #: The episodes recorded: name -> (env keywords, seed, native vector env size or 0).
 EPISODES = {
@@ -81,14 +87,23 @@ def record(name: str) -> dict:
     return out
 
 
-def _same(a, b) -> bool:
-    """Equal as recorded: floats bit for bit (NaN equal to NaN), containers element-wise."""
+def _same(a, b, rtol: float = 0.0) -> bool:
+    """Equal as recorded: floats bit for bit (``rtol`` 0) or to ``rtol`` (NaN equal to NaN),
+    containers element-wise."""
     if isinstance(a, dict):
-        return isinstance(b, dict) and a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+        return (
+            isinstance(b, dict) and a.keys() == b.keys() and all(_same(a[k], b[k], rtol) for k in a)
+        )
     if isinstance(a, list):
-        return isinstance(b, list) and len(a) == len(b) and all(map(_same, a, b))
-    if isinstance(a, float) and isinstance(b, float) and math.isnan(a):
-        return math.isnan(b)
+        return (
+            isinstance(b, list)
+            and len(a) == len(b)
+            and all(_same(x, y, rtol) for x, y in zip(a, b, strict=True))
+        )
+    if isinstance(a, float) and isinstance(b, float):
+        if math.isnan(a) or math.isnan(b):
+            return math.isnan(a) and math.isnan(b)
+        return a == b or abs(a - b) <= rtol * abs(b)
     return a == b and type(a) is type(b)
 
 
@@ -99,13 +114,16 @@ def _same(a, b) -> bool:
 def test_sine_family_replays_the_recorded_episode(name):
     expected = json.loads(FIXTURE.read_text())[name]
     got = json.loads(json.dumps(record(name)))  # the same float round trip as the file
+    rtol = BEM_RTOL if name.startswith("bem") else 0.0
     for key in ("obs", "reward", "terminated", "info"):
-        assert _same(got[key], expected[key]), f"{name}: {key} differs from the recording"
+        assert _same(got[key], expected[key], rtol), f"{name}: {key} differs from the recording"
 
 
 def test_the_comparison_can_fail():
     assert not _same([1.0, float("nan")], [1.0, 0.0])
     assert not _same({"a": 1.0}, {"a": np.nextafter(1.0, 2.0).item()})
+    assert _same([1.0], [1.0 + 1e-13], BEM_RTOL) and not _same([1.0], [1.0 + 1e-11], BEM_RTOL)
+    assert not _same([True], [1.0], BEM_RTOL)
 
 
 if __name__ == "__main__":

@@ -6,23 +6,26 @@ otherwise); the env class docstring tables them.
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
 from solver import validate
-from solver.gait import GaitFamily, get_family
+from solver.gait import FAMILIES, GaitFamily, get_family
 from solver.laws.scaling import ScalingCoefficients, get_coefficients
 from solver.panel.presets import DEFAULT_RESOLUTION
 
 __all__ = [
     "BACKENDS",
+    "BACKEND_GAITS",
     "BEM_DEFAULTS",
     "BEM_MASS_RATIO_MIN",
     "DYNAMICS",
     "SwimmerConfig",
     "make_config",
+    "shape_box",
 ]
 
 #: Physics backends, by the name ``gym.make(..., backend=name)`` takes.
@@ -74,8 +77,9 @@ BEM_DEFAULTS = {
 #: dt: at 10 steps per cycle m* = 0.1 reversed within 6 random corner cycles, m* = 0.3 did
 #: not (a reversed speed is a flagged failure, never a silent one).
 BEM_MASS_RATIO_MIN = 0.1
-#: Gait families (:mod:`solver.gait`) each backend runs; the BEM runs them all.
+#: Gait families (:mod:`solver.gait`) each backend runs, by backend name.
 SURROGATE_GAITS = ("sine",)
+BACKEND_GAITS = {"surrogate": SURROGATE_GAITS, "bem": tuple(FAMILIES)}
 #: Largest A* the BEM accepts: the kinematics need A* = 2 sin(theta0) < 2 strictly (A* = 2
 #: is a 90 deg pitch, refused by the stepper in the middle of an episode), and at large
 #: theta0 the trailing edge sweeps back toward its own wake. Measured (coarse mesh, 20
@@ -122,6 +126,7 @@ class SwimmerConfig:
     turbulent_closure: str | None = None
     laminar_separation: str | None = None
     gait: str = "sine"
+    shape_range: dict[str, tuple[float, float]] | None = None
     coeffs: ScalingCoefficients = field(init=False, repr=False)
     family: GaitFamily = field(init=False, repr=False)
 
@@ -149,11 +154,16 @@ class SwimmerConfig:
         validate.one_of("dynamics", self.dynamics, DYNAMICS)
         fix(self, "family", get_family(self.gait))  # ValueError naming the families
         fix(self, "gait", self.family.name)
-        if self.backend == "surrogate" and self.gait not in SURROGATE_GAITS:
+        runs = BACKEND_GAITS[self.backend]
+        if self.gait not in runs:
+            others = [b for b, gaits in BACKEND_GAITS.items() if self.gait in gaits]
             raise ValueError(
-                f"gait={self.gait!r}: the surrogate runs the sine family only for now; use "
-                "backend='bem'"
+                f"gait={self.gait!r} is not run by backend={self.backend!r}, which runs "
+                f"{runs}; use one of those, or backend={others[0]!r} (runs {self.gait!r})"
             )
+        family, box = shape_box(self.family, self.shape_range)
+        fix(self, "family", family)
+        fix(self, "shape_range", box)
         if self.backend == "bem" and self.dynamics != "quasi_steady":
             raise ValueError(
                 f"dynamics={self.dynamics!r} is a surrogate option: the BEM carries its own "
@@ -278,6 +288,70 @@ class SwimmerConfig:
             raise ValueError("initial_speed must be > 0 with backend='bem' (no start from rest)")
         if self.initial_speed is None and self.initial_speed_ratio[0] <= 0:
             raise ValueError("initial_speed_ratio must be > 0 with backend='bem'")
+
+
+def _limits_text(p: Any) -> str:
+    lo, hi = p.limits
+    return f"{'[' if p.lo_closed else '('}{lo:g}, {hi:g}]"
+
+
+def shape_box(
+    family: GaitFamily, shape_range: Any
+) -> tuple[GaitFamily, dict[str, tuple[float, float]]]:
+    """``family`` with its shape parameters' action box set by ``shape_range``, and the box.
+
+    ``shape_range`` maps shape parameter names to (low, high) pairs, like
+    ``frequency_range``: actions then span [low, high] for that parameter (low == high
+    fixes it). Parameters it does not name keep the family's own box; None keeps them
+    all. ValueError for a family without shape parameters, an unknown name (the valid
+    ones named), a pair that is not real numbers with low <= high, or an end outside the
+    parameter's limits (e.g. a duty cycle outside (0, 1]).
+    """
+    names = tuple(p.name for p in family.shape)
+    if shape_range is None:
+        return family, {p.name: p.box for p in family.shape}
+    if not isinstance(shape_range, dict):
+        raise ValueError(
+            f"shape_range must be a dict of (low, high) pairs by shape parameter {names} of "
+            f"the {family.name} gait, or None, got {shape_range!r}"
+        )
+    if shape_range and not names:
+        raise ValueError(
+            f"shape_range: the {family.name} gait has no shape parameters (the families with "
+            f"some: {tuple(n for n, f in FAMILIES.items() if f.shape)}), got {shape_range!r}"
+        )
+    unknown = [key for key in shape_range if key not in names]
+    if unknown:
+        raise ValueError(
+            f"shape_range: the {family.name} gait's shape parameters are {names}, got "
+            f"{unknown[0]!r}"
+        )
+    params = []
+    for p in family.shape:
+        if p.name not in shape_range:
+            params.append(p)
+            continue
+        value = shape_range[p.name]
+        what = f"shape_range[{p.name!r}]"
+        try:
+            lo, hi = value
+        except (TypeError, ValueError):
+            raise ValueError(f"{what} must be a pair (low, high), got {value!r}") from None
+        if isinstance(value, str | bytes) or not (validate.is_real(lo) and validate.is_real(hi)):
+            raise ValueError(f"{what} must be a pair of real numbers, got {value!r}")
+        limits = _limits_text(p)
+        try:
+            lo, hi = p.check(lo), p.check(hi)
+        except ValueError:
+            raise ValueError(
+                f"{what} must lie in the {family.name} gait's {p.name} limits {limits} "
+                f"(low <= high), got {value!r}"
+            ) from None
+        if lo > hi:
+            raise ValueError(f"{what} must satisfy low <= high (inside {limits}), got {value!r}")
+        params.append(dataclasses.replace(p, box=(lo, hi)))
+    family = dataclasses.replace(family, shape=tuple(params))
+    return family, {p.name: p.box for p in family.shape}
 
 
 def make_config(kwargs: dict[str, Any]) -> SwimmerConfig:

@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import os
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
 from solver import validate
@@ -17,14 +15,9 @@ from swimenv.backends.bem import BEMBackend
 from swimenv.backends.surrogate import SurrogateBackend
 from swimenv.envs import kernels
 from swimenv.envs.config import make_config
-from swimenv.envs.task import (
-    N_OBS,
-    OBS_NAMES,
-    SwimmerConfig,
-    SwimmerTask,
-    as_actions,
-    info_dict,
-)
+from swimenv.envs.forking import forked_openmp_problem
+from swimenv.envs.spaces import ActionBox, action_space, observation_space
+from swimenv.envs.task import OBS_NAMES, SwimmerConfig, SwimmerTask, as_actions, info_dict
 
 __all__ = [
     "ActionBox",
@@ -37,82 +30,6 @@ __all__ = [
 
 #: Action dtypes the compiled step takes as they are (others are copied to float64 first).
 _F32, _F64 = kernels.ACTION_DTYPES
-
-
-class ActionBox(spaces.Box):
-    """A bounded Box whose ``sample()`` draws the uniform distribution in one call.
-
-    Gymnasium's generic ``Box.sample`` handles unbounded and half-bounded dimensions with
-    masks and costs ~20 us, twice a whole env step; on a fully bounded box the same
-    uniform distribution is one ``np_random.uniform`` call. Masked sampling falls back to
-    the parent.
-    """
-
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        super().__init__(*args, **kwargs)
-        self._span = self.high - self.low
-
-    def sample(self, mask=None, probability=None):  # noqa: D102 - same contract as Box
-        if mask is not None or probability is not None or self.dtype != np.float32:
-            return super().sample(mask=mask, probability=probability)
-        # U[0, 1) in float32 scaled onto [low, high): one generator call, no masks
-        return self.low + self._span * self.np_random.random(self.shape, dtype=np.float32)
-
-
-#: True in a process forked from one that had imported this module (the default start
-#: method of ``gym.make_vec(..., vectorization_mode="async")`` on Linux).
-_FORKED = False
-
-
-def _mark_forked() -> None:
-    global _FORKED
-    _FORKED = True
-
-
-os.register_at_fork(after_in_child=_mark_forked)
-
-
-def forked_openmp_problem() -> str | None:
-    """Why the BEM's parallel numba kernels cannot run in this process, or None.
-
-    numba's ``omp`` threading layer on GNU OpenMP is not fork-safe: a process forked after
-    its parent ran a parallel kernel is killed by numba at its first parallel kernel
-    ("Terminating: fork() called from a process already using GNU OpenMP"), which an
-    AsyncVectorEnv reports as an EOFError. The BEM env checks this at ``reset`` (inside the
-    worker's error handling, so the parent gets this message instead).
-    """
-    if not _FORKED:
-        return None
-    import numba
-
-    try:
-        layer = numba.threading_layer()  # inherited from the parent; ValueError if unused
-    except ValueError:
-        return None
-    if layer != "omp":
-        return None
-    from numba.np.ufunc import omppool
-
-    if getattr(omppool, "openmp_vendor", "GNU") != "GNU":
-        return None
-    return (
-        "the BEM's numba kernels cannot run in this process: it was forked (the default "
-        "start method of vectorization_mode='async' on Linux) from a process that had "
-        "already run numba's GNU OpenMP threads, which are not fork-safe. Make the async "
-        "vector env before running any BEM in the parent process, or pass "
-        "vector_kwargs={'context': 'forkserver'} (or 'spawn') to gym.make_vec"
-    )
-
-
-def action_space(width: int = 2) -> ActionBox:
-    """Box(-1, 1, (width,), float32): normalised f, A* and the gait family's shape."""
-    return ActionBox(-1.0, 1.0, shape=(width,), dtype=np.float32)
-
-
-def observation_space(task: SwimmerTask) -> spaces.Box:
-    """Finite Box of the observation (see :data:`swimenv.envs.task.OBS_NAMES`): the task's
-    bounds (:class:`swimenv.envs.task.SwimmerTask`), to which observations are clipped."""
-    return spaces.Box(task.obs_low, task.obs_high, dtype=np.float32)
 
 
 def make_backend(config: SwimmerConfig, n_envs: int = 1) -> Backend:
@@ -161,7 +78,8 @@ class PitchingSwimmerEnv(gym.Env):
     ## Description
 
     A rigid rectangular wing with a NACA 0012 section pitches about its leading edge,
-    theta(t) = theta0 sin(2 pi f t) with theta0 = asin(A*/2), and swims freely in x against
+    theta(t) = theta0 sin(2 pi f t) with theta0 = asin(A*/2) (or another stroke of the
+    same f and A*: ``gait`` picks a family of :mod:`solver.gait`), and swims freely in x against
     a virtual body whose drag is D = 1/2 rho Li S_p U^2 (Ayancik et al. 2019). The agent
     chooses the gait of each pitching cycle and must hold a target speed with the least
     power. The physics comes from a *backend*: ``"surrogate"`` integrates
@@ -176,25 +94,37 @@ class PitchingSwimmerEnv(gym.Env):
 
     ## Action Space
 
-    ``Box(-1, 1, (2 + shape,), float32)`` (``gait``'s shape parameters, in ``info``, follow
-    f and A*: ``solver.gait``); values outside are clipped, NaN/inf raise ValueError.
-    ``step`` takes real numbers of exactly this shape (any real dtype, list or tuple): other
-    shapes, scalars, complex, bool, str or dict actions raise ValueError (no broadcasting);
-    ``step`` before ``reset`` raises :class:`gymnasium.error.ResetNeeded`.
+    ``Box(-1, 1, (width,), float32)``, width = 2 + the ``gait`` family's shape parameters
+    (``GaitFamily.width``; 2 for the sinusoid); values outside are clipped, NaN/inf raise
+    ValueError. ``step`` takes real numbers of exactly this shape (any real dtype, list or
+    tuple): other shapes, scalars, complex, bool, str or dict actions raise ValueError (no
+    broadcasting); ``step`` before ``reset`` raises :class:`gymnasium.error.ResetNeeded`.
 
     | Num | Action    | Maps linearly to                          | Default range |
     |-----|-----------|-------------------------------------------|---------------|
     | 0   | frequency | f in ``frequency_range`` [Hz]             | 0.5 - 2.5 Hz  |
     | 1   | amplitude | A* = A/c in ``amplitude_range``           | 0.2 - 0.6     |
+    | 2   | shape     | ``gait="shaped"``: S of tanh(S sin)/tanh S| 0 - 4         |
+    | 2-3 | b3, b5    | ``gait="fourier"``: 3rd, 5th harmonic     | -0.5 - 0.5    |
+    | 2   | duty      | ``gait="intermittent"``: burst fraction   | 0.25 - 1      |
 
-    One env step is one full pitching cycle (duration 1/f) at the chosen gait; every
-    cycle starts and ends at theta = 0, so the pitch angle is continuous across steps.
+    The shape rows exist with their family only; ``shape_range`` sets their box. The shape
+    parameters of each step are in ``info`` under their names (NaN at reset).
+
+    One env step is one full cycle (duration 1/f) of the chosen gait. Every family's cycle
+    starts and ends at theta = 0 (rising), so the pitch angle is continuous across steps
+    whatever the gaits. The rate is not blended: each cycle plays its gait's own analytic
+    rate from its first instant, so the rate is continuous from cycle to cycle of one gait
+    and jumps at a change of gait (as between sinusoids of different f, A*) and at the
+    intermittent burst's ends (2 pi theta0 f/duty inside the burst's ends, 0 while
+    coasting; theta and the pitch acceleration are 0 on both sides).
 
     ## Observation Space
 
-    ``Box(6,)`` float32 with finite bounds. U_s is the fastest cruise speed reachable
-    inside the action box, D_s = 1/2 rho Li S_p U_s^2 and P_s = D_s U_s. U_max is the
-    largest of U_s and the largest initial speed; the power and thrust bounds are twice
+    ``Box(4 + width,)`` float32 with finite bounds (``Box(6,)`` for the sinusoid, whose
+    observation is the first six entries of every family's). U_s is the fastest cruise
+    speed reachable inside the action box, D_s = 1/2 rho Li S_p U_s^2 and P_s = D_s U_s.
+    U_max is the largest of U_s and the largest initial speed; the power and thrust bounds are twice
     (``OBS_MARGIN``) the extremes of the scaling laws over the action box for speeds in
     (0, U_max], widened to include 0. The surrogate's observations lie inside these bounds
     (its speed relaxes toward cruise); every observation is clipped to them, which only
@@ -209,6 +139,10 @@ class PitchingSwimmerEnv(gym.Env):
     | 3   | thrust       | last cycle's mean thrust / D_s              | laws ([-0.43, 2.55])   |
     | 4   | frequency    | last gait's frequency, normalised as action | [-1, 1]                |
     | 5   | amplitude    | last gait's A*, normalised as action        | [-1, 1]                |
+    | 6.. | shape names  | last gait's shape parameters (action 2..),  | [-1, 1]                |
+    |     |              | normalised as action; none for the sinusoid |                        |
+
+    ``env.unwrapped.obs_names`` names the columns (``shape``; ``b3``, ``b5``; ``duty``).
 
     ## Rewards
 
@@ -225,8 +159,9 @@ class PitchingSwimmerEnv(gym.Env):
     U_target ~ Uniform(``target_speed_range``) (default: 15-75 % of the reachable cruise
     speeds), or ``target_speed``; U_0 = ``initial_speed`` or U_target * Uniform(0.5, 1.5)
     (``initial_speed_ratio``). The first observation has zero power and thrust and the
-    centre gait (0, 0). The BEM backend starts a fresh simulation (no wake) moving at U_0,
-    which must be positive (an impulsive start from rest is not modelled).
+    centre gait (zeros: the centre of every parameter's box). The BEM backend starts a
+    fresh simulation (no wake) moving at U_0, which must be positive (an impulsive start
+    from rest is not modelled).
 
     Tracking variant: with ``target_changes = m > 0`` the target is re-drawn from the same
     distribution after m distinct random cycles of the episode (uniform in
@@ -305,7 +240,11 @@ class PitchingSwimmerEnv(gym.Env):
     | transition, n_crit   | "e_n", 9.0     | the wing's boundary layer: "e_n", "michel", "none" |
     | turbulent_closure    | "green"        | "green" (lag-entrainment) or "head"                |
     | laminar_separation   | "stop"         | "stop" (no friction behind it) or "bubble"         |
-    | gait                 | "sine"         | "sine"; BEM: "shaped", "fourier", "intermittent"   |
+    | gait                 | "sine"         | stroke family (``solver.gait``): "sine"; BEM also  |
+    |                      |                | "shaped", "fourier", "intermittent"                |
+    | shape_range          | None           | {name: (low, high)}: action box of shape parameters|
+    |                      |                | inside their limits (S [0, 20], b3/b5 [-0.5, 0.5], |
+    |                      |                | duty (0, 1]); None: the family's box (above)       |
 
     The BEM rows (resolution .. laminar_separation) apply to ``backend="bem"`` only (the defaults
     shown are the BEM's; passing one with the surrogate is a ValueError). Numbers must be
@@ -334,10 +273,11 @@ class PitchingSwimmerEnv(gym.Env):
         self.backend = make_backend(self.config, 1)
         self._ready = False  # set by reset: step before reset is a ResetNeeded
         self.render_mode = render_mode
-        self._shape = (self.config.family.width,)  # the action's: (2,) for the sinusoid
-        self.action_space = action_space(self._shape[0])
+        self._shape = (self.task.width,)  # the action's: (2,) for the sinusoid
+        self._shaped = self.task.width > 2  # shape columns follow the kernels' observation
+        self.action_space = action_space(self.task.width)
         self.observation_space = observation_space(self.task)
-        self.obs_names = OBS_NAMES
+        self.obs_names = self.task.obs_names
         self._target = np.zeros(1)
         self._steps = np.zeros(1, dtype=np.int64)  # cycles done (array for switch_targets)
         self._switches = np.zeros((1, 0), dtype=np.int64)
@@ -345,8 +285,8 @@ class PitchingSwimmerEnv(gym.Env):
         # per-step buffers (the single env is a batch of one)
         self._action = np.zeros((1, *self._shape))
         self._gait_info = dict.fromkeys(self.config.family.param_names[2:], float("nan"))
-        self._freq, self._amp, self._gait = np.zeros(1), np.zeros(1), np.zeros((1, 2))
-        self._obs = np.zeros((1, N_OBS), dtype=np.float32)
+        self._freq, self._amp, self._gait = np.zeros(1), np.zeros(1), self.task.gait_buffer(1)
+        self._obs = self.task.obs_buffer(1)
         self._info = self.task.info_buffer(1)
         self._obs_row, self._info_row = self._obs[0], self._info[0]
         compiled = self.backend.compiled_cycle()
@@ -373,7 +313,7 @@ class PitchingSwimmerEnv(gym.Env):
         self.backend.reset(speed)
         self._ready = True
         zero = np.zeros(1)
-        obs = self.task.observation(speed, self._target, zero, zero, np.zeros((1, 2)))
+        obs = self.task.observation(speed, self._target, zero, zero, self.task.gait_buffer(1))
         self._obs[:] = obs  # the last observation, which set_target_speed edits
         self._history = []
         self._gait_info = dict.fromkeys(self._gait_info, float("nan"))
@@ -393,7 +333,7 @@ class PitchingSwimmerEnv(gym.Env):
             raise ResetNeeded("call reset() before step()")
         if self._kernel is None:
             return self._step_generic(action)
-        # the compiled entry points take exactly an aligned contiguous (2,) float32/64 array
+        # the compiled entry points take exactly an aligned contiguous (width,) float32/64 array
         if type(action) is np.ndarray and action.shape == self._shape and action.flags.aligned:
             dt = action.dtype
             if dt is _F32 and action.strides == (4,):
@@ -410,6 +350,10 @@ class PitchingSwimmerEnv(gym.Env):
         bad = kernel(action, *self._kernel_args)
         if bad < 0:
             raise ValueError(f"action must be finite, got {action!r}")
+        if self._shaped:  # the kernels write the columns every family has; shape here
+            self.task.shape_into(action[None], self._obs)
+            shape = self.task.shape_params(action[None])[0].tolist()
+            self._gait_info = dict(zip(self._gait_info, shape, strict=True))
         if self._tracking:
             self._steps += 1
             self.task.switch_targets(
@@ -419,6 +363,8 @@ class PitchingSwimmerEnv(gym.Env):
             return self._failed(self.backend.outcome().failure[0])
         values = self._info_row.tolist()  # the info columns, then the reward
         info = info_dict(values)
+        if self._shaped:
+            info.update(self._gait_info)
         if self.render_mode is not None:
             self._record(info, self._trace)
         return self._obs_row.copy(), values[-1], False, False, info
@@ -431,9 +377,8 @@ class PitchingSwimmerEnv(gym.Env):
         if not self._ready:
             raise ResetNeeded("call reset() before set_target_speed()")
         self._target[:] = validate.positive("target speed", speed)
-        row = self.task.observation(
-            np.zeros(1), self._target, np.zeros(1), np.zeros(1), np.zeros((1, 2))
-        )[0]
+        zero = np.zeros(1)
+        row = self.task.observation(zero, self._target, zero, zero, self.task.gait_buffer(1))[0]
         j = OBS_NAMES.index("target_speed")
         self._obs_row[j] = row[j]
         return self._obs_row.copy()

@@ -68,11 +68,12 @@ def as_actions(action: Any, shape: tuple[int, ...]) -> np.ndarray:
     return np.ascontiguousarray(arr, dtype=np.float64)
 
 
-#: Names of the observation components, in order (the columns the kernels write).
+#: Names of the observation components every family has, in order (the columns the
+#: kernels write); a family's shape parameters follow them (:attr:`SwimmerTask.obs_names`).
 OBS_NAMES = kernels.OBS_NAMES
-#: Width of the observation vector.
+#: Width of the sine family's observation vector (the columns every family starts with).
 N_OBS = len(OBS_NAMES)
-#: Column of each observation component.
+#: Column of each of those components.
 OBS_INDEX = {name: j for j, name in enumerate(OBS_NAMES)}
 #: Keys of the per-step ``info`` (SI units), in the column order of the info array.
 INFO_KEYS = kernels.INFO_COLUMNS
@@ -151,10 +152,20 @@ class SwimmerTask:
     OBS_MARGIN times the range of the scaling laws over the action box at those speeds
     (widened to include 0), gait in [-1, 1]. The surrogate's values lie inside them; the
     observation is clipped to them (which only a BEM outlier would ever reach).
+
+    The observation has ``n_obs`` columns named ``obs_names``: :data:`OBS_NAMES` (the sine
+    family's whole observation) followed by the family's shape parameters of the last gait,
+    normalised as the action (the clipped action component, in [-1, 1]).
     """
 
     def __init__(self, config: SwimmerConfig) -> None:
         self.config = cfg = config
+        #: Names of the observation's columns: OBS_NAMES, then the family's shape parameters.
+        self.obs_names: tuple[str, ...] = (*OBS_NAMES, *cfg.family.param_names[2:])
+        #: Width of the observation (N_OBS + the family's shape parameters).
+        self.n_obs = len(self.obs_names)
+        #: Width of the action and of the gait buffers (2 + the shape parameters).
+        self.width = cfg.family.width
         self.planform_area = planform_area(cfg.aspect_ratio, cfg.chord)
         bounds = (cfg.frequency_range, cfg.amplitude_range)
         try:
@@ -193,8 +204,8 @@ class SwimmerTask:
             (cfg.density, self.planform_area, cfg.chord, cfg.lighthill),
             (self.speed_scale, self.drag_scale, self.power_scale),
             (cfg.speed_weight, cfg.power_weight),
-            self.obs_low,
-            self.obs_high,
+            self.obs_low[:N_OBS],  # the kernels clip the columns they write
+            self.obs_high[:N_OBS],
         )
         self.tables = np.ascontiguousarray(np.stack([self.amps, self.st_cruise, self.cp_cruise]))
 
@@ -215,32 +226,53 @@ class SwimmerTask:
             u_max,
         )
         m = OBS_MARGIN
+        gait = self.width  # the last gait: frequency, amplitude and shape, as the action
         low = [
             0.0,
             0.0,
             m * min(p_min, 0.0) / self.power_scale,
             m * min(t_min, 0.0) / self.drag_scale,
-            -1.0,
-            -1.0,
+            *[-1.0] * gait,
         ]
         high = [
             m * u_max / self.speed_scale,
             1.0,
             m * max(p_max, 0.0) / self.power_scale,
             m * max(t_max, 0.0) / self.drag_scale,
-            1.0,
-            1.0,
+            *[1.0] * gait,
         ]
         return np.array(low, dtype=np.float32), np.array(high, dtype=np.float32)
 
     # ------------------------------------------------------------------ actions and resets
+    def gait_buffer(self, n: int) -> np.ndarray:
+        """A zero (n, width) buffer of clipped actions: the centre gait of the box."""
+        return np.zeros((n, self.width))
+
+    def obs_buffer(self, n: int) -> np.ndarray:
+        """A zero (n, n_obs) float32 observation buffer."""
+        return np.zeros((n, self.n_obs), dtype=np.float32)
+
     def gait_into(
         self, actions: np.ndarray, frequency: np.ndarray, amplitude: np.ndarray, gait: np.ndarray
     ) -> None:
-        """Map actions (n, 2) in [-1, 1] (clipped) to f [Hz] and A*; ``gait`` gets the
-        clipped action. Raises ValueError on NaN or infinite actions."""
+        """Map actions (n, width) in [-1, 1] (clipped) to f [Hz] and A*; ``gait`` (n, width)
+        gets the clipped actions. Raises ValueError on NaN or infinite actions."""
         if not kernels.gait_kernel(actions, self.params, frequency, amplitude, gait):
             raise ValueError(f"action must be finite, got {actions!r}")
+        if self.width > 2:  # the kernel maps (f, A*); the shape columns are clipped here
+            np.clip(actions[:, 2:], -1.0, 1.0, out=gait[:, 2:])
+
+    def shape_params(self, actions: np.ndarray) -> np.ndarray:
+        """Shape parameters (n, width - 2) that actions (n, width) select (clipped first;
+        the same numbers as :meth:`gaits_of`'s gaits)."""
+        cfg = self.config
+        return cfg.family.to_params(actions, cfg.frequency_range, cfg.amplitude_range)[:, 2:]
+
+    def shape_into(self, actions: np.ndarray, obs: np.ndarray) -> None:
+        """Write the shape columns of observation rows ``obs`` (n, n_obs) from actions
+        (n, width) (clipped to [-1, 1]); nothing for the sine family."""
+        if self.width > 2:
+            np.clip(actions[:, 2:], -1.0, 1.0, out=obs[:, N_OBS:])
 
     def gaits_of(self, actions: np.ndarray) -> list[Gait] | None:
         """The :class:`solver.gait.Gait` of each action row (n, width) of a family with a
@@ -308,26 +340,33 @@ class SwimmerTask:
         thrust: np.ndarray,
         gait: np.ndarray,
     ) -> np.ndarray:
-        """Observation rows (n, N_OBS), float32, clipped to the bounds: see :data:`OBS_NAMES`."""
-        obs = np.empty((speed.shape[0], N_OBS), dtype=np.float32)
+        """Observation rows (n, n_obs), float32, clipped to the bounds: see :attr:`obs_names`
+        (``gait`` (n, width): the clipped actions of the last gait)."""
+        obs = np.empty((speed.shape[0], self.n_obs), dtype=np.float32)
         obs[:, OBS_INDEX["speed"]] = speed / self.speed_scale
         obs[:, OBS_INDEX["target_speed"]] = target / self.speed_scale
         obs[:, OBS_INDEX["power"]] = power / self.power_scale
         obs[:, OBS_INDEX["thrust"]] = thrust / self.drag_scale
-        obs[:, OBS_INDEX["frequency"] :] = gait
+        obs[:, OBS_INDEX["frequency"] :] = gait  # f, A*, then the shape (width columns)
         np.clip(obs, self.obs_low, self.obs_high, out=obs)
         return obs
 
     def decode_observation(self, obs: np.ndarray) -> dict[str, np.ndarray]:
-        """The physical values behind observation row(s) ``obs`` (..., N_OBS), by name.
+        """The physical values behind observation row(s) ``obs`` (..., n_obs), by name.
 
         ``speed`` and ``target_speed`` [m/s], ``power`` [W], ``thrust`` [N], ``frequency``
-        [Hz] and ``amplitude`` (A*) of the last gait, as float64 (scalars for one row).
+        [Hz], ``amplitude`` (A*) and the family's shape parameters of the last gait, as
+        float64 (scalars for one row). ValueError unless the last axis has n_obs entries.
         """
         obs = np.asarray(obs, dtype=np.float64)
-        col = {name: obs[..., j] for name, j in OBS_INDEX.items()}
-        (f_lo, f_hi), (a_lo, a_hi) = self.config.frequency_range, self.config.amplitude_range
-        return {
+        if obs.ndim == 0 or obs.shape[-1] != self.n_obs:
+            raise ValueError(
+                f"an observation has {self.n_obs} entries {self.obs_names}, got shape {obs.shape}"
+            )
+        col = {name: obs[..., j] for j, name in enumerate(self.obs_names)}
+        cfg = self.config
+        (f_lo, f_hi), (a_lo, a_hi) = cfg.frequency_range, cfg.amplitude_range
+        out = {
             "speed": col["speed"] * self.speed_scale,
             "target_speed": col["target_speed"] * self.speed_scale,
             "power": col["power"] * self.power_scale,
@@ -335,6 +374,10 @@ class SwimmerTask:
             "frequency": f_lo + 0.5 * (col["frequency"] + 1.0) * (f_hi - f_lo),
             "amplitude": a_lo + 0.5 * (col["amplitude"] + 1.0) * (a_hi - a_lo),
         }
+        for p in cfg.family.shape:
+            lo, hi = p.box
+            out[p.name] = lo + 0.5 * (col[p.name] + 1.0) * (hi - lo)
+        return out
 
     @staticmethod
     def info_buffer(n: int) -> np.ndarray:
@@ -359,15 +402,17 @@ class SwimmerTask:
         obs: np.ndarray,
         info: np.ndarray,
     ) -> None:
-        """Observation (n, N_OBS) and info rows (:meth:`info_buffer`) of a cycle.
+        """Observation (n, n_obs) and info rows (:meth:`info_buffer`) of a cycle.
 
         Reward (the info buffer's last column): -w_U |U_mean/U_t - 1| - w_P P_mean /
         (1/2 rho Li S_p U_t^3). Info columns follow :data:`INFO_KEYS`, including the
-        scaling-law cruise prediction for the gait.
+        scaling-law cruise prediction for the gait. ``gait`` (n, width): clipped actions.
         """
         kernels.outputs_kernel(
             cycle.values, frequency, amplitude, gait, target, self.params, self.tables, obs, info
         )
+        if self.width > 2:  # the kernel writes the columns every family has
+            obs[:, N_OBS:] = gait[:, 2:]
 
 
 def info_dict(values: list, failure: str | None = None) -> dict:
