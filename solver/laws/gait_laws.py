@@ -59,6 +59,9 @@ __all__ = [
     "CODES",
     "DESCRIPTORS",
     "EPS_NAMES",
+    "N_EPS",
+    "POWER_EPS",
+    "THRUST_EPS",
     "GAIT_DATA",
     "N_GAIT_COEFFS",
     "descriptors",
@@ -74,8 +77,21 @@ CODES = {"sine": 0, "shaped": 1, "fourier": 2, "intermittent": 3}
 #: the reciprocal harmonic numbers 1/m of groups 1..3, R3, R5, R6.
 DESCRIPTORS = ("R", "W0", "W1", "W2", "W3", "X1", "X2", "X3", "R3", "R5", "R6")
 _D = {name: j for j, name in enumerate(DESCRIPTORS)}
-#: Names of the fitted factors, one per law term (c1 .. c6).
-EPS_NAMES = ("eps1", "eps2", "eps3", "eps4", "eps5", "eps6")
+#: Names of the fitted factors: eps_i and alpha_i scale law term i's departure from the
+#: sinusoid by eps_i + alpha_i A* (i = 1..6: c1..c6); eps7 adds the shear-layer moment
+#: R5 - 1 to the thrust's added-mass term, eps8 and eps9 add R5 - 1 and R6 - 1 to the
+#: power's c4 term (strokes only: the burst has no such moments of its own).
+EPS_NAMES = (
+    *(f"eps{i}" for i in range(1, 7)),
+    *(f"alpha{i}" for i in range(1, 7)),
+    "eps7",
+    "eps8",
+    "eps9",
+)
+N_EPS = len(EPS_NAMES)
+#: The factors of each law (indices into EPS_NAMES): thrust, power.
+THRUST_EPS = (0, 1, 2, 6, 7, 8, 12)
+POWER_EPS = (3, 4, 5, 9, 10, 11, 13, 14)
 #: The shipped fit (``swimenv fit-gait`` writes it).
 GAIT_DATA = DATA_DIR / "gait_coefficients.json"
 #: Table nodes over each shape box: S in [0, 4]; b3, b5 in [-0.5, 0.5] (odd, so 0 is a
@@ -89,7 +105,7 @@ GROUPS = ((1, 1), (2, 3), (4, 5), (6, SAMPLES // 2 - 1))
 # header of the packed family vector: code, width, table grid sizes n0, n1 and boxes
 # (lo0, hi0, lo1, hi1), eps1..6, then the action box of the shape (alo0, ahi0, alo1, ahi1)
 _H_CODE, _H_WIDTH, _H_N0, _H_N1, _H_LO0, _H_HI0, _H_LO1, _H_HI1, _H_EPS = range(9)
-H_ACTION = _H_EPS + 6
+H_ACTION = _H_EPS + 15
 HEADER = H_ACTION + 4
 
 
@@ -179,9 +195,9 @@ def load_corrections(path: str | Path | None = None) -> dict[str, np.ndarray]:
     out = {}
     for family, entry in data.get("families", {}).items():
         get_family(family)
-        eps = np.array([float(entry["eps"][name]) for name in EPS_NAMES])
-        if not np.all(np.isfinite(eps)) or np.any(np.abs(eps) > 100):
-            raise ValueError(f"gait corrections of {family!r} must be finite and |eps| <= 100")
+        eps = np.array([float(entry["eps"].get(name, 0.0)) for name in EPS_NAMES])
+        if not np.all(np.isfinite(eps)) or np.any(np.abs(eps) > 1000):
+            raise ValueError(f"gait corrections of {family!r} must be finite and |eps| <= 1000")
         out[family] = eps
     return out
 
@@ -257,35 +273,51 @@ def descriptor_row(pack, s0, s1):
     return out
 
 
+@nb.njit(cache=True, inline="always")
+def _factors(pack, a):
+    """eps_i + alpha_i A* of the six law terms (a tuple)."""
+    e = pack[_H_EPS : _H_EPS + 15]
+    return (
+        e[0] + e[6] * a,
+        e[1] + e[7] * a,
+        e[2] + e[8] * a,
+        e[3] + e[9] * a,
+        e[4] + e[10] * a,
+        e[5] + e[11] * a,
+    )
+
+
 @nb.njit(cache=True)
-def stroke_constants(pack, c, s0, s1):
+def stroke_constants(pack, c, a, s0, s1):
     """The gait-coefficient tuple (``N_GAIT_COEFFS``, slots ``G_*``) of a shaped or Fourier
-    stroke at shape (s0, s1) for law constants ``c`` (c1..c6)."""
+    stroke of amplitude A* ``a`` at shape (s0, s1) for law constants ``c`` (c1..c6)."""
     d = descriptor_row(pack, s0, s1)
-    e = pack[_H_EPS : _H_EPS + 6]
+    e = pack[_H_EPS : _H_EPS + 15]
+    f1, f2, f3, f4, f5, f6 = _factors(pack, a)
     r, r3, r5, r6 = d[0], d[8], d[9], d[10]
-    k1 = c[0] * (r + e[0] * (r - 1.0))
-    k3 = c[2] * (r3 + e[2] * (r3 - 1.0))
-    k4 = c[3] * (r + e[3] * (r - 1.0))
-    k5 = c[4] * (r5 + e[4] * (r5 - 1.0))
-    k6 = c[5] * (r6 + e[5] * (r6 - 1.0))
-    scale = c[1] * (1.0 + e[1])
-    w0 = scale * d[1] - c[1] * e[1]
+    k1 = c[0] * (r + f1 * (r - 1.0) + e[12] * (r5 - 1.0))
+    k3 = c[2] * (r3 + f3 * (r3 - 1.0))
+    k4 = c[3] * (r + f4 * (r - 1.0) + e[13] * (r5 - 1.0) + e[14] * (r6 - 1.0))
+    k5 = c[4] * (r5 + f5 * (r5 - 1.0))
+    k6 = c[5] * (r6 + f6 * (r6 - 1.0))
+    scale = c[1] * (1.0 + f2)
+    w0 = scale * d[1] - c[1] * f2
     return (k1, k3, k4, k5, k6, w0, scale * d[2], scale * d[3], scale * d[4], d[5], d[6], d[7])
 
 
 @nb.njit(cache=True)
-def burst_constants(pack, c, duty):
-    """The burst's law constants (c1..c6 scaled by 1 + eps_i (1/duty - 1))."""
+def burst_constants(pack, c, a, duty):
+    """The burst's law constants at amplitude A* ``a``: c_i (1 + (eps_i + alpha_i A*)
+    (1/duty - 1))."""
     x = 1.0 / duty - 1.0
-    e = pack[_H_EPS : _H_EPS + 6]
+    f1, f2, f3, f4, f5, f6 = _factors(pack, a)
     return (
-        c[0] * (1.0 + e[0] * x),
-        c[1] * (1.0 + e[1] * x),
-        c[2] * (1.0 + e[2] * x),
-        c[3] * (1.0 + e[3] * x),
-        c[4] * (1.0 + e[4] * x),
-        c[5] * (1.0 + e[5] * x),
+        c[0] * (1.0 + f1 * x),
+        c[1] * (1.0 + f2 * x),
+        c[2] * (1.0 + f3 * x),
+        c[3] * (1.0 + f4 * x),
+        c[4] * (1.0 + f5 * x),
+        c[5] * (1.0 + f6 * x),
     )
 
 
@@ -293,7 +325,9 @@ def check_shape(family: GaitFamily, shape: Any) -> np.ndarray:
     """Shape parameters (n, n_shape) inside the family's action box, as float64; ValueError
     naming the box (the surrogate's tables and fit cover the box, not the wider limits)."""
     arr = np.asarray(shape, dtype=float)
-    arr = arr.reshape(-1, len(family.shape)) if family.shape else np.zeros((arr.size, 0))
+    if not family.shape:  # (n, 0): only the number of rows counts
+        return np.zeros((arr.shape[0] if arr.ndim else 1, 0))
+    arr = arr.reshape(-1, len(family.shape))
     for j, p in enumerate(family.shape):
         col = arr[:, j]
         if not np.all(np.isfinite(col)) or np.any(col < p.box[0]) or np.any(col > p.box[1]):
@@ -320,9 +354,9 @@ def gait_constants(
     shape = check_shape(fam, [gait.shape])[0]
     pack = family_pack(fam, corrections)
     if fam.name == "intermittent":
-        return burst_constants(pack, c, shape[0])
+        return burst_constants(pack, c, gait.amplitude, shape[0])
     s1 = shape[1] if shape.size > 1 else 0.0
-    return stroke_constants(pack, c, shape[0], s1)
+    return stroke_constants(pack, c, gait.amplitude, shape[0], s1)
 
 
 # slot names for callers that read the tuple (kept here beside the physics they encode)

@@ -112,12 +112,12 @@ def one_cycle_gait(i, u0, f, a, s0, s1, model, tabs, pack, out, trace):
         if s0 >= 1.0:  # duty 1: the sinusoid itself
             one_cycle_packed(i, u0, f, a, model, tabs, out, trace)
             return
-        ct = burst_constants(pack, c, s0)
+        ct = burst_constants(pack, c, a, s0)
         integrate_cycle(i, u0, f / s0, a, n_sub, pt, ct, psi, gtab, w_max, out, trace)
         if np.isfinite(out[i, 0]):
             _coast(i, s0, f, n_sub, pt, out, trace)
         return
-    gt = stroke_constants(pack, c, s0, s1)
+    gt = stroke_constants(pack, c, a, s0, s1)
     integrate_cycle(i, u0, f, a, n_sub, pt, gt, psi, gtab, w_max, out, trace)
 
 
@@ -205,9 +205,9 @@ def fixed_speed_means(
         pack = family_pack(fam) if pack is None else pack
         sh = shape_array(fam.name, [gait.shape])[0]
         if fam.name == "intermittent":
-            ct, scale, f = burst_constants(pack, c, sh[0]), sh[0], f / sh[0]
+            ct, scale, f = burst_constants(pack, c, a, sh[0]), sh[0], f / sh[0]
         else:
-            ct, scale = stroke_constants(pack, c, sh[0], sh[1]), 1.0
+            ct, scale = stroke_constants(pack, c, a, sh[0], sh[1]), 1.0
     thrust, _ = net_force_call(float(speed), f, a, p, ct, psi, w_max)
     power = power_call(float(speed), f, a, p, ct, gtab)
     return scale * thrust, scale * power

@@ -94,12 +94,18 @@ N_GAIT_COEFFS = 12
 G_K1, G_K3, G_K4, G_K5, G_K6, G_W0, G_W1, G_W2, G_W3, G_X1, G_X2, G_X3 = range(N_GAIT_COEFFS)
 
 
+@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
+def _phi2_x(psi, x, w_max):
+    """phi2(1/x) from the table psi(w) = phi2(1/x) / (1 + x^2), w = x / (1 + x)."""
+    return _interp(psi, x / (1.0 + x), w_max) * (1.0 + x * x)
+
+
 def _thrust_terms(x, c, psi, w_max):  # pragma: no cover - compiled through the overload
     """(circulatory term, c1, c2, c3) of the thrust law at x = 1/k for constants ``c``."""
     raise NotImplementedError
 
 
-@overload(_thrust_terms, inline="always", jit_options={"fastmath": FASTMATH})
+@overload(_thrust_terms, jit_options={"fastmath": FASTMATH})
 def _thrust_terms_impl(x, c, psi, w_max):
     # chosen by the length of ``c`` when the kernel is typed: the sinusoid's six constants
     # keep today's arithmetic bit for bit; a gait's tuple sums Theodorsen's term over its
@@ -113,12 +119,11 @@ def _thrust_terms_impl(x, c, psi, w_max):
         return sine
 
     def gait(x, c, psi, w_max):
-        phi = c[G_W0] * (_interp(psi, x / (1.0 + x), w_max) * (1.0 + x * x))
-        for j in range(3):
-            w_j = c[G_W1 + j]
-            if w_j != 0.0:
-                xm = x * c[G_X1 + j]
-                phi += w_j * (_interp(psi, xm / (1.0 + xm), w_max) * (1.0 + xm * xm))
+        # unrolled (a loop inlined into a threaded kernel trips numba's IR checks)
+        phi = c[G_W0] * _phi2_x(psi, x, w_max)
+        phi += c[G_W1] * _phi2_x(psi, x * c[G_X1], w_max)
+        phi += c[G_W2] * _phi2_x(psi, x * c[G_X2], w_max)
+        phi += c[G_W3] * _phi2_x(psi, x * c[G_X3], w_max)
         return phi, c[G_K1], 1.0, c[G_K3]
 
     return gait
@@ -129,7 +134,7 @@ def _power_constants(c):  # pragma: no cover - compiled through the overload
     raise NotImplementedError
 
 
-@overload(_power_constants, inline="always", jit_options={"fastmath": FASTMATH})
+@overload(_power_constants, jit_options={"fastmath": FASTMATH})
 def _power_constants_impl(c):
     if len(c) == 6:
         return lambda c: (c[3], c[4], c[5])

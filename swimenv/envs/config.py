@@ -78,7 +78,7 @@ BEM_DEFAULTS = {
 #: not (a reversed speed is a flagged failure, never a silent one).
 BEM_MASS_RATIO_MIN = 0.1
 #: Gait families (:mod:`solver.gait`) each backend runs, by backend name.
-SURROGATE_GAITS = ("sine",)
+SURROGATE_GAITS = tuple(FAMILIES)
 BACKEND_GAITS = {"surrogate": SURROGATE_GAITS, "bem": tuple(FAMILIES)}
 #: Largest A* the BEM accepts: the kinematics need A* = 2 sin(theta0) < 2 strictly (A* = 2
 #: is a 90 deg pitch, refused by the stepper in the middle of an episode), and at large

@@ -31,6 +31,7 @@ import solver.surrogate.integrator
 import solver.surrogate.model
 import solver.surrogate.wake_memory
 from solver.compile_notice import compile_group
+from solver.laws.gait_laws import family_pack
 from solver.nondim import body_drag_nb, thrust_scale_nb
 from solver.numba_cache import depend_on
 from solver.surrogate.model import PARALLEL_MIN_BATCH, one_cycle_packed
@@ -289,7 +290,9 @@ def _cycle(i, speed, gaits, model, tabs, mem, wake, values, trace):
 
 
 @nb.njit(cache=True)
-def _fused_serial(actions, speed, target, kp, ttab, tabs, mem, wake, values, trace, obs, info):
+def _fused_serial(
+    actions, speed, target, kp, ttab, tabs, mem, wake, pack, values, trace, obs, info
+):
     if not _finite_actions(actions):
         return -1
     n = speed.size
@@ -301,7 +304,9 @@ def _fused_serial(actions, speed, target, kp, ttab, tabs, mem, wake, values, tra
 
 
 @nb.njit(cache=True, parallel=True)
-def _fused_parallel(actions, speed, target, kp, ttab, tabs, mem, wake, values, trace, obs, info):
+def _fused_parallel(
+    actions, speed, target, kp, ttab, tabs, mem, wake, pack, values, trace, obs, info
+):
     # only the cycles run threaded: gaits and outputs are the serial kernel's code, so the
     # two kernels agree bit for bit (the vector env switches between them with the load)
     if not _finite_actions(actions):
@@ -321,28 +326,47 @@ def _fused_parallel(actions, speed, target, kp, ttab, tabs, mem, wake, values, t
     return bad
 
 
-def fused_kernel(n_envs: int) -> Any:
-    """The compiled whole-step kernel for a batch of ``n_envs`` (threaded from
-    ``PARALLEL_MIN_BATCH`` swimmers on, like the surrogate's own batch kernel).
+def fused_kernel(n_envs: int, family: str = "sine") -> Any:
+    """The compiled whole-step kernel for a batch of ``n_envs`` swimmers of gait
+    ``family`` (threaded from ``PARALLEL_MIN_BATCH`` swimmers on, like the surrogate's own
+    batch kernel); the sine family's is today's kernel, the others' are in
+    :mod:`swimenv.envs.family_kernels`.
 
-    Call it as ``kernel(actions, speed, target, kp, ttab, tabs, mem, wake, values, trace,
-    obs, info)``:
-    ``actions`` is the flat (2 n,) action vector (any float dtype, unclipped), ``speed`` the
+    Call it as ``kernel(actions, speed, target, kp, ttab, tabs, mem, wake, pack, values,
+    trace, obs, info)``:
+    ``actions`` is the flat (width n,) action vector (any float dtype, unclipped), ``speed`` the
     backend's speeds (updated in place where the cycle is finite), ``target`` the targets,
     ``kp`` the task parameters followed by the surrogate's packed model, ``ttab``
     the cruise tables, ``tabs`` the surrogate's (2, n) phi2 and gamma tables, ``mem`` and
-    ``wake`` its wake-memory coefficients (empty: quasi-steady) and state; ``values`` and
+    ``wake`` its wake-memory coefficients (empty: quasi-steady) and state, ``pack`` the
+    gait family (:func:`solver.laws.gait_laws.family_pack`; the sine kernel ignores it);
+    ``values`` and
     ``trace`` receive the cycle (CycleBatch buffers), ``obs`` and ``info`` the outputs. It
     returns -1 (nothing done) if an action is NaN/inf, else the number of swimmers whose
     cycle is not finite.
     """
-    return _fused_parallel if n_envs >= PARALLEL_MIN_BATCH else _fused_serial
+    if family == "sine":
+        return _fused_parallel if n_envs >= PARALLEL_MIN_BATCH else _fused_serial
+    from swimenv.envs import family_kernels  # (it builds on this module)
+
+    if n_envs >= PARALLEL_MIN_BATCH:
+        return family_kernels.family_parallel
+    return family_kernels.family_serial
 
 
 def model_args(task: Any, compiled: Any, target: np.ndarray) -> tuple:
     """The fused kernel's arguments after ``actions`` and before ``obs, info``:
-    ``(speed, target, kp, ttab, tabs, mem, wake, values, trace)`` of ``task`` (a SwimmerTask), the
-    surrogate backend's ``compiled`` cycle and the env's ``target`` buffer."""
+    ``(speed, target, kp, ttab, tabs, mem, wake, pack, values, trace)`` of ``task`` (a
+    SwimmerTask), the surrogate backend's ``compiled`` cycle and the env's ``target``
+    buffer. ValueError for a gait family with the wake memory (fitted on sinusoids only)
+    or a shape box outside the one the surrogate's gait laws cover."""
+    family = task.config.family
+    if family.name != "sine" and compiled.memory.size:
+        raise ValueError(
+            f"dynamics='wake_lag' (the wake memory) is fitted on sinusoids only; the "
+            f"{family.name} gait runs on the surrogate with dynamics='quasi_steady'"
+        )
+    pack = family_pack(family)
     return (
         compiled.speed,
         target,
@@ -351,6 +375,7 @@ def model_args(task: Any, compiled: Any, target: np.ndarray) -> tuple:
         compiled.tabs,
         compiled.memory,
         compiled.wake,
+        pack,
         compiled.batch.values,
         compiled.batch.speed_trace,
     )
@@ -392,8 +417,14 @@ class KernelChooser:
     calls. Below ``PARALLEL_MIN_BATCH`` it always runs the serial kernel, untimed.
     """
 
-    def __init__(self, n_envs: int) -> None:
-        self.kernels = (_fused_serial, _fused_parallel)
+    def __init__(self, n_envs: int, family: str = "sine") -> None:
+        if family == "sine":
+            self.kernels = (_fused_serial, _fused_parallel)
+        else:
+            from swimenv.envs import family_kernels  # (it builds on this module)
+
+            self.kernels = (family_kernels.family_serial, family_kernels.family_parallel)
+        self._serial = self.kernels[0]
         self.timed = n_envs >= PARALLEL_MIN_BATCH
         self.mean = [0.0, 0.0]
         self.best = 0
@@ -402,7 +433,7 @@ class KernelChooser:
     def __call__(self, *args) -> int:
         """Run one kernel on ``args`` (see :func:`fused_kernel`) and return its result."""
         if not self.timed:
-            return _fused_serial(*args)
+            return self._serial(*args)
         self.calls += 1
         # first calls time both kernels, the serial one first (on a fresh install it
         # compiles the cycle in half the time of the threaded kernel, which then reuses

@@ -293,7 +293,7 @@ class PitchingSwimmerEnv(gym.Env):
         if compiled is None:
             self._kernel = None
         else:  # one compiled call per step: action -> gait -> cycle -> outputs
-            self._kernel = kernels.fused_kernel(1)
+            self._kernel = kernels.fused_kernel(1, self.config.family.name)
             model = kernels.model_args(self.task, compiled, self._target)
             self._kernel_args = args = (*model, self._obs, self._info)
             self._trace = compiled.batch.speed_trace  # the kernel writes the cycle here

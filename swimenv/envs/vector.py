@@ -8,8 +8,9 @@ inside the step that ends it; the last observation and info go to ``info["final_
 ``info["final_info"]``), which is what Stable-Baselines3 expects.
 
 Each step is one compiled kernel call for the whole batch (action -> gait -> cycle ->
-observation, reward, info); from ``PARALLEL_MIN_BATCH`` sub-envs on, the serial or the
-multi-threaded kernel, whichever is measured faster (``kernels.KernelChooser``).
+observation, reward, info), for every gait family (the sinusoid's kernel, or
+:mod:`swimenv.envs.family_kernels` for the others); from ``PARALLEL_MIN_BATCH`` sub-envs on,
+the serial or the multi-threaded kernel, whichever is measured faster (``kernels.KernelChooser``).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from gymnasium.vector.utils import batch_space
 from swimenv.envs import kernels
 from swimenv.envs.config import make_config
 from swimenv.envs.pitching_swimmer import action_space, make_backend, observation_space
-from swimenv.envs.task import FAILURE_KEY, INFO_KEYS, N_OBS, SwimmerTask, as_actions
+from swimenv.envs.task import FAILURE_KEY, INFO_KEYS, SwimmerTask, as_actions
 
 __all__ = ["PitchingSwimmerVectorEnv"]
 
@@ -96,11 +97,11 @@ class PitchingSwimmerVectorEnv(VectorEnv):
         self._needs_reset = np.zeros(self.num_envs, dtype=bool)
         self._ready = False  # set by reset: step before reset is a ResetNeeded
         self._rngs: list[np.random.Generator] | None = None  # per-sub-env (list seeds)
-        self._obs = np.zeros((self.num_envs, N_OBS), dtype=np.float32)
+        self._obs = self.task.obs_buffer(self.num_envs)
         self._all = np.ones(self.num_envs, dtype=bool)
         self._no_failure = np.full(self.num_envs, None, dtype=object)
         compiled = self.backend.compiled_cycle()
-        self._kernel = kernels.KernelChooser(self.num_envs)
+        self._kernel = kernels.KernelChooser(self.num_envs, self.config.family.name)
         self._kernel_model = kernels.model_args(self.task, compiled, self._target)
 
     def _start(self, mask: np.ndarray) -> None:
@@ -120,7 +121,9 @@ class PitchingSwimmerVectorEnv(VectorEnv):
         self.backend.reset(full, mask)
         self._steps[mask] = 0
         zeros = np.zeros(n)
-        self._obs[mask] = self.task.observation(speed, target, zeros, zeros, np.zeros((n, 2)))
+        self._obs[mask] = self.task.observation(
+            speed, target, zeros, zeros, self.task.gait_buffer(n)
+        )
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
         """Reset every sub-env. An int ``seed`` seeds the one batch generator; a list of
@@ -160,7 +163,7 @@ class PitchingSwimmerVectorEnv(VectorEnv):
             raise ResetNeeded("call reset() before step()")
         n = self.num_envs
         actions = as_actions(actions, (n, *self.single_action_space.shape))
-        obs = np.empty((n, N_OBS), dtype=np.float32)
+        obs = self.task.obs_buffer(n)
         values = self.task.info_buffer(n)
         bad = self._kernel(actions.reshape(-1), *self._kernel_model, obs, values)
         if bad < 0:
