@@ -12,8 +12,10 @@ import numpy as np
 import pytest
 
 import swimenv
+from solver.gait import get_family
 from swimenv import dask_vec
 from swimenv.dask_vec import DaskVecEnv, local_cluster, make_dask_vec_env
+from swimenv.envs.task import INFO_KEYS
 
 distributed = pytest.importorskip("distributed")
 
@@ -32,8 +34,8 @@ def client():
     cluster.close()
 
 
-def _actions(steps: int, n: int) -> np.ndarray:
-    return np.random.default_rng(7).uniform(-1, 1, (steps, n, 2)).astype(np.float32)
+def _actions(steps: int, n: int, width: int = 2) -> np.ndarray:
+    return np.random.default_rng(7).uniform(-1, 1, (steps, n, width)).astype(np.float32)
 
 
 def _in_process(kwargs: dict, actions: np.ndarray, max_steps: int):
@@ -87,17 +89,25 @@ def _numba_cache_misses():
 
 @pytest.mark.parametrize(
     ("kwargs", "steps", "max_steps"),
-    [(BEM, 3, 2), (SURROGATE, 7, 3)],
-    ids=["bem", "surrogate"],
+    [(BEM, 3, 2), (SURROGATE, 7, 3), ({**BEM, "gait": "fourier"}, 3, 2)],
+    ids=["bem", "surrogate", "bem_fourier"],
 )
 def test_trajectories_match_in_process_envs(client, kwargs, steps, max_steps):
     """Same seeds, same actions: the actors' observations, rewards, dones and infos are
-    those of in-process envs, across a same-step autoreset (time limit ``max_steps``)."""
-    actions = _actions(steps, 2)
+    those of in-process envs, across a same-step autoreset (time limit ``max_steps``); the
+    action width and the observation are the gait family's."""
+    width = get_family(kwargs.get("gait", "sine")).width
+    actions = _actions(steps, 2, width)
     obs, rewards, dones, speed, power, final = _in_process(kwargs, actions, max_steps)
     assert dones.any() and obs[-1, 0, 0] != obs[-1, 1, 0]  # autoresets; the envs differ
     venv = DaskVecEnv(2, client=client, max_episode_steps=max_steps, **kwargs)
     try:
+        assert venv.action_space.shape == (width,)
+        assert venv.observation_space.shape == (4 + width,) == obs.shape[2:]
+        shape_names = get_family(kwargs.get("gait", "sine")).param_names[2:]
+        assert venv.info_keys == (*INFO_KEYS, *shape_names)
+        with pytest.raises(ValueError, match=f"shape \\(2, {width}\\)"):
+            venv.step_async(np.zeros((2, width + 1)))
         assert venv.seed(SEED) == [SEED, SEED + 1]
         got = [venv.reset()]
         for t, action in enumerate(actions):
@@ -114,6 +124,7 @@ def test_trajectories_match_in_process_envs(client, kwargs, steps, max_steps):
             np.testing.assert_allclose(got_power, power[t], rtol=1e-12, atol=0)
             for i, info in enumerate(infos):
                 assert info["failure"] is None and isinstance(info["speed"], float)
+                assert all(np.isfinite(info[name]) for name in shape_names)
                 if d[i]:
                     np.testing.assert_array_equal(info["terminal_observation"], final[t, i])
                     assert info["TimeLimit.truncated"] is True
