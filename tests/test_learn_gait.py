@@ -321,7 +321,6 @@ def test_learn_gait_shaped_end_to_end_writes_the_expected_files(tmp_path):
         progress=False,
         hyperparams={"n_envs": 16},
         search=search,
-        check_cycles=1,
     )
     assert list(summary["policies"]) == list(POLICIES)
     for c in summary["comparisons"]:

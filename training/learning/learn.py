@@ -9,6 +9,12 @@ targets (|speed error| <= 2 %, power gap <= 5 %, averaged over the targets) and 
 ``<out>/learn.json`` with the per-set ``evaluation.json`` and figures in ``<out>/<set>/``.
 Each set's training run folder (``runs/ppo/PitchingSwimmer-v0_<n>``) is printed when it
 starts and listed in the summary table and in ``learn.json`` (``run_dir``).
+
+``--gait FAMILY`` (:mod:`solver.gait`) has the policy play that family (its action carries
+the shape parameters too; the run folder's ``config.yml`` and ``train.json`` name it). With
+``--backend bem`` and a family other than the sinusoid the job is
+:mod:`training.learning.learn_gait`: trained on the surrogate, fine-tuned on the BEM, and
+evaluated there against the best sinusoid and the family's direct-search optimum.
 """
 
 from __future__ import annotations

@@ -3,9 +3,9 @@
 Two policies for one task (AR 2, Li 0.1 by default) and one gait family of
 :mod:`solver.gait` (the action carries f, A* and the family's shape parameters):
 
-(s) ``surrogate``: PPO on the surrogate playing the family (the BEM refit of the laws and
-    the BEM's wake memory, as the (b) policy of ``learn --backend bem``), carried to the
-    BEM unchanged;
+(s) ``surrogate``: PPO on the surrogate playing the family (the BEM refit of the laws,
+    quasi-steady: the wake memory is fitted on sinusoids only), carried to the BEM
+    unchanged;
 (f) ``bem-finetuned``: (s) trained further on the BEM at the rl preset, playing the same
     family (``training/hyperparams/ppo_bem.yml``), from its checkpoint and VecNormalize
     statistics.
@@ -72,9 +72,10 @@ __all__ = [
 
 #: The two policies, in the table's order.
 POLICIES = ("surrogate", "bem-finetuned")
-#: The surrogate stage's env keywords besides the task and the family (as the (b) policy
-#: of ``learn --backend bem``: the BEM refit of the laws and the BEM's wake memory).
-SURROGATE_STAGE = {"coefficients": "bem", "dynamics": "wake_lag"}
+#: The surrogate stage's env keywords besides the task and the family: the BEM refit of the
+#: laws, quasi-steady (the wake memory of ``dynamics="wake_lag"`` is fitted on sinusoids only,
+#: so the surrogate refuses it for another family).
+SURROGATE_STAGE = {"coefficients": "bem"}
 
 
 def gait_kwargs(gait: str) -> dict[str, str]:
@@ -286,7 +287,7 @@ def _run(
     config = SwimmerConfig(**base)
     targets = np.linspace(*SwimmerTask(config).target_range, n_targets).tolist()
     t_eval = time.perf_counter()
-    table, sine_best = sine_reference(config, targets, cache, progress)
+    table, sine_best = sine_reference(config, targets, cache, progress=False)
     search_path = DEFAULT_SEARCH if search is None else Path(search)
     optimum = load_search(search_path, gait, aspect_ratio, lighthill, targets=targets)
     kw = _bem_env_kwargs(base, "bem", gait)
@@ -295,6 +296,8 @@ def _run(
         agent, label = load_policy(res.run_dir, trusted=True)  # trained by this process
         zip_path = res.run_dir / "model.zip"
         label = label.replace(str(zip_path.resolve()), relative(zip_path))
+        if progress:
+            print(f"({name}) on the BEM")
         rows = [
             gait_episode(agent, t, kw, gait, cycles, settle, label, cache, progress)
             for t in targets

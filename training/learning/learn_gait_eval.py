@@ -92,7 +92,7 @@ def gait_episode(
             swimenv.ENV_ID, target_speed=float(target), initial_speed=float(target), **env_kwargs
         )
         if progress:
-            print(f"  {label.split('|')[0][-40:]} at U_t = {target:.3f} m/s ({cycles} cycles)")
+            print(f"  policy on the BEM at U_t = {target:.3f} m/s ({cycles} cycles)")
         ep = run_episode(env, agent, seed=0, cycles=cycles, keys=keys)
         env.close()
         rows = {k: v.tolist() for k, v in ep.traces.items()}

@@ -34,7 +34,7 @@ def learn_gait_table(summary: dict[str, Any]) -> Any:
     resolution error on it (rl vs paper level), a difference beyond its error marked."""
     gait = summary["task"]["gait"]
     t = new_table(
-        f"{gait} gaits on the BEM ({summary['task']['resolution']} preset), power at equal "
+        f"{gait} gaits on the BEM ({summary['task']['resolution']} preset), power [mW] at equal "
         "speed; (err) = rl vs paper level on that ratio; * = beyond its error",
         (
             "U_t [m/s]",
@@ -56,10 +56,14 @@ def learn_gait_table(summary: dict[str, Any]) -> Any:
             mark = "*" if c["finding"].get(key) else ""
             cells.append("-" if d is None else f"{d:+.1%}{mark} ({_pct(e)})")
         p = c["power"]
+        g = dict(c["learned"]["gait_at_target"])
+        cruise = (c.get("strokes") or {}).get("learned", {}).get("rl") or {}
+        if cruise.get("frequency"):  # the stroke's own f at U_t (its cruise)
+            g["frequency"] = cruise["frequency"]
         add_row(
             t,
             f"{c['target']:.3f}",
-            _gait_text(c["learned"]["gait_at_target"]),
+            _gait_text(g) + ("" if cruise.get("f_in_box", True) else " (f out of box)"),
             f"{c['learned']['speed_error']:+.2%}",
             *(
                 f"{1e3 * p[k]:.2f}" if p[k] is not None else "-"
@@ -78,7 +82,8 @@ def print_learn_gait(summary: dict[str, Any]) -> None:
 def plot_strokes(summary: dict[str, Any], path: str | Path) -> Path:
     """theta [deg] over one cycle's phase at each target: the learned strokes (the
     fine-tuned policy's, solid; the surrogate policy's, dashed) next to the best sinusoid
-    on the BEM and the family's optimum; the legend gives the powers at equal speed."""
+    on the BEM and the family's optimum; the legend gives each stroke's power at U_t on the
+    BEM (the learned one's from its own cruise, as in the table)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -95,15 +100,11 @@ def plot_strokes(summary: dict[str, Any], path: str | Path) -> Path:
             pol = summary["policies"].get(name)
             if pol is None:
                 continue
-            row = pol["per_target"][i]
-            g = family_gait(gait, row["gait_at_target"])
-            p = row["power_equal_speed"]
-            ax.plot(
-                PHASES,
-                np.degrees(g.theta(PHASES / g.frequency)),
-                **style,
-                label=f"{name} {_gait_text(row['gait_at_target'])}: {1e3 * p:.1f} mW",
-            )
+            g = family_gait(gait, pol["per_target"][i]["gait_at_target"])
+            text = f"{name} A* {g.amplitude:.3f}" + "".join(f", {v:.2f}" for v in g.shape)
+            if name == summary.get("learned") and c["power"]["learned"] is not None:
+                text += f": {1e3 * c['power']['learned']:.1f} mW"
+            ax.plot(PHASES, np.degrees(g.theta(PHASES / g.frequency)), **style, label=text)
         if c["sine"] is not None:
             s = family_gait("sine", {**c["sine"], "shape": []})
             ax.plot(
