@@ -88,7 +88,7 @@ def test_cruise_argument_errors(kwargs, match):
 def _analytic(family, amplitude, shape):
     # U_1 = A*, P_1 = A*^3 g(A*) c(S): P at any U_t is U_t^3 g(A*) c(S), least at A* 0.35,
     # S 1.5 unless the frequency box (f = U_t / A* <= 2.5) forces A* >= U_t / 2.5
-    s = shape[0]
+    s = shape[0] if shape else 0.0  # the sinusoid is S = 0
     return {
         "unit_speed": amplitude,
         "error": None,
@@ -137,7 +137,7 @@ def test_point_cache_resumes_from_its_file(tmp_path):
 
 
 def test_energy_ratio_of_the_sinusoid_against_itself_is_zero():
-    sines = {a: _analytic("sine", a, (1.5,)) for a in (0.2, 0.4, 0.6)}
+    sines = {a: _analytic("sine", a, ()) for a in (0.2, 0.4, 0.6)}
     r = energy_ratios(sines[0.4], sines, 0.4)
     assert r["vs_same_amplitude"] == pytest.approx(0.0, abs=1e-12)
     assert r["vs_best_sine"] <= 1e-12
@@ -175,3 +175,37 @@ def test_cli_refuses_an_unknown_family(capsys):
         main(["gait-search", "--families", "square"])
     assert exc.value.code == 2
     assert "invalid choice" in capsys.readouterr().err
+
+
+class _Fake:
+    """A fine-resolution evaluator: the analytic cruise with the shaped stroke's power
+    scaled by ``gain`` (the sinusoid untouched)."""
+
+    def __init__(self, gain: float) -> None:
+        self.gain = gain
+
+    def key(self, family, amplitude, shape):
+        return json.dumps(["fake", self.gain, family, amplitude, list(shape)])
+
+    def __call__(self, family, amplitude, shape):
+        rec = _analytic(family, amplitude, shape)
+        if family == "shaped":
+            rec["unit_power"] *= self.gain
+        return rec
+
+
+@pytest.mark.parametrize(("gain", "survives"), [(0.95, True), (3.0, False), (3.5, False)])
+def test_a_difference_counts_only_beyond_the_resolution_error(gain, survives):
+    from training.study.gait_search_run import _compare
+
+    sine = search_target(_analytic, "sine", 0.3, max_evals=20)
+    sine["family"] = "sine"
+    # the shaped optimum (S 1.5) costs 1/3.25 of the sinusoid: -69 %; at the fine level
+    # -71 % (gain 0.95: a finding), -8 % (3.0: smaller than the gap), +8 % (3.5: flips)
+    row = search_target(_analytic, "shaped", 0.3, max_evals=60)
+    _compare(row, sine, None, _Fake(gain), PointCache(), (0.5, 2.5))
+    assert row["power_vs_sine"] < -0.5
+    assert row["fine"]["power_vs_sine"] == pytest.approx(
+        gain * (1 + row["power_vs_sine"]) - 1, rel=1e-6
+    )
+    assert row["survives"] is survives

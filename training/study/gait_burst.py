@@ -10,8 +10,8 @@ grid of the env's box. DC = 1 is the sinusoid itself (the check that the ratio i
 
 The burst of DC 0.25 gets a quarter of the preset's 15 and 20 steps per cycle; the run is
 repeated with every level's steps multiplied by ``step_factor`` (4 by default: 15-20 steps
-per burst) at DC 0.25 and 1 for every Li, and with the ``paper`` preset at ``Li_check``,
-and the change of the ratio is stated as its error. Writes ``burst_coast.json`` and
+per burst) at DC 0.25 and 1 for every Li, and with the ``paper`` preset at ``Li_check``
+(DC 0.25), and the change of the ratio is stated as its error. Writes ``burst_coast.json`` and
 ``burst_coast.png`` (atomically); cruises cached in ``points.json`` like the search's.
 """
 
@@ -147,7 +147,7 @@ def run_burst_coast(
             if li == li_check:
                 paper = replace(bem, resolution="paper")
                 ps = _sines(paper, cache, (amplitude,))
-                for d in sorted({min(duties), 0.5} & set(duties)):
+                for d in (min(duties),):
                     r1 = next(r for r in rows if r["lighthill"] == li and r["duty"] == d)
                     rp = energy_ratios(_burst(paper, cache, amplitude, d), ps, amplitude)
                     checks.append(_check("paper preset", li, d, r1, rp))

@@ -15,8 +15,8 @@ under its output folder; its schema (version :data:`SCHEMA_VERSION`)::
 
     {"schema": 1, "what": str,
      "task": {"aspect_ratio", "lighthill", "mass_ratio", "chord", "resolution",
-              "fine_resolution", "frequency_range": [lo, hi], "amplitude_range": [lo, hi],
-              "tol", "max_evals"},
+              "step_factor", "fine_resolution", "frequency_range": [lo, hi],
+              "amplitude_range": [lo, hi], "tol", "max_evals"},
      "targets": [U_t, ...],                      # m/s, those of learn --backend bem
      "invariance": {"gait", "frequencies", "speed_ratio_error", "power_ratio_error"},
      "families": {name: {"param_names": ["frequency", "amplitude", *shape],
@@ -32,7 +32,12 @@ under its output folder; its schema (version :data:`SCHEMA_VERSION`)::
            "survives": bool or null}
 
 The ``sine`` family's rows are the best sinusoid (``power_vs_sine`` 0). ``fine`` reruns the
-same stroke at the finer resolution (its own U_1, so its own f for the target).
+same stroke at the finer resolution (its own U_1, so its own f for the target);
+``survives`` is true where the difference from the sinusoid keeps its sign there and is,
+at both resolutions, larger than its change between them (``resolution_error``).
+``step_factor`` > 1: the ``rl`` pair with every level's steps per cycle multiplied (the
+preset's 15 and 20 steps give a 5th harmonic 3-4 steps per period, and the search then
+finds the time step's error).
 """
 
 from __future__ import annotations

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from solver import validate
 from solver.gait import FAMILIES, get_family
 from training.common.cli import add_subcommand, float_arg, int_arg, output_dir_arg
 from training.common.io import atomic_savefig, atomic_write_json, output_lock
@@ -68,11 +69,16 @@ def run_search(
     fine_resolution: str = "paper",
     tol: float = 1e-5,
     progress: bool = True,
+    step_factor: int = 1,
 ) -> dict[str, Any]:
     """Search every family at every target, rerun the optima finer, write ``search.json``
     (rewritten after each family) and ``strokes.png`` under ``out``; returns the summary.
-    ValueError for an unknown family or fine resolution, before any cruise."""
+    ``step_factor`` > 1 searches on the ``rl`` pair with every level's steps per cycle
+    multiplied (a resolved time step for strokes with fast harmonics; off the preset's
+    validated path). ValueError for an unknown family or fine resolution, before any
+    cruise."""
     fams = [get_family(f).name for f in families]
+    step_factor = validate.integer("step_factor", step_factor, lo=1, hi=16)
     if fine_resolution not in FINE_RESOLUTIONS:
         raise ValueError(
             f"fine_resolution must be one of {FINE_RESOLUTIONS}, got {fine_resolution!r}"
@@ -85,7 +91,9 @@ def run_search(
     out = Path(out)
     with output_lock(out, "gait-search"):
         cache = PointCache(out / "points.json")
-        bem = BemCruise(aspect_ratio, lighthill, cfg.mass_ratio, cfg.chord, tol=tol)
+        bem = BemCruise(
+            aspect_ratio, lighthill, cfg.mass_ratio, cfg.chord, tol=tol, step_factor=step_factor
+        )
         fine = None if fine_resolution == "none" else replace_resolution(bem, fine_resolution)
         log = _log if progress else None
         summary: dict[str, Any] = {
@@ -98,6 +106,7 @@ def run_search(
                 "mass_ratio": cfg.mass_ratio,
                 "chord": cfg.chord,
                 "resolution": "rl",
+                "step_factor": step_factor,
                 "fine_resolution": fine_resolution,
                 "frequency_range": list(f_box),
                 "amplitude_range": list(a_box),
@@ -141,7 +150,7 @@ def replace_resolution(bem: BemCruise, resolution: str) -> BemCruise:
     """``bem`` at another resolution (the same problem and tolerance)."""
     from dataclasses import replace
 
-    return replace(bem, resolution=resolution)
+    return replace(bem, resolution=resolution, step_factor=1)
 
 
 def _invariance(bem: BemCruise, cache: PointCache) -> dict[str, Any]:
@@ -205,7 +214,8 @@ def _compare(
     err = abs(row["power_vs_sine"] - vs)
     row["resolution_error"] = err
     d = row["power_vs_sine"]
-    row["survives"] = bool(abs(d) > err and np.sign(d) == np.sign(vs))
+    # a finding only if both resolutions agree on its sign and both exceed their gap
+    row["survives"] = bool(min(abs(d), abs(vs)) > err and np.sign(d) == np.sign(vs))
 
 
 def plot_strokes(summary: dict[str, Any], path: str | Path) -> Path:
@@ -274,6 +284,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=1e-5,
         help="cruise tolerance on |C_T,net|",
     )
+    p.add_argument(
+        "--step-factor",
+        type=int_arg(1, 16),
+        default=1,
+        help="search with the rl levels' steps per cycle multiplied by this",
+    )
     p.add_argument("--skip-search", action="store_true", help="burst-and-coast only")
     p.add_argument("--skip-burst", action="store_true", help="the family search only")
     p.add_argument(
@@ -305,6 +321,7 @@ def _main(args: argparse.Namespace) -> int:
             args.fine_resolution,
             args.tol,
             not args.quiet,
+            args.step_factor,
         )
         for fam, d in s["families"].items():
             for r in d["targets"]:
