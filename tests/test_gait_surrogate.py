@@ -138,14 +138,15 @@ def test_table_interpolation_against_direct_descriptors():
 
 
 def test_fourier_harmonics_closed_form_against_fft():
-    """The Fourier family's group weights (n^2 b_n^2 / peak^2, exact) equal the FFT's."""
+    """The Fourier family's group weights (n^2 b_n^2 / peak^2, closed form) equal the FFT's
+    of the gait's own waveform (to the table's sampled peak, ~1e-6 off the refined one)."""
     g = get_family("fourier").gait(1.0, 0.4, 0.3, -0.2)
     direct = descriptors(g)  # FFT of the sampled waveform
     pack = family_pack("fourier")
     from solver.laws.gait_laws import descriptor_row
 
     table = descriptor_row(pack, 0.3, -0.2)  # closed form, on a node (0.3 = -0.5 + 32/40)
-    np.testing.assert_allclose(table[:5], direct[:5], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(table[:5], direct[:5], rtol=2e-5, atol=1e-12)
 
 
 def test_bad_input_names_the_choices():

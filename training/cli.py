@@ -26,6 +26,7 @@ SUBCOMMANDS = [
     "training.study.sweep",
     "training.study.fit",
     "training.study.fit_wake",
+    "training.study.fit_gait",
     "training.study.compare",
     "training.study.gait_search_run",
     "training.transfer",

@@ -42,7 +42,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from solver.gait import Gait, GaitFamily, fourier_peak, get_family
+from solver.gait import Gait, GaitFamily, get_family
 from solver.laws.coefficients import DATA_DIR, ScalingCoefficients, get_coefficients
 from solver.surrogate.integrator import (
     G_K1,
@@ -152,15 +152,28 @@ def descriptors(gait: Gait) -> np.ndarray:
     return out
 
 
-def _fourier_descriptors(b3: float, b5: float) -> np.ndarray:
-    """Closed-form harmonics of the Fourier stroke (1, 3, 5 exactly in groups 0-2)."""
-    gait = get_family("fourier").gait(1.0, 0.5, b3, b5)
-    out = descriptors(gait)
-    peak = fourier_peak(b3, b5)
-    weights = np.array([1.0, 9.0 * b3 * b3, 25.0 * b5 * b5, 0.0]) / peak**2
-    out[_D["W0"] : _D["W0"] + 4] = weights
-    out[_D["X1"] : _D["X1"] + 3] = (1.0 / 3.0, 1.0 / 5.0, 1.0 / 7.0)
-    out[_D["R"]] = float(np.sum(weights))
+def _fourier_rows(b3: float, b5: np.ndarray) -> np.ndarray:
+    """Descriptors of the Fourier strokes (b3, b5[i]), one row each, vectorised: the
+    harmonics 1, 3, 5 in groups 0-2 in closed form, n^2 b_n^2 / peak^2; the peak is the
+    largest sample (the quarter cycle is a node: exactly 1 for the sinusoid; elsewhere
+    within ~1e-6 of the Newton-refined peak of :func:`solver.gait.fourier_peak`)."""
+    x = 2.0 * np.pi * np.arange(SAMPLES) / SAMPLES
+    b5 = np.asarray(b5, dtype=float)[:, None]
+    w = np.sin(x) + b3 * np.sin(3 * x) + b5 * np.sin(5 * x)
+    w1 = 2.0 * np.pi * (np.cos(x) + 3 * b3 * np.cos(3 * x) + 5 * b5 * np.cos(5 * x))
+    peak = np.max(np.abs(w), axis=1, keepdims=True)
+    w, w1 = w / peak, w1 / peak
+    r2 = w1 * w1
+    means = np.stack([np.mean(r2, axis=1), np.mean(r2 * np.abs(w), axis=1),
+                      np.mean(r2 * np.abs(w1), axis=1), np.mean(r2 * r2, axis=1)])  # fmt: skip
+    ratios = means / _sine_means()[:, None]
+    out = np.zeros((b5.shape[0], len(DESCRIPTORS)))
+    weights = np.column_stack([np.ones_like(b5[:, 0]), np.full_like(b5[:, 0], 9 * b3 * b3),
+                               25 * b5[:, 0] ** 2]) / peak**2  # fmt: skip
+    out[:, _D["W0"] : _D["W0"] + 3] = weights
+    out[:, _D["R"]] = weights.sum(axis=1)  # = ratios[0] (Parseval), here exactly
+    out[:, _D["X1"] : _D["X1"] + 3] = (1.0 / 3.0, 1.0 / 5.0, 1.0 / 7.0)
+    out[:, _D["R3"]], out[:, _D["R5"]], out[:, _D["R6"]] = ratios[1], ratios[2], ratios[3]
     return out
 
 
@@ -177,7 +190,7 @@ def _table(family: str) -> np.ndarray:
         n0, n1 = TABLE_NODES[family]
         g3 = np.linspace(*fam.shape[0].box, n0)
         g5 = np.linspace(*fam.shape[1].box, n1)
-        return np.array([[_fourier_descriptors(b3, b5) for b5 in g5] for b3 in g3])
+        return np.array([_fourier_rows(b3, g5) for b3 in g3])
     return np.zeros((0, 0, len(DESCRIPTORS)))
 
 
@@ -244,32 +257,45 @@ def _node(v, lo, hi, n):
     return j, s - j
 
 
-@nb.njit(cache=True)
-def descriptor_row(pack, s0, s1):
-    """The stroke's descriptors at shape (s0, s1), interpolated in the packed table
-    (linear in s0 for one shape parameter, bilinear for two; a node is exact)."""
-    nd = 11
+@nb.njit(cache=True, inline="always")
+def _cell(pack, s0, s1):
+    """(j0, t0, j1, t1, n1): the table cell of shape (s0, s1) and the weights in it."""
     n0, n1 = int(pack[_H_N0]), int(pack[_H_N1])
-    tab = pack[HEADER:]
-    out = np.empty(nd)
     j0, t0 = _node(s0, pack[_H_LO0], pack[_H_HI0], n0)
     if n1 == 1:
-        for d in range(nd):
-            a, b = tab[j0 * nd + d], tab[(j0 + 1) * nd + d]
-            out[d] = a if t0 == 0.0 else a * (1.0 - t0) + b * t0
-        return out
+        return j0, t0, 0, 0.0, n1
     j1, t1 = _node(s1, pack[_H_LO1], pack[_H_HI1], n1)
-    for d in range(nd):
-        v00 = tab[(j0 * n1 + j1) * nd + d]
-        v01 = tab[(j0 * n1 + j1 + 1) * nd + d]
-        v10 = tab[((j0 + 1) * n1 + j1) * nd + d]
-        v11 = tab[((j0 + 1) * n1 + j1 + 1) * nd + d]
-        if t0 == 0.0 and t1 == 0.0:
-            out[d] = v00
-        else:
-            lo = v00 * (1.0 - t1) + v01 * t1
-            hi = v10 * (1.0 - t1) + v11 * t1
-            out[d] = lo * (1.0 - t0) + hi * t0
+    return j0, t0, j1, t1, n1
+
+
+@nb.njit(cache=True, inline="always")
+def _col(pack, d, cell):
+    """Descriptor column ``d`` interpolated in ``cell`` (bilinear; linear for one shape
+    parameter, whose t1 is 0; a node is exact)."""
+    j0, t0, j1, t1, n1 = cell
+    nd = 11
+    base = HEADER + d
+    v00 = pack[base + (j0 * n1 + j1) * nd]
+    if t0 == 0.0 and t1 == 0.0:
+        return v00
+    v10 = pack[base + ((j0 + 1) * n1 + j1) * nd]
+    if t1 == 0.0:
+        return v00 * (1.0 - t0) + v10 * t0
+    v01 = pack[base + (j0 * n1 + j1 + 1) * nd]
+    v11 = pack[base + ((j0 + 1) * n1 + j1 + 1) * nd]
+    lo = v00 * (1.0 - t1) + v01 * t1
+    hi = v10 * (1.0 - t1) + v11 * t1
+    return lo * (1.0 - t0) + hi * t0
+
+
+@nb.njit(cache=True)
+def descriptor_row(pack, s0, s1):
+    """The stroke's descriptors (:data:`DESCRIPTORS`) at shape (s0, s1), interpolated in
+    the packed table (linear in s0 for one shape parameter, bilinear for two)."""
+    cell = _cell(pack, s0, s1)
+    out = np.empty(11)
+    for d in range(11):
+        out[d] = _col(pack, d, cell)
     return out
 
 
@@ -291,18 +317,37 @@ def _factors(pack, a):
 def stroke_constants(pack, c, a, s0, s1):
     """The gait-coefficient tuple (``N_GAIT_COEFFS``, slots ``G_*``) of a shaped or Fourier
     stroke of amplitude A* ``a`` at shape (s0, s1) for law constants ``c`` (c1..c6)."""
-    d = descriptor_row(pack, s0, s1)
+    # column by column, no array: this runs once per swimmer and cycle in the env's step
+    cell = _cell(pack, s0, s1)
     e = pack[_H_EPS : _H_EPS + 15]
     f1, f2, f3, f4, f5, f6 = _factors(pack, a)
-    r, r3, r5, r6 = d[0], d[8], d[9], d[10]
+    r, r3, r5, r6 = (
+        _col(pack, 0, cell),
+        _col(pack, 8, cell),
+        _col(pack, 9, cell),
+        _col(pack, 10, cell),
+    )
     k1 = c[0] * (r + f1 * (r - 1.0) + e[12] * (r5 - 1.0))
     k3 = c[2] * (r3 + f3 * (r3 - 1.0))
     k4 = c[3] * (r + f4 * (r - 1.0) + e[13] * (r5 - 1.0) + e[14] * (r6 - 1.0))
     k5 = c[4] * (r5 + f5 * (r5 - 1.0))
     k6 = c[5] * (r6 + f6 * (r6 - 1.0))
     scale = c[1] * (1.0 + f2)
-    w0 = scale * d[1] - c[1] * f2
-    return (k1, k3, k4, k5, k6, w0, scale * d[2], scale * d[3], scale * d[4], d[5], d[6], d[7])
+    w0 = scale * _col(pack, 1, cell) - c[1] * f2
+    return (
+        k1,
+        k3,
+        k4,
+        k5,
+        k6,
+        w0,
+        scale * _col(pack, 2, cell),
+        scale * _col(pack, 3, cell),
+        scale * _col(pack, 4, cell),
+        _col(pack, 5, cell),
+        _col(pack, 6, cell),
+        _col(pack, 7, cell),
+    )
 
 
 @nb.njit(cache=True)

@@ -120,10 +120,14 @@ def _thrust_terms_impl(x, c, psi, w_max):
 
     def gait(x, c, psi, w_max):
         # unrolled (a loop inlined into a threaded kernel trips numba's IR checks)
+        # (a group without weight, e.g. the Fourier stroke's n >= 6, costs no lookup)
         phi = c[G_W0] * _phi2_x(psi, x, w_max)
-        phi += c[G_W1] * _phi2_x(psi, x * c[G_X1], w_max)
-        phi += c[G_W2] * _phi2_x(psi, x * c[G_X2], w_max)
-        phi += c[G_W3] * _phi2_x(psi, x * c[G_X3], w_max)
+        if c[G_W1] != 0.0:
+            phi += c[G_W1] * _phi2_x(psi, x * c[G_X1], w_max)
+        if c[G_W2] != 0.0:
+            phi += c[G_W2] * _phi2_x(psi, x * c[G_X2], w_max)
+        if c[G_W3] != 0.0:
+            phi += c[G_W3] * _phi2_x(psi, x * c[G_X3], w_max)
         return phi, c[G_K1], 1.0, c[G_K3]
 
     return gait

@@ -1,0 +1,153 @@
+"""The surrogate's gait families: held-out accuracy against the BEM, speed, and the burst.
+
+    python benchmarks/bench_gait_surrogate.py [--samples benchmarks/results/gait_samples.json]
+        [--duration 2] [--repeats 3] [--no-bem]
+
+* Accuracy: the held-out gaits of ``swimenv fit-gait``'s BEM samples (rl preset, fixed
+  speed, settled cycle), evaluated with the shipped factors: per family and AR the largest
+  error of the stroke's ratio to its sinusoid (what the family laws own) and of the
+  absolute cycle means with the ``bem`` coefficients (which add the sinusoid's own law
+  error at that point, reported beside them), thrust and power.
+* Speed: the native vector env at 1024 sub-envs per family (random actions drawn
+  beforehand, median of ``--repeats`` runs of ``--duration`` s), the sinusoid in the same
+  run for the ratio.
+* The burst: the BEM's first cycle from a fresh wake over its settled cycle, per family
+  (the start transient the wake memory models for sinusoids), and the rl preset's
+  intermittent power across duties a hair apart (the rate jump at the burst's end lands
+  on or between the two levels' time steps), which the BEM runs here unless ``--no-bem``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+from outputs import add_out_argument
+
+from solver.laws.gait_laws import load_corrections
+from training.common.io import atomic_write_json, read_json
+from training.study.fit_gait import evaluate, summary
+
+FAMILIES = ("sine", "shaped", "fourier", "intermittent")
+
+
+def vector_rate(family: str, num_envs: int, duration: float) -> float:
+    """Env-steps per second of the native vector env of ``family`` (random actions)."""
+    from swimenv.envs.vector import PitchingSwimmerVectorEnv
+
+    env = PitchingSwimmerVectorEnv(num_envs=num_envs, gait=family)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    width = env.single_action_space.shape[0]
+    pool = [rng.uniform(-1, 1, (num_envs, width)).astype(np.float32) for _ in range(16)]
+    for a in pool[:4]:  # warm-up (compile, caches)
+        env.step(a)
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < duration:
+        for a in pool:
+            env.step(a)
+        steps += len(pool)
+    return steps * num_envs / (time.perf_counter() - start)
+
+
+def start_transient(samples: list[dict]) -> dict:
+    """Per family: the BEM's first fixed-speed cycle from a fresh wake over its settled
+    (last) cycle, thrust and power, median and range over the samples."""
+    out = {}
+    for fam in FAMILIES[1:]:
+        rows = [s for s in samples if s["family"] == fam]
+        if not rows:
+            continue
+        t = [r["thrust"][0] / r["thrust"][-1] for r in rows]
+        p = [r["power"][0] / r["power"][-1] for r in rows]
+        out[fam] = {
+            "first_over_settled_thrust": [float(np.min(t)), float(np.median(t)), float(np.max(t))],
+            "first_over_settled_power": [float(np.min(p)), float(np.median(p)), float(np.max(p))],
+        }
+    ts = [r["sine_thrust"][0] / r["sine_thrust"][-1] for r in samples]
+    ps = [r["sine_power"][0] / r["sine_power"][-1] for r in samples]
+    out["sine"] = {
+        "first_over_settled_thrust": [float(np.min(ts)), float(np.median(ts)), float(np.max(ts))],
+        "first_over_settled_power": [float(np.min(ps)), float(np.median(ps)), float(np.max(ps))],
+    }
+    return out
+
+
+def duty_sensitivity(cycles: int = 4) -> list[dict]:
+    """rl-preset fixed-speed intermittent cycle means at duties a hair apart (AR 2)."""
+    from solver.bem import make_swimmer
+    from solver.gait import get_family
+
+    amp, k = 0.3268912512702332, 0.4811588940589352
+    rows = []
+    for duty in (0.3475, 0.349369200506532, 0.35, 0.3525):
+        s = make_swimmer(2.0, 0.0, resolution="rl", mode="fixed_velocity", speed=0.1 / k)
+        for _ in range(cycles):
+            st = s.run_cycle(gait=get_family("intermittent").gait(1.0, amp, duty))
+        rows.append({"duty": duty, "thrust": float(st.thrust), "power": float(st.power)})
+        print(f"intermittent duty {duty:.6f}: thrust {st.thrust:.5f} N, power {st.power:.5f} W",
+              flush=True)  # fmt: skip
+    return rows
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line: inputs, timing settings and ``--out``."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--samples", default="benchmarks/results/gait_samples.json")
+    ap.add_argument("--duration", type=float, default=2.0)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--num-envs", type=int, default=1024)
+    ap.add_argument("--no-bem", action="store_true", help="skip the BEM duty check")
+    add_out_argument(ap, "gait_surrogate.json")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Measure and write the results to ``--out``."""
+    args = build_parser().parse_args(argv)
+    samples = read_json(args.samples)
+    corrections = load_corrections()
+    rows = evaluate(samples, corrections)
+    held = summary(rows)
+    for fam, cells in held.items():
+        for ar, c in cells.items():
+            print(f"{fam:12s} AR {ar:>3s} held-out n {c['n']}: ratio T "
+                  f"{100 * c['thrust_ratio_error']:.1f} % P {100 * c['power_ratio_error']:.1f} %"
+                  f" | absolute T {100 * c['thrust_error']:.1f} % P "
+                  f"{100 * c['power_error']:.1f} % | sine law T "
+                  f"{100 * c['sine_thrust_error']:.1f} % P {100 * c['sine_power_error']:.1f} %",
+                  flush=True)  # fmt: skip
+    speed = {}
+    for _ in range(args.repeats):
+        for fam in FAMILIES:  # interleaved: each family sees the same load drift
+            speed.setdefault(fam, []).append(vector_rate(fam, args.num_envs, args.duration))
+    rates = {fam: statistics.median(v) for fam, v in speed.items()}
+    for fam, r in rates.items():
+        print(f"vector env {args.num_envs} envs {fam:12s} {r / 1e6:.3f} M env-steps/s "
+              f"({r / rates['sine']:.2f} x sine)", flush=True)  # fmt: skip
+    result = {
+        "what": "gait-family surrogate: held-out accuracy against the BEM (rl, fixed speed), "
+        "vector-env speed, the burst's start transient and the rl duty sensitivity",
+        "samples": args.samples,
+        "held_out_max_error": held,
+        "fit_max_error": summary(rows, "fit"),
+        "vector_env": {
+            "num_envs": args.num_envs,
+            "duration": args.duration,
+            "repeats": args.repeats,
+            "env_steps_per_s": rates,
+            "runs": speed,
+            "machine": "loaded shared 2-core box",
+        },
+        "start_transient": start_transient(samples),
+        "rl_duty_sensitivity": [] if args.no_bem else duty_sensitivity(),
+        "rows": rows,
+    }
+    atomic_write_json(args.out, result)
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
