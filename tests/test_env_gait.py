@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import re
 import warnings
 
 import gymnasium as gym
@@ -11,7 +10,7 @@ import pytest
 
 import swimenv  # noqa: F401 - registers the env ids
 from solver.gait import FAMILIES, get_family
-from swimenv.envs.config import BACKEND_GAITS
+from swimenv.envs.config import WAKE_LAG_GAITS, make_config
 from swimenv.envs.pitching_swimmer import PitchingSwimmerEnv
 
 BEM = {"backend": "bem", "resolution": "coarse", "steps_per_cycle": 8}
@@ -76,12 +75,21 @@ def test_bad_gait_keyword(kwargs, match):
         PitchingSwimmerEnv(**kwargs)
 
 
-@pytest.mark.parametrize("name", [n for n in FAMILIES if n not in BACKEND_GAITS["surrogate"]])
-@pytest.mark.parametrize("dynamics", ["quasi_steady", "wake_lag"])
-def test_a_family_the_surrogate_cannot_run_is_refused_naming_the_choices(name, dynamics):
-    runs = re.escape(repr(BACKEND_GAITS["surrogate"]))
-    with pytest.raises(ValueError, match=f"not run by backend='surrogate', which runs {runs}"):
-        PitchingSwimmerEnv(gait=name, dynamics=dynamics)
+@pytest.mark.parametrize("name", [n for n in FAMILIES if n not in WAKE_LAG_GAITS])
+def test_wake_memory_with_a_family_is_refused_by_the_config(name):
+    # refused by the keywords' validation, before any backend or kernel is built
+    with pytest.raises(ValueError, match=r"dynamics='wake_lag' runs the gaits \('sine',\) only"):
+        make_config({"gait": name, "dynamics": "wake_lag"})
+    make_config({"gait": name})  # quasi-steady: runs
+
+
+def test_a_family_a_backend_cannot_run_is_refused_naming_the_choices(monkeypatch):
+    from swimenv.envs import config
+
+    monkeypatch.setitem(config.BACKEND_GAITS, "surrogate", ("sine", "fourier"))
+    msg = r"gait='shaped' is not run by backend='surrogate', which runs \('sine', 'fourier'\)"
+    with pytest.raises(ValueError, match=msg + r"; use one of those, or backend='bem'"):
+        make_config({"gait": "shaped"})
 
 
 def test_baseline_actions_select_the_familys_sinusoid():

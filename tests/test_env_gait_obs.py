@@ -247,3 +247,21 @@ def test_action_box_keeps_its_earlier_import_path():
     assert pitching_swimmer.ActionBox is spaces.ActionBox
     assert ("swimenv.envs.pitching_swimmer", "ActionBox") in VECNORMALIZE_CLASSES
     assert ("swimenv.envs.spaces", "ActionBox") in VECNORMALIZE_CLASSES
+
+
+@pytest.mark.parametrize("name", list(BACKEND_GAITS["surrogate"]))
+def test_sb3_adapter_takes_the_familys_width(name):
+    from swimenv.sb3 import SwimmerVecEnv
+
+    width = get_family(name).width
+    venv = SwimmerVecEnv(num_envs=3, gait=name)
+    assert venv.action_space.shape == (width,) and venv.observation_space.shape == (4 + width,)
+    obs = venv.reset()
+    assert obs.shape == (3, 4 + width)
+    actions = np.tile(np.linspace(-1.5, 1.5, width, dtype=np.float32), (3, 1))
+    obs, reward, done, infos = venv.step(actions)
+    assert obs.shape == (3, 4 + width) and np.all(np.isfinite(reward)) and len(infos) == 3
+    np.testing.assert_array_equal(obs[:, 4:], np.clip(actions, -1, 1))
+    with pytest.raises(ValueError, match=f"shape \\(3, {width}\\)"):
+        venv.step_async(np.zeros((3, width + 1)))
+    venv.close()

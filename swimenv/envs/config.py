@@ -24,6 +24,7 @@ __all__ = [
     "BEM_MASS_RATIO_MIN",
     "DYNAMICS",
     "SwimmerConfig",
+    "WAKE_LAG_GAITS",
     "make_config",
     "shape_box",
 ]
@@ -80,6 +81,9 @@ BEM_MASS_RATIO_MIN = 0.1
 #: Gait families (:mod:`solver.gait`) each backend runs, by backend name.
 SURROGATE_GAITS = tuple(FAMILIES)
 BACKEND_GAITS = {"surrogate": SURROGATE_GAITS, "bem": tuple(FAMILIES)}
+#: Gait families the surrogate's wake memory (``dynamics="wake_lag"``) runs: it is fitted
+#: on gait switches between sinusoids only.
+WAKE_LAG_GAITS = ("sine",)
 #: Largest A* the BEM accepts: the kinematics need A* = 2 sin(theta0) < 2 strictly (A* = 2
 #: is a 90 deg pitch, refused by the stepper in the middle of an episode), and at large
 #: theta0 the trailing edge sweeps back toward its own wake. Measured (coarse mesh, 20
@@ -160,6 +164,15 @@ class SwimmerConfig:
             raise ValueError(
                 f"gait={self.gait!r} is not run by backend={self.backend!r}, which runs "
                 f"{runs}; use one of those, or backend={others[0]!r} (runs {self.gait!r})"
+            )
+        if (
+            self.backend == "surrogate"
+            and self.dynamics == "wake_lag"
+            and self.gait not in WAKE_LAG_GAITS
+        ):
+            raise ValueError(
+                f"dynamics='wake_lag' runs the gaits {WAKE_LAG_GAITS} only (the wake memory is "
+                f"fitted on sinusoids); use dynamics='quasi_steady' with gait={self.gait!r}"
             )
         family, box = shape_box(self.family, self.shape_range)
         fix(self, "family", family)

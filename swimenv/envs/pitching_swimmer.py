@@ -240,8 +240,9 @@ class PitchingSwimmerEnv(gym.Env):
     | transition, n_crit   | "e_n", 9.0     | the wing's boundary layer: "e_n", "michel", "none" |
     | turbulent_closure    | "green"        | "green" (lag-entrainment) or "head"                |
     | laminar_separation   | "stop"         | "stop" (no friction behind it) or "bubble"         |
-    | gait                 | "sine"         | stroke family (``solver.gait``): "sine"; BEM also  |
-    |                      |                | "shaped", "fourier", "intermittent"                |
+    | gait                 | "sine"         | stroke family (``solver.gait``): "sine", "shaped", |
+    |                      |                | "fourier", "intermittent" (both backends; the      |
+    |                      |                | wake_lag dynamics: "sine" only)                    |
     | shape_range          | None           | {name: (low, high)}: action box of shape parameters|
     |                      |                | inside their limits (S [0, 20], b3/b5 [-0.5, 0.5], |
     |                      |                | duty (0, 1]); None: the family's box (above)       |
