@@ -20,6 +20,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 
@@ -92,6 +93,70 @@ def duty_sensitivity(cycles: int = 4) -> list[dict]:
     return rows
 
 
+#: Strokes (family, shape, A*, k) run on the rl preset and on the finer paper level (AR 2,
+#: fixed speed, 4 cycles, each beside its sinusoid): where rl resolves the strokes.
+PAPER_CASES = (
+    ("intermittent", (0.35,), 0.33, 0.48),
+    ("intermittent", (0.37,), 0.33, 0.48),
+    ("fourier", (0.44, 0.49), 0.43, 0.61),
+    ("fourier", (-0.25, 0.17), 0.57, 1.10),
+    ("shaped", (3.69,), 0.36, 0.43),
+)
+
+
+def rl_paper_check(cycles: int = 4) -> list[dict]:
+    """:data:`PAPER_CASES` on rl and paper: the BEM's ratios to the sinusoid on each level
+    (slow: the paper level is ~40 s a cycle on the loaded box)."""
+    from solver.bem import make_swimmer
+    from solver.gait import get_family
+
+    out = []
+    for fam, shape, amp, k in PAPER_CASES:
+        for res in ("rl", "paper"):
+            row: dict = {"family": fam, "shape": list(shape), "amplitude": amp, "k": k,
+                         "resolution": res}  # fmt: skip
+            gaits = (("gait", get_family(fam).gait(1.0, amp, *shape)),
+                     ("sine", get_family("sine").gait(1.0, amp)))  # fmt: skip
+            for name, g in gaits:
+                s = make_swimmer(2.0, 0.0, resolution=res, mode="fixed_velocity", speed=0.1 / k)
+                for _ in range(cycles):
+                    st = s.run_cycle(gait=g)
+                row[name] = [float(st.thrust), float(st.power)]
+            row["T_ratio"] = row["gait"][0] / row["sine"][0]
+            row["P_ratio"] = row["gait"][1] / row["sine"][1]
+            out.append(row)
+    return out
+
+
+def surrogate_on_paper_cases(rows: list[dict]) -> list[dict]:
+    """The surrogate's ratios to the sinusoid (shipped factors, and the theory alone) on
+    the rl/paper check cases, beside the BEM's on both levels."""
+    from training.study.fit_gait import predict
+
+    shipped = load_corrections()
+    out = []
+    for r in rows:
+        if r["resolution"] != "paper":
+            continue
+        rl = next(q for q in rows if q["resolution"] == "rl" and q["family"] == r["family"]
+                  and q["shape"] == r["shape"])  # fmt: skip
+        keys = ("family", "shape", "amplitude", "k")
+        case = {**{k: r[k] for k in keys}, "aspect_ratio": 2.0, "frequency": 1.0,
+                "speed": 0.1 / r["k"]}  # fmt: skip
+        entry = {**{k: r[k] for k in keys}, "paper": [r["T_ratio"], r["P_ratio"]],
+                 "rl": [rl["T_ratio"], rl["P_ratio"]]}  # fmt: skip
+        for name, corr in (("shipped", shipped), ("theory", {r["family"]: np.zeros(15)})):
+            t, p, ts, ps = predict(case, corr)
+            entry[name] = [t / ts, p / ps]
+        out.append(entry)
+        print(f"{r['family']:12s} {r['shape']!s:14s} T/T_sin, P/P_sin: paper "
+              f"{entry['paper'][0]:.2f} {entry['paper'][1]:.2f} | rl {entry['rl'][0]:.2f} "
+              f"{entry['rl'][1]:.2f} | surrogate {entry['shipped'][0]:.2f} "
+              f"{entry['shipped'][1]:.2f} | theory {entry['theory'][0]:.2f} "
+              f"{entry['theory'][1]:.2f}", flush=True)  # fmt: skip
+    return out
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The command line: inputs, timing settings and ``--out``."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -100,6 +165,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--num-envs", type=int, default=1024)
     ap.add_argument("--no-bem", action="store_true", help="skip the BEM duty check")
+    ap.add_argument("--paper", default="benchmarks/results/gait_rl_paper.json",
+                    help="rl/paper check file: read if present, else run and written")  # fmt: skip
     add_out_argument(ap, "gait_surrogate.json")
     return ap
 
@@ -119,6 +186,12 @@ def main(argv: list[str] | None = None) -> None:
                   f"{100 * c['power_error']:.1f} % | sine law T "
                   f"{100 * c['sine_thrust_error']:.1f} % P {100 * c['sine_power_error']:.1f} %",
                   flush=True)  # fmt: skip
+    if os.path.exists(args.paper):
+        paper = read_json(args.paper)["rows"]
+    else:
+        paper = rl_paper_check()
+        atomic_write_json(args.paper, {"what": "BEM ratios to the sinusoid on rl and paper, "
+                          "AR 2, fixed speed, 4 cycles", "rows": paper})  # fmt: skip
     speed = {}
     for _ in range(args.repeats):
         for fam in FAMILIES:  # interleaved: each family sees the same load drift
@@ -142,6 +215,7 @@ def main(argv: list[str] | None = None) -> None:
             "machine": "loaded shared 2-core box",
         },
         "start_transient": start_transient(samples),
+        "rl_vs_paper": surrogate_on_paper_cases(paper),
         "rl_duty_sensitivity": [] if args.no_bem else duty_sensitivity(),
         "rows": rows,
     }

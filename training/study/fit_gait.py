@@ -42,6 +42,19 @@ __all__ = ["evaluate", "fit_family", "fit_gait", "predict", "register"]
 #: The coefficient set the fit and the validation use for the sinusoid's law: the one fitted
 #: to the RL preset's cruises.
 COEFFS = "bem"
+#: Outlier trimming of the fit (robust to BEM samples the rl preset does not resolve, e.g.
+#: a burst whose rate jump lands on a time step): after each solve, rows whose relative
+#: residual exceeds TRIM_SIGMAS robust standard deviations (1.4826 MAD), and TRIM_FLOOR,
+#: are left out of the next; TRIM_PASSES such passes. Every row is still evaluated.
+TRIM_PASSES, TRIM_SIGMAS, TRIM_FLOOR = 2, 3.0, 0.05
+#: Families whose factors are fitted to the default rl preset. Its two levels (15 and 20
+#: steps a cycle) leave the Fourier stroke's 5th harmonic 3-4 steps a period, and land the
+#: burst's rate jumps on or between time steps: on those families rl and the paper level
+#: differ by up to +76 % in thrust and -50 % in power (ratios to the sinusoid), and rl's
+#: intermittent power jumps 48-fold between duties 0.3494 and 0.35
+#: (benchmarks/results/gait_surrogate.json). Fitting them would fit the preset's error: they
+#: keep the theory (factors 0) unless ``--fit-all`` (or another ``--resolution``).
+FIT_ON_RL = ("shaped",)
 #: Default aspect ratios, fitted together.
 ASPECT_RATIOS = (1.0, 2.0, 4.0, 10.0)
 
@@ -99,7 +112,13 @@ def fit_family(rows: list[dict[str, Any]]) -> np.ndarray:
         design_m = np.array([c[law][1:][sl] for c in cols])
         y = targets[:, law]
         w = 1.0 / np.abs(y)
-        sol, *_ = np.linalg.lstsq(design_m * w[:, None], (y - base) * w, rcond=None)
+        keep = np.ones(y.size, dtype=bool)
+        for _ in range(TRIM_PASSES + 1):
+            sol, *_ = np.linalg.lstsq(design_m[keep] * w[keep, None], (y - base)[keep] * w[keep],
+                                      rcond=None)  # fmt: skip
+            resid = np.abs((base + design_m @ sol) / y - 1.0)
+            scale = 1.4826 * np.median(resid[keep])
+            keep = resid <= max(TRIM_SIGMAS * scale, TRIM_FLOOR)
         eps[sl] = sol
     return eps
 
@@ -161,9 +180,14 @@ def fit_gait(
     save: Path | None = None,
     report: Path | None = None,
     run_bem: bool = True,
+    fit_all: bool = False,
 ) -> dict[str, Any]:
     """Run the missing BEM samples (unless ``run_bem`` is False), fit every family, and
-    write the coefficient file (``save``) and the fit report (``report``)."""
+    write the coefficient file (``save``) and the fit report (``report``).
+
+    The shipped factors are the fit's for the families of :data:`FIT_ON_RL` (all with
+    ``fit_all`` or another ``resolution``), zeros (the theory) for the others; the report
+    gives the held-out errors of both variants."""
     rows = [r for ar in aspect_ratios for fam in FAMILIES for r in design(fam, ar, n_fit, n_held)]
     t0 = time.perf_counter()
     if run_bem:
@@ -172,11 +196,15 @@ def fit_gait(
         samples = read_json(runs)
     wanted = {float(a) for a in aspect_ratios}
     samples = [s for s in samples if s["aspect_ratio"] in wanted]
-    corrections = {}
+    fitted = {}
     for fam in FAMILIES:
         fit_rows = [s for s in samples if s["family"] == fam and s["split"] == "fit"]
-        corrections[fam] = fit_family(fit_rows)
+        fitted[fam] = fit_family(fit_rows)
+    chosen = FAMILIES if (fit_all or resolution != "rl") else FIT_ON_RL
+    corrections = {f: (fitted[f] if f in chosen else np.zeros(N_EPS)) for f in FAMILIES}
     evaluated = evaluate(samples, corrections)
+    theory = evaluate(samples, {f: np.zeros(N_EPS) for f in FAMILIES})
+    all_fitted = evaluate(samples, fitted)
     result = {
         "what": "fitted factors of the gait families' laws (solver.laws.gait_laws)",
         "coefficients": COEFFS,
@@ -186,11 +214,17 @@ def fit_gait(
         "n_fit": n_fit,
         "n_held_out": n_held,
         "families": {
-            fam: {"eps": dict(zip(EPS_NAMES, map(float, eps), strict=True))}
+            fam: {
+                "fitted": fam in chosen,
+                "eps": dict(zip(EPS_NAMES, map(float, eps), strict=True)),
+                "eps_fitted": dict(zip(EPS_NAMES, map(float, fitted[fam]), strict=True)),
+            }
             for fam, eps in corrections.items()
         },
         "held_out_max_error": summary(evaluated),
         "fit_max_error": summary(evaluated, "fit"),
+        "held_out_max_error_theory": summary(theory),
+        "held_out_max_error_all_fitted": summary(all_fitted),
         "seconds": time.perf_counter() - t0,
     }
     if save is not None:
@@ -214,6 +248,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--runs", type=Path, default=Path("runs/fit_gait/samples.json"),
                    help="BEM samples file (created, or resumed)")  # fmt: skip
     p.add_argument("--no-bem", action="store_true", help="refit the stored samples only")
+    p.add_argument("--fit-all", action="store_true",
+                   help="ship the fit of every family (default: FIT_ON_RL only on rl)")  # fmt: skip
     p.add_argument("--save", type=Path, default=None, help="write the coefficient file here")
     p.add_argument("--report", type=Path, default=None, help="write the fit report here")
     p.set_defaults(func=_main)
@@ -222,11 +258,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _main(args: argparse.Namespace) -> int:
     result = fit_gait(
         tuple(args.aspect_ratio), args.runs, args.n_fit, args.n_held, args.cycles,
-        args.resolution, args.save, args.report, run_bem=not args.no_bem,
+        args.resolution, args.save, args.report, run_bem=not args.no_bem, fit_all=args.fit_all,
     )  # fmt: skip
     for fam, entry in result["families"].items():
         eps = " ".join(f"{k} {v:+.3f}" for k, v in entry["eps"].items())
-        print(f"{fam:12s} {eps}")
+        print(f"{fam:12s} ({'fitted' if entry['fitted'] else 'theory'}) {eps}")
         for ar, cell in result["held_out_max_error"].get(fam, {}).items():
             tr, pr = 100 * cell["thrust_ratio_error"], 100 * cell["power_ratio_error"]
             ta, pa = 100 * cell["thrust_error"], 100 * cell["power_error"]
