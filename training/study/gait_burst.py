@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from solver import validate
 from training.common.io import atomic_savefig, atomic_write_json, output_lock
 from training.study.gait_search import BemCruise, PointCache
 
@@ -101,9 +102,15 @@ def run_burst_coast(
     progress: bool = True,
     step_factor: int = 4,
     li_check: float = 0.1,
+    base_factor: int = 1,
 ) -> dict[str, Any]:
     """The burst-and-coast table (module docstring) over ``lighthills`` x ``duties`` at
-    ``amplitude``; writes ``burst_coast.json`` and ``.png`` under ``out``; returns it."""
+    ``amplitude``; writes ``burst_coast.json`` and ``.png`` under ``out``; returns it.
+    ``base_factor`` > 1 runs the table itself with the rl levels' steps multiplied by it
+    (the check then at ``base_factor * step_factor``) and writes
+    ``burst_coast_steps<base_factor>.json`` and ``.png``."""
+    base_factor = validate.integer("base_factor", base_factor, lo=1, hi=16)
+    step_factor = validate.integer("step_factor", step_factor, lo=2, hi=16)
     for d in duties:
         if not 0.0 < d <= 1.0:
             raise ValueError(f"duty cycles must lie in (0, 1], got {d!r}")
@@ -115,7 +122,7 @@ def run_burst_coast(
     with output_lock(out, "gait-search burst-and-coast"):
         cache = PointCache(out / "points.json")
         for li in lighthills:
-            bem = BemCruise(aspect_ratio, li, tol=tol)
+            bem = BemCruise(aspect_ratio, li, tol=tol, step_factor=base_factor)
             sines = _sines(bem, cache, SINE_GRID)
             for d in duties:
                 rec = _burst(bem, cache, amplitude, d)
@@ -134,7 +141,7 @@ def run_burst_coast(
                         flush=True,
                     )
             # the time-step check: every level at step_factor x its steps
-            fine = replace(bem, step_factor=step_factor)
+            fine = replace(bem, step_factor=base_factor * step_factor)
             fs = _sines(fine, cache, (amplitude,))
             for d in (min(duties), 1.0):
                 r1 = (
@@ -143,9 +150,9 @@ def run_burst_coast(
                     else None
                 )
                 r4 = energy_ratios(_burst(fine, cache, amplitude, d), fs, amplitude)
-                checks.append(_check(f"rl, steps x{step_factor}", li, d, r1, r4))
+                checks.append(_check(f"rl, steps x{base_factor * step_factor}", li, d, r1, r4))
             if li == li_check:
-                paper = replace(bem, resolution="paper")
+                paper = replace(bem, resolution="paper", step_factor=1)
                 ps = _sines(paper, cache, (amplitude,))
                 for d in (min(duties),):
                     r1 = next(r for r in rows if r["lighthill"] == li and r["duty"] == d)
@@ -158,6 +165,7 @@ def run_burst_coast(
             "amplitude": amplitude,
             "mass_ratio": 1.0,
             "resolution": "rl",
+            "step_factor": base_factor,
             "tol": tol,
             "sine_grid": list(SINE_GRID),
             "rows": rows,
@@ -165,8 +173,9 @@ def run_burst_coast(
             "akoz_moored_2018": AKOZ_MOORED_2018,
             "wall_time_s": time.perf_counter() - t0,
         }
-        atomic_write_json(out / "burst_coast.json", result)
-        plot_burst(result, out / "burst_coast.png")
+        name = "burst_coast" + ("" if base_factor == 1 else f"_steps{base_factor}")
+        atomic_write_json(out / f"{name}.json", result)
+        plot_burst(result, out / f"{name}.png")
     return result
 
 
@@ -216,7 +225,8 @@ def plot_burst(result: dict[str, Any], path: str | Path) -> Path:
     ax.set(
         xlabel="duty cycle DC",
         ylabel="E / E_continuous - 1 [%]",
-        title=f"burst and coast, AR {result['aspect_ratio']:g}, A* {result['amplitude']:g} "
+        title=f"burst and coast, AR {result['aspect_ratio']:g}, A* {result['amplitude']:g}, rl "
+        f"steps x{result.get('step_factor', 1)} "
         "(dashed: vs best sinusoid)",
     )
     ax.title.set_fontsize(9)

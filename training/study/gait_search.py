@@ -32,7 +32,8 @@ under its output folder; its schema (version :data:`SCHEMA_VERSION`)::
            "survives": bool or null}
 
 The ``sine`` family's rows are the best sinusoid (``power_vs_sine`` 0). ``fine`` reruns the
-same stroke at the finer resolution (its own U_1, so its own f for the target);
+same stroke at the finer resolution (its own U_1, so its own f for the target; null for a
+row within 0.1 % of the sinusoid, which is no finding: ``survives`` false);
 ``survives`` is true where the difference from the sinusoid keeps its sign there and is,
 at both resolutions, larger than its change between them (``resolution_error``).
 ``step_factor`` > 1: the ``rl`` pair with every level's steps per cycle multiplied (the

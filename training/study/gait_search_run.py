@@ -43,6 +43,9 @@ from training.study.gait_search import (
 __all__ = ["default_targets", "register", "run_search"]
 
 FINE_RESOLUTIONS = ("paper", "coarse", "none")
+#: Power differences below this are the cruise tolerance's (|C_T,net| 1e-5: ~1e-4 in P at
+#: equal speed) and the search's stopping tolerance (3e-4 in ln P), not a finding.
+NOISE = 1e-3
 
 
 def default_targets(aspect_ratio: float, lighthill: float, n: int = 3) -> list[float]:
@@ -178,12 +181,17 @@ def _compare(
     cache: PointCache,
     f_box: tuple[float, float],
 ) -> None:
-    """Fill the row's power_vs_sine and, at the fine resolution, its rerun and verdict."""
+    """Fill the row's power_vs_sine and, at the fine resolution, its rerun and verdict (a
+    row within :data:`NOISE` of the sinusoid is no finding and is not rerun)."""
     row.update(fine=None, resolution_error=None, survives=None)
     if not (row.get("feasible") and sine.get("feasible")):
         row["power_vs_sine"] = None
         return
     row["power_vs_sine"] = row["power"] / sine["power"] - 1.0
+    if abs(row["power_vs_sine"]) <= NOISE:
+        row["survives"] = False
+        if row is not sine:  # the best sinusoid itself keeps its rerun (the reference)
+            return
     if fine is None:
         return
     u_t = row["target"]
@@ -213,9 +221,13 @@ def _compare(
     }
     err = abs(row["power_vs_sine"] - vs)
     row["resolution_error"] = err
+    if row is sine:
+        return
     d = row["power_vs_sine"]
-    # a finding only if both resolutions agree on its sign and both exceed their gap
-    row["survives"] = bool(min(abs(d), abs(vs)) > err and np.sign(d) == np.sign(vs))
+    # a finding only if both resolutions agree on its sign and both exceed their gap (and
+    # the cruise tolerance's and the search's own noise)
+    big = min(abs(d), abs(vs)) > max(err, NOISE)
+    row["survives"] = bool(big and np.sign(d) == np.sign(vs))
 
 
 def plot_strokes(summary: dict[str, Any], path: str | Path) -> Path:
@@ -227,7 +239,13 @@ def plot_strokes(summary: dict[str, Any], path: str | Path) -> Path:
 
     fams = [f for f in summary["families"] if f != "sine"] or ["sine"]
     sine = summary["families"].get("sine", {"targets": []})["targets"]
-    fig, axes = plt.subplots(1, len(fams), figsize=(4.2 * len(fams), 3.4), squeeze=False)
+    fig, axes = plt.subplots(1, len(fams), figsize=(4.6 * len(fams), 3.6), squeeze=False)
+    task = summary["task"]
+    fig.suptitle(
+        f"least-power strokes at AR {task['aspect_ratio']:g}, Li {task['lighthill']:g}"
+        f" on rl, steps x{task.get('step_factor', 1)}; P: power vs the best sinusoid",
+        fontsize=9,
+    )
     phase = np.linspace(0.0, 1.0, 401)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for ax, fam in zip(axes[0], fams, strict=True):
@@ -239,6 +257,9 @@ def plot_strokes(summary: dict[str, Any], path: str | Path) -> Path:
                 lab = f"U {row['target']:.3f}: f {row['frequency']:.2f}" + (
                     "" if d is None else f", P {100 * d:+.1f} %"
                 )
+                fv = (row.get("fine") or {}).get("power_vs_sine")
+                if fv is not None:  # the same comparison at the finer resolution
+                    lab += f" ({summary['task']['fine_resolution']} {100 * fv:+.1f} %)"
                 ax.plot(phase, np.degrees(g.theta(phase)), color=c, label=lab)
             if i < len(sine) and sine[i].get("feasible") and fam != "sine":
                 gs = get_family("sine").gait(1.0, sine[i]["amplitude"])
@@ -305,6 +326,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=[0.25, 0.5, 0.75, 1.0],
     )
     p.add_argument("--burst-amplitude", type=float_arg(0.2, 0.6), default=0.4)
+    p.add_argument(
+        "--burst-step-factor",
+        type=int_arg(1, 16),
+        default=1,
+        help="the burst table with the rl levels' steps multiplied by this",
+    )
+    p.add_argument(
+        "--burst-check-factor",
+        type=int_arg(2, 16),
+        default=4,
+        help="its time-step check: steps multiplied by this again",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_main)
 
@@ -340,5 +373,7 @@ def _main(args: argparse.Namespace) -> int:
             args.burst_amplitude,
             args.tol,
             not args.quiet,
+            args.burst_check_factor,
+            base_factor=args.burst_step_factor,
         )
     return 0
