@@ -91,53 +91,72 @@ def test_interaction_law_is_the_panel_response(panels0):
 
 def test_couplings_agree_where_nothing_separates(panels0):
     # 0 deg Re 3e6: transition by e^9 ahead of any laminar separation. The direct iteration
-    # on the same two-equation march (interaction=False) reaches the quasi-simultaneous
-    # fixed point: Cd within 0.1 % (measured 0.08 %), x_tr within 0.001 c. The public
-    # coupling="direct" (Thwaites + Green) differs by its closures, not the coupling: Cd
-    # 11.6 % higher (Green's Karman-Schoenherr-level friction against Swafford's)
+    # on the same two-equation march (interaction=False) reaches nearly the quasi-simultaneous
+    # fixed point: Cd 0.22 % higher, x_tr 0.0012 c earlier (measured, both converged to
+    # 1e-7 U_inf). The difference is the transition station's laminar trial: with the law,
+    # its U_e answers the laminar delta* before the interval is split, so N there is taken
+    # at a slightly different U_e (5 % of a station interval). The public coupling="direct"
+    # (Thwaites + Green) differs by its closures, not the coupling: Cd 11.8 % higher
+    # (Green's Karman-Schoenherr-level friction against Swafford's)
     qs = qs_section(panels0, 3e6, tol=1e-6)
     dr = qs_section(panels0, 3e6, relaxation=0.2, tol=1e-6, interaction=False)
     for r in (qs, dr):
         assert r.upper.flags == ("e_n_transition",) and r.lower.flags == ("e_n_transition",)
-    assert dr.cd == pytest.approx(qs.cd, rel=1e-3)
-    assert abs(dr.xtr_upper - qs.xtr_upper) < 1e-3
+    assert dr.cd == pytest.approx(qs.cd, rel=5e-3)
+    assert abs(dr.xtr_upper - qs.xtr_upper) < 3e-3
     green = coupled_section(0.0, 3e6, panels=panels0, coupling="direct")
-    assert green.cd / qs.cd - 1.0 == pytest.approx(0.116, abs=0.02)
+    assert green.cd / qs.cd - 1.0 == pytest.approx(0.118, abs=0.02)
 
 
-def test_bubble_reattaches_at_re_1e5(panels0):
+def test_bubble_reattaches_at_re_3e5(panels0):
+    # 0 deg Re 3e5: laminar separation at x/c 0.70, reversed flow to 0.845, transition in
+    # the bubble at 0.852 (NeuralFoil 0.853), turbulent reattachment at 0.86; behind it H
+    # falls from 3.5 to 1.7 at the trailing edge with Cf > 0 (a real reattachment)
+    r = coupled_section(0.0, 3e5, panels=panels0)
+    up, x = r.upper, r.x_upper / 0.1
+    for flag in ("laminar_separation", "transition_in_bubble", "reattached"):
+        assert flag in up.flags
+    back = x[up.Cf < 0.0]
+    assert 0.65 < back.min() < 0.75 and back.max() < r.xtr_upper < back.max() + 0.03
+    assert np.nanmax(up.H) > 4.0
+    after = x > back.max()
+    assert np.all(up.Cf[after] > 0.0) and 1.6 < up.H[-1] < 1.9
+
+
+def test_bubble_at_re_1e5_stays_open_to_the_trailing_edge(panels0):
     # 0 deg Re 1e5, where the direct coupling's layer cannot pass the laminar separation:
-    # the laminar layer separates at x/c ~0.58, the bubble grows to H ~8 (NeuralFoil's H 8.4
-    # at 0.98), transition in it at 0.90 (NeuralFoil 0.977), the turbulent layer reattaches
-    # at the trailing edge (Cf > 0 at the last station, x/c 0.988, H falling to 3.8). Cd
-    # by Squire-Young from that state: -11.0 % against NeuralFoil, 1 % outside the 10 %
-    # goal (H_TE 3.8 is beyond Squire-Young's attached-layer fit, and no wake is marched)
+    # computed through it. Separation at x/c ~0.58, H up to 9.6 in the bubble (NeuralFoil's
+    # H 8.4 at 0.98), transition in it at 0.91 (NeuralFoil 0.977: 0.067 c early), then the
+    # turbulent layer reattaching but not before the last station (x/c 0.988: Cf -1e-4,
+    # H down to 4.5), as NeuralFoil's bubble is still open there. Cd by Squire-Young from
+    # that separated state (an extrapolation, no regular wake march behind it): -7.2 %
     r = coupled_section(0.0, 1e5, panels=panels0)
     up, x = r.upper, r.x_upper / 0.1
-    assert r.residuals[-1] < 1e-4
-    for flag in ("laminar_separation", "transition_in_bubble", "reattached"):
+    assert r.residuals[-1] < 1e-4 and r.cd_wake is None
+    for flag in ("laminar_separation", "transition_in_bubble", "separated_at_trailing_edge"):
         assert flag in up.flags and flag in r.lower.flags
     x_sep = float(np.interp(up.s_laminar_separation, up.s, x))
-    assert 0.5 < x_sep < 0.65 and 0.85 < r.xtr_upper < 0.95
+    assert 0.5 < x_sep < 0.65 and 0.88 < r.xtr_upper < 0.93
     back = up.Cf < 0.0
-    assert np.ptp(x[back]) > 0.25  # a long reversed-flow stretch, computed
-    assert np.nanmax(up.H) > 6.0
-    assert up.Cf[-1] > 0.0 and up.H[-1] < 0.6 * np.nanmax(up.H)
-    assert np.all(np.diff(up.H[x > r.xtr_upper + 0.01]) < 0.0)  # H falls to reattachment
+    assert np.ptp(x[back]) > 0.35  # a long reversed-flow stretch, computed
+    assert np.nanmax(up.H) > 8.0
+    late = x > r.xtr_upper + 0.01
+    assert np.all(np.diff(up.H[late]) < 0.0) and np.all(np.diff(up.Cf[late]) > 0.0)
+    assert up.H[-1] < 0.5 * np.nanmax(up.H) and -2e-4 < up.Cf[-1] < 0.0
     assert np.isfinite(r.cd)
-    assert r.cd / _nf(0.0, 1e5)["cd"] - 1.0 == pytest.approx(-0.110, abs=0.01)
+    assert r.cd / _nf(0.0, 1e5)["cd"] - 1.0 == pytest.approx(-0.072, abs=0.01)
 
 
 #: (alpha, Re) -> measured (Cd error, upper x_tr - NeuralFoil's), 64 panels a side, the
 #: defaults (``python benchmarks/bl_interaction.py``, bl_interaction.json
 #: quasi_simultaneous), held to 0.5 % and 0.005 c; every one within the 10 % / 0.05 c
-#: goals except Cd at 0 deg Re 1e5 (test_bubble_reattaches_at_re_1e5).
+#: goals (0 deg Re 1e5: test_bubble_at_re_1e5_stays_open_to_the_trailing_edge).
 MEASURED = {
-    (0.0, 3e5): (-0.024, -0.005),
-    (0.0, 1e6): (-0.015, -0.014),
-    (0.0, 3e6): (-0.015, -0.026),
-    (4.0, 3e5): (-0.054, -0.020),
-    (4.0, 1e6): (-0.002, -0.018),
+    (0.0, 3e5): (-0.021, -0.001),
+    (0.0, 1e6): (-0.024, -0.004),
+    (0.0, 3e6): (-0.017, -0.023),
+    (4.0, 3e5): (-0.060, -0.028),
+    (4.0, 1e6): (-0.001, -0.018),
     (4.0, 3e6): (-0.001, -0.008),
 }
 

@@ -16,8 +16,8 @@ Discretisation (as XFOIL's BLDIF, incompressible, in s rather than log s): betwe
 stations 1 and 2, ln(theta2/theta1) + (2 + H_a) ln(U2/U1) = ds Cf/(2 theta) (mid-point and
 end averages); ln(H*2/H*1) + (1 - H_a) ln(U2/U1) = ds (2CD/H* - Cf/2)/theta (upwinded by the
 H_k jump); 2 delta_a ln(S2/S1) = ds [K_C (S_EQ - S) + 2 delta_a (U_q - ln(U2/U1) / ds)].
-Transition: the e^N envelope of :func:`solver.viscous.transition.envelope_rate` at H_k,
-N integrated by the trapezoidal rule; at N = n_crit the interval is split, the turbulent
+Transition: the e^N envelope at H_k as XFOIL codes it (:func:`amplification_rate`), N
+integrated by the trapezoidal rule; at N = n_crit the interval is split, the turbulent
 part starting from the interpolated state with C_tau^1/2 = 1.8 exp(-3.3 / (H_k - 1))
 C_tau,EQ^1/2 (XFOIL's). From the stagnation point to the suction peak the layer is
 Thwaites' (:mod:`solver.viscous.boundary_layer`), the two-equation march starting there.
@@ -37,10 +37,10 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 
 from solver.viscous.boundary_layer import _thwaites
-from solver.viscous.transition import envelope_rate_nb, n_factor
 
 __all__ = [
     "IBLMarch",
+    "amplification_rate",
     "cf_laminar",
     "cf_turbulent",
     "dissipation_laminar",
@@ -55,6 +55,7 @@ CTRCON, CTRCEX = 1.8, 3.3  # C_tau at transition relative to equilibrium
 CTCON = 0.5 / (GACON**2 * GBCON)
 HDMAX = 12.0  # delta <= 12 theta
 HK_MIN, HK_MIN_WAKE = 1.05, 1.00005
+DGR = 0.08  # the amplification onset ramp's half width in log10 Re_theta
 ALD_WAKE = 0.9  # the wake's lag constant (XFOIL's DLCON)
 STIFF_THETAS = 20.0  # steps longer than this many theta are weighted towards implicit
 
@@ -105,6 +106,28 @@ def cf_turbulent(hk: float, rt: float) -> float:
     grt = max(math.log(rt), 3.0)
     cf0 = 0.3 * math.exp(max(-1.33 * hk, -20.0)) * (grt / 2.3026) ** (-1.74 - 0.31 * hk)
     return max(cf0 + 1.1e-4 * (math.tanh(4.0 - hk / 0.875) - 1.0), cf_laminar(hk, rt))
+
+
+def amplification_rate(hk: float, th: float, rt: float) -> float:
+    """dN/ds (1/m) of the e^N envelope as XFOIL codes it (Drela & Giles' fits in the form
+    of XFOIL's default amplification routine: onset log10 Re_theta0 = 2.492 (H_k - 1)^-0.43
+    + 0.7 (tanh(14 / (H_k - 1) - 9.24) + 1), switched on by a cubic ramp over +-0.08 in
+    log10 Re_theta; dN/dRe_theta = 0.028 (H_k - 1) - 0.0345 exp(-(3.87 / (H_k - 1) -
+    2.52)^2); theta dRe_theta/ds = -0.05 + 2.7 h - 5.5 h^2 + 3 h^3, h = 1 / (H_k - 1)). In
+    a bubble (H_k 5-8) it grows 15-30 % slower than the paper's (m + 1) l / 2 form of
+    :func:`solver.viscous.transition.envelope_rate`."""
+    if th <= 0.0 or rt <= 0.0:
+        return 0.0
+    hmi = 1.0 / (hk - 1.0)
+    grc = 2.492 * hmi**0.43 + 0.7 * (math.tanh(14.0 * hmi - 9.24) + 1.0)
+    gr = math.log10(rt)
+    if gr < grc - DGR:
+        return 0.0
+    rn = (gr - (grc - DGR)) / (2.0 * DGR)
+    rfac = 1.0 if rn >= 1.0 else 3.0 * rn * rn - 2.0 * rn**3
+    dadr = 0.028 * (hk - 1.0) - 0.0345 * math.exp(-((3.87 * hmi - 2.52) ** 2))
+    af = -0.05 + 2.7 * hmi - 5.5 * hmi**2 + 3.0 * hmi**3
+    return af * dadr / th * rfac
 
 
 def _secondary(
@@ -281,7 +304,10 @@ def march_interacting(
     th[: peak + 1] = lam["theta"][: peak + 1]
     ds[: peak + 1] = (lam["H"] * lam["theta"])[: peak + 1]
     ue[: peak + 1] = u_base[: peak + 1]
-    nn[: peak + 1] = n_factor(s, lam["H"], lam["theta"], u_base * lam["theta"] / nu)[: peak + 1]
+    for i in range(1, peak + 1):
+        rates = [amplification_rate(lam["H"][k], lam["theta"][k], u_base[k] * lam["theta"][k] / nu)
+                 for k in (i - 1, i)]  # fmt: skip
+        nn[i] = nn[i - 1] + 0.5 * (rates[0] + rates[1]) * (s[i] - s[i - 1])
     dm = np.zeros(n)
     dm[1 : peak + 1] = ue[1 : peak + 1] * ds[1 : peak + 1] - m_prev[1 : peak + 1]
     s_tr = None
@@ -299,8 +325,10 @@ def march_interacting(
         one = (th[i - 1], ds[i - 1], ue[i - 1], st[i - 1])
         if not turb[i - 1]:
             z = solve(i, one, s[i - 1], False, np.array([th[i - 1], ds[i - 1], ue[i - 1]]))
-            r1 = envelope_rate_nb(ds[i - 1] / th[i - 1], th[i - 1], ue[i - 1] * th[i - 1] / nu)
-            r2 = envelope_rate_nb(max(z[1] / z[0], HK_MIN), z[0], z[2] * z[0] / nu)
+            r1 = amplification_rate(
+                max(ds[i - 1] / th[i - 1], HK_MIN), th[i - 1], ue[i - 1] * th[i - 1] / nu
+            )
+            r2 = amplification_rate(max(z[1] / z[0], HK_MIN), z[0], z[2] * z[0] / nu)
             n2 = nn[i - 1] + 0.5 * (r1 + r2) * (s[i] - s[i - 1])
             if n2 >= n_crit or s[i] >= trip:
                 f = (n_crit - nn[i - 1]) / (n2 - nn[i - 1]) if n2 >= n_crit else 1.0
