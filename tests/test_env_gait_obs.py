@@ -210,13 +210,16 @@ def test_render_draws_the_familys_stroke(name):
 
 @pytest.mark.parametrize("name", [n for n in BACKEND_GAITS["surrogate"] if FAMILIES[n].shape])
 def test_the_surrogates_compiled_step_observes_the_shape(name):
-    """The fused kernel writes today's columns; the env appends the shape (a family with
-    shape parameters on the surrogate: none before the surrogate runs one)."""
+    """The fused step (the family's compiled kernel) observes the clipped shape actions
+    and reports the shape parameters in info, as the generic path does."""
     env = PitchingSwimmerEnv(gait=name)
+    fam, cfg = env.config.family, env.config
     env.reset(seed=0)
-    action = np.full(env.task.width, 0.9, np.float32)
-    obs, *_ = env.step(action)
-    np.testing.assert_array_equal(obs[N_OBS:], action[2:])
+    for action in (np.full(fam.width, 0.9, np.float32), np.linspace(-2, 2, fam.width)):
+        obs, *_, info = env.step(action)
+        np.testing.assert_array_equal(obs[N_OBS:], np.clip(action[2:], -1, 1).astype(np.float32))
+        params = fam.to_params(action, cfg.frequency_range, cfg.amplitude_range)
+        assert [info[p] for p in fam.param_names] == params.tolist()
 
 
 @pytest.mark.parametrize("name", list(BACKEND_GAITS["surrogate"]))
@@ -265,3 +268,22 @@ def test_sb3_adapter_takes_the_familys_width(name):
     with pytest.raises(ValueError, match=f"shape \\(3, {width}\\)"):
         venv.step_async(np.zeros((3, width + 1)))
     venv.close()
+
+
+@pytest.mark.parametrize("name", SHAPED)
+def test_shape_parameters_are_the_gait_maps_own_numbers(name):
+    """The env's fast shape maps (one row in Python floats, a batch in numpy) give the
+    family's action map bit for bit, inside and beyond [-1, 1] and with a narrowed box."""
+    fam = get_family(name)
+    first = fam.shape[0]
+    narrow = {first.name: (first.box[0] + 0.1, first.box[1] - 0.05)}
+    for box in (None, narrow):
+        cfg = make_config({"gait": name, "shape_range": box})
+        task = SwimmerTask(cfg)
+        actions = np.random.default_rng(4).uniform(-1.5, 1.5, (64, fam.width))
+        actions = actions.astype(np.float32).astype(np.float64)
+        expected = cfg.family.to_params(actions, cfg.frequency_range, cfg.amplitude_range)[:, 2:]
+        np.testing.assert_array_equal(task.shape_params(actions), expected)
+        for row, want in zip(actions, expected, strict=True):
+            assert task.shape_row(row) == want.tolist()
+            assert task.shape_row(row.astype(np.float32)) == want.tolist()

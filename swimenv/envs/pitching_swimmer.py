@@ -351,9 +351,8 @@ class PitchingSwimmerEnv(gym.Env):
         bad = kernel(action, *self._kernel_args)
         if bad < 0:
             raise ValueError(f"action must be finite, got {action!r}")
-        if self._shaped:  # the kernels write the columns every family has; shape here
-            self.task.shape_into(action[None], self._obs)
-            shape = self.task.shape_params(action[None])[0].tolist()
+        if self._shaped:  # the family's kernel observes the shape; info gets it here
+            shape = self.task.shape_row(action)
             self._gait_info = dict(zip(self._gait_info, shape, strict=True))
         if self._tracking:
             self._steps += 1

@@ -166,6 +166,9 @@ class SwimmerTask:
         self.n_obs = len(self.obs_names)
         #: Width of the action and of the gait buffers (2 + the shape parameters).
         self.width = cfg.family.width
+        low, high = cfg.family.box(cfg.frequency_range, cfg.amplitude_range)
+        self._shape_low, self._shape_span = low[2:], high[2:] - low[2:]
+        self._shape_box_row = (self._shape_low.tolist(), self._shape_span.tolist())
         self.planform_area = planform_area(cfg.aspect_ratio, cfg.chord)
         bounds = (cfg.frequency_range, cfg.amplitude_range)
         try:
@@ -263,16 +266,19 @@ class SwimmerTask:
             np.clip(actions[:, 2:], -1.0, 1.0, out=gait[:, 2:])
 
     def shape_params(self, actions: np.ndarray) -> np.ndarray:
-        """Shape parameters (n, width - 2) that actions (n, width) select (clipped first;
-        the same numbers as :meth:`gaits_of`'s gaits)."""
-        cfg = self.config
-        return cfg.family.to_params(actions, cfg.frequency_range, cfg.amplitude_range)[:, 2:]
+        """Shape parameters (n, width - 2) that finite actions (n, width) select (clipped
+        first): the operations of :meth:`solver.gait.GaitFamily.to_params`, so the same
+        numbers as :meth:`gaits_of`'s gaits."""
+        g = np.minimum(np.maximum(actions[:, 2:], -1.0), 1.0)
+        return self._shape_low + 0.5 * (g + 1.0) * self._shape_span
 
-    def shape_into(self, actions: np.ndarray, obs: np.ndarray) -> None:
-        """Write the shape columns of observation rows ``obs`` (n, n_obs) from actions
-        (n, width) (clipped to [-1, 1]); nothing for the sine family."""
-        if self.width > 2:
-            np.clip(actions[:, 2:], -1.0, 1.0, out=obs[:, N_OBS:])
+    def shape_row(self, action: Any) -> list[float]:
+        """:meth:`shape_params` of one finite action (width,), as a list of floats (in
+        Python floats: a few hundred ns where the numpy call costs microseconds)."""
+        return [
+            lo + 0.5 * (min(max(v, -1.0), 1.0) + 1.0) * span
+            for v, lo, span in zip(action[2:].tolist(), *self._shape_box_row, strict=True)
+        ]
 
     def gaits_of(self, actions: np.ndarray) -> list[Gait] | None:
         """The :class:`solver.gait.Gait` of each action row (n, width) of a family with a
