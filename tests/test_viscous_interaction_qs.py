@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from solver.panel.viscous_interaction import (
+    InteractionNotConverged,
     coupled_section,
     section_panels,
     split_surfaces,
@@ -196,3 +197,22 @@ def test_bad_input(kw, panels0):
     args = {"reynolds": 1e6, **kw}
     with pytest.raises(ValueError):
         coupled_section(0.0, args.pop("reynolds"), panels=panels0, **args)
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [{"nu": 0.0}, {"nu": float("nan")}, {"n_crit": -1.0}, {"s_trip": float("inf")},
+     {"a": np.zeros((3, 3))}, {"m_prev": np.full(11, np.nan)},
+     {"u_base": np.r_[0.0, -np.ones(10)]}, {"s": np.linspace(1.0, 0.0, 11)}],
+)  # fmt: skip
+def test_march_bad_input(kw):
+    args = {"s": np.linspace(0.0, 0.1, 11), "u_base": np.r_[0.0, np.ones(10)],
+            "a": np.zeros((11, 11)), "m_prev": np.zeros(11), "nu": NU, **kw}  # fmt: skip
+    with pytest.raises(ValueError):
+        march_interacting(**args)
+
+
+def test_refuses_to_stop_early(panels0):
+    with pytest.raises(InteractionNotConverged, match="sweeps") as err:
+        coupled_section(0.0, 3e6, panels=panels0, max_iter=2)
+    assert err.value.section is not None and err.value.section.iterations == 2

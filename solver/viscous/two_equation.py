@@ -36,7 +36,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from solver.viscous.boundary_layer import _thwaites
+from solver.viscous.boundary_layer import _check_line, _check_nu, _thwaites
+from solver.viscous.transition import check_n_crit
 
 __all__ = [
     "IBLMarch",
@@ -288,8 +289,21 @@ def march_interacting(
     surface's block of dU_e/dm, ``m_prev`` the mass defect u_base was computed with):
     the upstream stations of the same sweep enter with their new values, the station
     itself implicitly (quasi-simultaneous). Transition by e^N at ``n_crit`` or at the trip
-    ``s_trip`` (m), whichever first."""
+    ``s_trip`` (m), whichever first. Bad input (``s``, ``u_base`` as for :func:`solver.
+    viscous.boundary_layer.solve_surface`, ``a`` not (n, n), ``m_prev`` not (n,) or not
+    finite, ``nu`` or ``n_crit`` not finite and > 0, ``s_trip`` not finite): ValueError."""
+    s, u_base = _check_line(s, u_base)
+    nu = _check_nu(nu)
+    n_crit = check_n_crit(n_crit)
     n = s.size
+    a = np.asarray(a, dtype=float)
+    m_prev = np.asarray(m_prev, dtype=float)
+    if a.shape != (n, n) or m_prev.shape != (n,):
+        raise ValueError(f"a must be ({n}, {n}) and m_prev ({n},), got {a.shape}, {m_prev.shape}")
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(m_prev))):
+        raise ValueError("a and m_prev must be finite")
+    if s_trip is not None and not np.isfinite(s_trip):
+        raise ValueError(f"s_trip must be a finite location or None, got {s_trip!r}")
     th, ds, ue, st = (np.zeros(n) for _ in range(4))
     nn, cf, hh = np.zeros(n), np.zeros(n), np.full(n, np.nan)
     turb = np.zeros(n, dtype=bool)
