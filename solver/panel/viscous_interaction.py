@@ -10,7 +10,10 @@ defect m = U_e delta* of the march of :func:`solver.viscous.boundary_layer.solve
 surface (upper and lower from the stagnation point) gives, per panel, the flux difference
 (m_out - m_in) / ds, conservative, so the panels emit the whole trailing-edge defect.
 
-Iteration: a fixed point on m (direct mode: U_e -> march -> m -> sources -> U_e), damped
+Two couplings (:func:`coupled_section`'s ``coupling``): ``"quasi_simultaneous"`` (the
+default, :mod:`solver.panel.viscous_qs`: a two-equation layer marched with an interaction
+law, which computes a bubble through reattachment) and ``"direct"``, this module's own.
+Direct iteration: a fixed point on m (U_e -> march -> m -> sources -> U_e), damped
 (0.1) and Anderson-mixed (depth 10), until the edge speed changes by less than ``tol``
 U_inf between sweeps; otherwise :class:`InteractionNotConverged`. With a laminar bubble the
 fixed point need not be unique (NACA 0012 at Re 1e6 with 96 panels a side settles on a long
