@@ -174,7 +174,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> None:
     """Measure and write the results to ``--out``."""
     args = build_parser().parse_args(argv)
-    samples = read_json(args.samples)
+    samples = [s for s in read_json(args.samples) if "failed" not in s]
     corrections = load_corrections()
     rows = evaluate(samples, corrections)
     held = summary(rows)

@@ -14,6 +14,16 @@
 
 The family travels as :func:`solver.laws.gait_laws.family_pack`'s vector; a gait's shape as
 two floats (s0, s1) (unused ones 0).
+
+The wake memory (``dynamics="wake_lag"``, :mod:`solver.surrogate.wake_memory`) is fitted on
+switches between sinusoids and is refused with another family. In steady burst-and-coast
+the burst meets the wake the last burst left, carried 1/k chords downstream by the coast:
+that interaction is inside the settled cycle means the burst's law reproduces. What the
+memory would add is the first cycles of a burst after a change of gait. Measured on the
+BEM's fixed-speed runs from a fresh wake (rl, the fit samples): the first intermittent
+cycle's thrust is 0.82-1.20 times the settled one (median 1.02) and its power 0.62 times
+(median; a fresh start's added-mass transient), the second cycle 0.93-1.08 in thrust and
+0.80-1.11 in power (medians 1.00): one cycle of memory, which this surrogate leaves out.
 """
 
 from __future__ import annotations

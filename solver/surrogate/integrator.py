@@ -24,6 +24,7 @@ import math
 
 import numba as nb
 import numpy as np
+from numba import types
 from numba.extending import overload
 
 import solver.laws.scaling
@@ -100,6 +101,12 @@ def _phi2_x(psi, x, w_max):
     return _interp(psi, x / (1.0 + x), w_max) * (1.0 + x * x)
 
 
+def _sine_constants(c: types.Type) -> bool:
+    """Whether the numba type ``c`` holds the sinusoid's six constants (an array, or a
+    tuple of six) rather than a gait's ``N_GAIT_COEFFS`` tuple."""
+    return isinstance(c, types.Array) or len(c) == 6
+
+
 def _thrust_terms(x, c, psi, w_max):  # pragma: no cover - compiled through the overload
     """(circulatory term, c1, c2, c3) of the thrust law at x = 1/k for constants ``c``."""
     raise NotImplementedError
@@ -108,9 +115,10 @@ def _thrust_terms(x, c, psi, w_max):  # pragma: no cover - compiled through the 
 @overload(_thrust_terms, jit_options={"fastmath": FASTMATH})
 def _thrust_terms_impl(x, c, psi, w_max):
     # chosen by the length of ``c`` when the kernel is typed: the sinusoid's six constants
-    # keep today's arithmetic bit for bit; a gait's tuple sums Theodorsen's term over its
-    # harmonic groups, phi2(m k) = psi(w(x/m)) (1 + (x/m)^2), weights c2 W_j folded in
-    if len(c) == 6:
+    # (a tuple, or an array as callers from Python pass them) keep today's arithmetic bit
+    # for bit; a gait's tuple sums Theodorsen's term over its harmonic groups,
+    # phi2(m k) = psi(w(x/m)) (1 + (x/m)^2), the weights c2 W_j folded in
+    if _sine_constants(c):
 
         def sine(x, c, psi, w_max):
             phi = _interp(psi, x / (1.0 + x), w_max) * (1.0 + x * x)
@@ -140,7 +148,7 @@ def _power_constants(c):  # pragma: no cover - compiled through the overload
 
 @overload(_power_constants, jit_options={"fastmath": FASTMATH})
 def _power_constants_impl(c):
-    if len(c) == 6:
+    if _sine_constants(c):
         return lambda c: (c[3], c[4], c[5])
     return lambda c: (c[G_K4], c[G_K5], c[G_K6])
 

@@ -195,7 +195,8 @@ def fit_gait(
     else:
         samples = read_json(runs)
     wanted = {float(a) for a in aspect_ratios}
-    samples = [s for s in samples if s["aspect_ratio"] in wanted]
+    failed = [s for s in samples if "failed" in s and s["aspect_ratio"] in wanted]
+    samples = [s for s in samples if s["aspect_ratio"] in wanted and "failed" not in s]
     fitted = {}
     for fam in FAMILIES:
         fit_rows = [s for s in samples if s["family"] == fam and s["split"] == "fit"]
@@ -221,6 +222,13 @@ def fit_gait(
             }
             for fam, eps in corrections.items()
         },
+        "failed_samples": [
+            {
+                k: s[k]
+                for k in ("family", "aspect_ratio", "split", "shape", "amplitude", "k", "failed")
+            }
+            for s in failed
+        ],  # fmt: skip
         "held_out_max_error": summary(evaluated),
         "fit_max_error": summary(evaluated, "fit"),
         "held_out_max_error_theory": summary(theory),

@@ -100,7 +100,10 @@ def _key(row: dict[str, Any]) -> tuple:
 def run_samples(
     rows: list[dict[str, Any]], path: str | Path, cycles: int, resolution: str = "rl"
 ) -> list[dict[str, Any]]:
-    """Run every row not yet stored in ``path`` (a JSON list), storing each as it ends."""
+    """Run every row not yet stored in ``path`` (a JSON list), storing each as it ends; a
+    sample the BEM cannot run (:class:`solver.bem.SimulationError`) is stored with its
+    reason under ``"failed"`` (and left out of fits)."""
+    from solver.bem import SimulationError
     from training.common.io import atomic_write_json
 
     path = Path(path)
@@ -110,10 +113,16 @@ def run_samples(
         if _key(row) in have:
             continue
         t0 = time.perf_counter()
-        done.append(run_sample(row, cycles, resolution))
+        try:
+            done.append(run_sample(row, cycles, resolution))
+        except SimulationError as exc:  # stored as failed, so that a rerun skips it too
+            done.append({**row, "failed": str(exc)})
         have.add(_key(row))
         atomic_write_json(path, done)
         last = done[-1]
+        if "failed" in last:
+            print(f"{row['family']:12s} AR {row['aspect_ratio']:4g} failed: {last['failed']}")
+            continue
         print(f"{row['family']:12s} AR {row['aspect_ratio']:4g} {row['split']:8s} "
               f"k {row['k']:.3f} A* {row['amplitude']:.3f} shape {row['shape']} T/T_sin "
               f"{last['thrust'][-1] / last['sine_thrust'][-1]:.3f} P/P_sin "
