@@ -14,7 +14,10 @@
 * The burst: the BEM's first cycle from a fresh wake over its settled cycle, per family
   (the start transient the wake memory models for sinusoids), and the rl preset's
   intermittent power across duties a hair apart (the rate jump at the burst's end lands
-  on or between the two levels' time steps), which the BEM runs here unless ``--no-bem``.
+  on or between the two levels' time steps), which the BEM runs here unless ``--no-bem``,
+  as it does a few self-propelled cruises (sinusoid and shaped strokes, BEM vs surrogate).
+* rl against the paper level on five strokes (read from ``--paper`` if present, else run):
+  the BEM's ratios to the sinusoid on both, beside the surrogate's and the theory's.
 """
 
 from __future__ import annotations
@@ -157,6 +160,43 @@ def surrogate_on_paper_cases(rows: list[dict]) -> list[dict]:
     return out
 
 
+def self_propelled_check() -> list[dict]:
+    """Cruise of a few strokes on the BEM (rl, AR 2, Li 0.1, m* 1, f 1.5 Hz, A* 0.4) and
+    on the surrogate (``bem`` coefficients, shipped factors, 400 cycles from the BEM's
+    cruise speed): mean speed and power at cruise."""
+    from solver.bem import make_swimmer
+    from solver.gait import get_family
+    from solver.laws.cruise import start_speed
+    from solver.surrogate.gait_cycle import run_gait_cycles
+    from solver.surrogate.model import SurrogateModel
+
+    ar, li, f, a = 2.0, 0.1, 1.5, 0.4
+    out = []
+    for fam, shape in (("sine", ()), ("shaped", (1.5,)), ("shaped", (3.0,))):
+        gait = get_family(fam).gait(f, a, *shape)
+        u0 = float(start_speed(ar, a, li, f, 0.1))
+        bem = make_swimmer(ar, li, resolution="rl", mass_ratio=1.0, initial_speed=u0)
+        cruise = bem.run_to_cruise(gait=gait, progress=False)
+        model = SurrogateModel(ar, li, mass_ratio=1.0, coeffs="bem")
+        u = np.array([cruise.stats.speed])
+        sh = np.array([shape]) if shape else np.zeros((1, 0))
+        for _ in range(400):
+            batch, _ = run_gait_cycles(model, fam, u, [f], [a], sh)
+            u = batch.values[:, 0].copy()
+        row = {"family": fam, "shape": list(shape), "bem_speed": float(cruise.stats.speed),
+               "bem_power": float(cruise.stats.power), "bem_converged": bool(cruise.converged),
+               "surrogate_speed": float(batch.values[0, 1]),
+               "surrogate_power": float(batch.values[0, 6])}  # fmt: skip
+        row["speed_error"] = row["surrogate_speed"] / row["bem_speed"] - 1.0
+        row["power_error"] = row["surrogate_power"] / row["bem_power"] - 1.0
+        print(f"cruise {fam:8s} {shape!s:8s} U BEM {row['bem_speed']:.4f} surrogate "
+              f"{row['surrogate_speed']:.4f} ({100 * row['speed_error']:+.1f} %), P BEM "
+              f"{row['bem_power']:.4f} surrogate {row['surrogate_power']:.4f} "
+              f"({100 * row['power_error']:+.1f} %)", flush=True)  # fmt: skip
+        out.append(row)
+    return out
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The command line: inputs, timing settings and ``--out``."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -217,6 +257,7 @@ def main(argv: list[str] | None = None) -> None:
         "start_transient": start_transient(samples),
         "rl_vs_paper": surrogate_on_paper_cases(paper),
         "rl_duty_sensitivity": [] if args.no_bem else duty_sensitivity(),
+        "self_propelled": [] if args.no_bem else self_propelled_check(),
         "rows": rows,
     }
     atomic_write_json(args.out, result)

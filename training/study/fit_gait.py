@@ -42,11 +42,6 @@ __all__ = ["evaluate", "fit_family", "fit_gait", "predict", "register"]
 #: The coefficient set the fit and the validation use for the sinusoid's law: the one fitted
 #: to the RL preset's cruises.
 COEFFS = "bem"
-#: Outlier trimming of the fit (robust to BEM samples the rl preset does not resolve, e.g.
-#: a burst whose rate jump lands on a time step): after each solve, rows whose relative
-#: residual exceeds TRIM_SIGMAS robust standard deviations (1.4826 MAD), and TRIM_FLOOR,
-#: are left out of the next; TRIM_PASSES such passes. Every row is still evaluated.
-TRIM_PASSES, TRIM_SIGMAS, TRIM_FLOOR = 2, 3.0, 0.05
 #: Families whose factors are fitted to the default rl preset. Its two levels (15 and 20
 #: steps a cycle) leave the Fourier stroke's 5th harmonic 3-4 steps a period, and land the
 #: burst's rate jumps on or between time steps: on those families rl and the paper level
@@ -112,13 +107,7 @@ def fit_family(rows: list[dict[str, Any]]) -> np.ndarray:
         design_m = np.array([c[law][1:][sl] for c in cols])
         y = targets[:, law]
         w = 1.0 / np.abs(y)
-        keep = np.ones(y.size, dtype=bool)
-        for _ in range(TRIM_PASSES + 1):
-            sol, *_ = np.linalg.lstsq(design_m[keep] * w[keep, None], (y - base)[keep] * w[keep],
-                                      rcond=None)  # fmt: skip
-            resid = np.abs((base + design_m @ sol) / y - 1.0)
-            scale = 1.4826 * np.median(resid[keep])
-            keep = resid <= max(TRIM_SIGMAS * scale, TRIM_FLOOR)
+        sol, *_ = np.linalg.lstsq(design_m * w[:, None], (y - base) * w, rcond=None)
         eps[sl] = sol
     return eps
 
