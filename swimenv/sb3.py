@@ -20,7 +20,7 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from swimenv import MAX_EPISODE_STEPS
-from swimenv.envs.task import FAILURE_KEY, INFO_KEYS, as_actions
+from swimenv.envs.task import FAILURE_KEY, as_actions
 from swimenv.envs.vector import PitchingSwimmerVectorEnv
 
 __all__ = ["SwimmerVecEnv"]
@@ -69,9 +69,10 @@ class SwimmerVecEnv(VecEnv):
         """One cycle for every sub-env; finished ones are reset in the same step."""
         obs, reward, terminated, truncated, info = self.venv.step(self._actions)
         dones = terminated | truncated
-        columns = np.column_stack([info[key] for key in INFO_KEYS]).tolist()
+        keys = self.venv.task.info_keys  # INFO_KEYS, then the gait family's shape
+        columns = np.column_stack([info[key] for key in keys]).tolist()
         infos: list[dict[str, Any]] = [
-            {**dict(zip(INFO_KEYS, row, strict=True)), FAILURE_KEY: failure}
+            {**dict(zip(keys, row, strict=True)), FAILURE_KEY: failure}
             for row, failure in zip(columns, info[FAILURE_KEY], strict=True)
         ]
         for i in np.nonzero(dones)[0]:

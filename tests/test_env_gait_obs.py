@@ -10,6 +10,7 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.vector import AutoresetMode
 
 import swimenv
 from agents import FixedGaitAgent, RandomAgent, ScalingOptimalAgent, gait_to_action
@@ -17,6 +18,7 @@ from solver.gait import FAMILIES, get_family
 from swimenv.envs.config import BACKEND_GAITS, make_config
 from swimenv.envs.pitching_swimmer import PitchingSwimmerEnv
 from swimenv.envs.task import N_OBS, OBS_NAMES, SwimmerTask
+from swimenv.envs.vector import PitchingSwimmerVectorEnv
 from swimenv.render import SwimmerRenderer
 
 BEM = {"backend": "bem", "resolution": "coarse", "steps_per_cycle": 8}
@@ -265,8 +267,38 @@ def test_sb3_adapter_takes_the_familys_width(name):
     obs, reward, done, infos = venv.step(actions)
     assert obs.shape == (3, 4 + width) and np.all(np.isfinite(reward)) and len(infos) == 3
     np.testing.assert_array_equal(obs[:, 4:], np.clip(actions, -1, 1))
+    cfg = venv.venv.config
+    params = cfg.family.to_params(actions, cfg.frequency_range, cfg.amplitude_range)
+    for info, row in zip(infos, params, strict=True):
+        assert [info[p] for p in cfg.family.param_names] == row.tolist()
     with pytest.raises(ValueError, match=f"shape \\(3, {width}\\)"):
         venv.step_async(np.zeros((3, width + 1)))
+    venv.close()
+
+
+@pytest.mark.parametrize("name", [n for n in BACKEND_GAITS["surrogate"] if FAMILIES[n].shape])
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_native_vector_env_reports_the_shape_like_the_single_env(name, mode):
+    """Same seeds, same actions: the vector env's info holds the single env's shape
+    entries (NaN at reset, with their masks), and its observations are the single env's."""
+    n, seeds = 3, [1, 2, 3]
+    venv = PitchingSwimmerVectorEnv(num_envs=n, autoreset_mode=mode, gait=name)
+    fam = get_family(name)
+    obs, info = venv.reset(seed=seeds)
+    for p in fam.param_names[2:]:
+        assert np.all(np.isnan(info[p])) and info["_" + p].all()
+    singles = [gym.make(swimenv.ENV_ID, gait=name).unwrapped for _ in range(n)]
+    for env, seed in zip(singles, seeds, strict=True):
+        env.reset(seed=seed)
+    actions = np.random.default_rng(9).uniform(-1.3, 1.3, (4, n, fam.width)).astype(np.float32)
+    for a in actions:
+        obs, reward, *_, info = venv.step(a)
+        for i, env in enumerate(singles):
+            o, r, *_, single = env.step(a[i])
+            np.testing.assert_array_equal(obs[i], o)
+            assert reward[i] == r
+            for p in fam.param_names:
+                assert info[p][i] == single[p] and info["_" + p][i]
     venv.close()
 
 
@@ -287,3 +319,19 @@ def test_shape_parameters_are_the_gait_maps_own_numbers(name):
         for row, want in zip(actions, expected, strict=True):
             assert task.shape_row(row) == want.tolist()
             assert task.shape_row(row.astype(np.float32)) == want.tolist()
+
+
+@pytest.mark.parametrize(
+    ("name", "box", "match"),
+    [
+        ("shaped", {"shape": (0.0, 10.0)}, r"shape in \[0, 4\]"),
+        ("intermittent", {"duty": (0.1, 1.0)}, r"duty in \[0.25, 1\]"),
+    ],
+)
+def test_surrogate_refuses_a_shape_box_beyond_its_fit(name, box, match):
+    make_config({"gait": name, "shape_range": box, **BEM})  # the BEM runs it
+    with pytest.raises(ValueError, match=match + r" \(the box its laws were fitted on\)"):
+        PitchingSwimmerEnv(gait=name, shape_range=box)
+    with pytest.raises(ValueError, match=match):
+        gym.make_vec(swimenv.ENV_ID, num_envs=2, vectorization_mode="vector_entry_point",
+                     gait=name, shape_range=box)  # fmt: skip

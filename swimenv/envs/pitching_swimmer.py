@@ -245,7 +245,8 @@ class PitchingSwimmerEnv(gym.Env):
     |                      |                | wake_lag dynamics: "sine" only)                    |
     | shape_range          | None           | {name: (low, high)}: action box of shape parameters|
     |                      |                | inside their limits (S [0, 20], b3/b5 [-0.5, 0.5], |
-    |                      |                | duty (0, 1]); None: the family's box (above)       |
+    |                      |                | duty (0, 1]; the surrogate: inside the default box |
+    |                      |                | its laws were fitted on); None: the default box    |
 
     The BEM rows (resolution .. laminar_separation) apply to ``backend="bem"`` only (the defaults
     shown are the BEM's; passing one with the surrogate is a ValueError). Numbers must be

@@ -169,6 +169,8 @@ class SwimmerTask:
         low, high = cfg.family.box(cfg.frequency_range, cfg.amplitude_range)
         self._shape_low, self._shape_span = low[2:], high[2:] - low[2:]
         self._shape_box_row = (self._shape_low.tolist(), self._shape_span.tolist())
+        #: Numeric info keys of a step: INFO_KEYS, then the family's shape parameters.
+        self.info_keys: tuple[str, ...] = (*INFO_KEYS, *cfg.family.param_names[2:])
         self.planform_area = planform_area(cfg.aspect_ratio, cfg.chord)
         bounds = (cfg.frequency_range, cfg.amplitude_range)
         try:
@@ -279,6 +281,18 @@ class SwimmerTask:
             lo + 0.5 * (min(max(v, -1.0), 1.0) + 1.0) * span
             for v, lo, span in zip(action[2:].tolist(), *self._shape_box_row, strict=True)
         ]
+
+    def shape_info(self, actions: np.ndarray | None, n: int = 0) -> dict[str, np.ndarray]:
+        """The shape parameters' info entries of a batch: one array (n,) per parameter name
+        from finite actions (n, width), or NaN for ``n`` envs at reset (``actions`` None);
+        empty for the sine family."""
+        names = self.info_keys[len(INFO_KEYS) :]
+        if not names:
+            return {}
+        if actions is None:
+            return {name: np.full(n, np.nan) for name in names}
+        params = self.shape_params(actions)
+        return {name: params[:, j] for j, name in enumerate(names)}
 
     def gaits_of(self, actions: np.ndarray) -> list[Gait] | None:
         """The :class:`solver.gait.Gait` of each action row (n, width) of a family with a

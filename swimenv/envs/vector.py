@@ -148,8 +148,9 @@ class PitchingSwimmerVectorEnv(VectorEnv):
         self._needs_reset[:] = False
         values = self.task.reset_info(self.backend.speed, self._target)
         info: dict[str, np.ndarray] = {key: values[:, j] for j, key in enumerate(INFO_KEYS)}
+        info.update(self.task.shape_info(None, self.num_envs))  # the family's shape: NaN
         info[FAILURE_KEY] = self._no_failure.copy()
-        for key in (*INFO_KEYS, FAILURE_KEY):
+        for key in (*self.task.info_keys, FAILURE_KEY):
             info["_" + key] = self._all
         return self._obs.copy(), info
 
@@ -170,6 +171,8 @@ class PitchingSwimmerVectorEnv(VectorEnv):
             raise ValueError(f"action must be finite, got {actions!r}")
         reward = values[:, -1].copy()
         info: dict[str, np.ndarray] = {key: values[:, j] for j, key in enumerate(INFO_KEYS)}
+        shape = self.task.shape_info(actions)  # the single env's shape entries
+        info.update(shape)
         terminated = np.zeros(n, dtype=bool)
         if bad:
             outcome = self.backend.outcome()
@@ -178,6 +181,8 @@ class PitchingSwimmerVectorEnv(VectorEnv):
             reward[failed] = -self.config.speed_weight
             obs[failed] = np.nan_to_num(obs[failed], nan=0.0, posinf=0.0, neginf=0.0)
             info[FAILURE_KEY] = np.array(outcome.failure, dtype=object)
+            for column in shape.values():  # NaN where the cycle failed, as the single env
+                column[failed] = np.nan
         else:
             info[FAILURE_KEY] = self._no_failure.copy()
         self._steps += 1
@@ -196,7 +201,7 @@ class PitchingSwimmerVectorEnv(VectorEnv):
             truncated = np.zeros(n, dtype=bool)
         valid = self._all
         if self.metadata["autoreset_mode"] is AutoresetMode.SAME_STEP:
-            for key in (*INFO_KEYS, FAILURE_KEY):
+            for key in (*self.task.info_keys, FAILURE_KEY):
                 info["_" + key] = valid
             done = terminated | truncated
             if done.any():
@@ -219,7 +224,7 @@ class PitchingSwimmerVectorEnv(VectorEnv):
             valid = ~mask
         self._needs_reset = terminated | truncated
         self._obs = obs
-        for key in (*INFO_KEYS, FAILURE_KEY):
+        for key in (*self.task.info_keys, FAILURE_KEY):
             info["_" + key] = valid
         return obs.copy(), reward, terminated, truncated, info
 
