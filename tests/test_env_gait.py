@@ -68,6 +68,10 @@ def test_check_env_passes_for_every_bem_family(name):
         ),
         ({"gait": 2}, "gait must be one of"),
         ({"gait": None}, "gait must be one of"),
+        ({"gait": ""}, "gait must be one of"),
+        ({"gait": "Sine"}, "gait must be one of"),
+        ({"gait": ["shaped"]}, "gait must be one of"),
+        ({"gait": FAMILIES["shaped"]}, r"gait must be one of .* \(a name\)"),
     ],
 )
 def test_bad_gait_keyword(kwargs, match):

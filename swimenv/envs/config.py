@@ -156,6 +156,8 @@ class SwimmerConfig:
             raise ValueError(f"coefficients: {exc}") from None
         fix(self, "coeffs", coeffs)
         validate.one_of("dynamics", self.dynamics, DYNAMICS)
+        if not isinstance(self.gait, str):  # a name: a family object could carry any box
+            raise ValueError(f"gait must be one of {tuple(FAMILIES)} (a name), got {self.gait!r}")
         fix(self, "family", get_family(self.gait))  # ValueError naming the families
         fix(self, "gait", self.family.name)
         runs = BACKEND_GAITS[self.backend]
