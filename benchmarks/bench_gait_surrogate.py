@@ -9,15 +9,16 @@
   absolute cycle means with the ``bem`` coefficients (which add the sinusoid's own law
   error at that point, reported beside them), thrust and power.
 * Speed: the native vector env at 1024 sub-envs per family (random actions drawn
-  beforehand, median of ``--repeats`` runs of ``--duration`` s), the sinusoid in the same
-  run for the ratio.
+  beforehand), the sinusoid in the same run for the ratio: ``--repeats`` interleaved runs
+  of ``--duration`` s each, the best and the median of each family.
 * The burst: the BEM's first cycle from a fresh wake over its settled cycle, per family
   (the start transient the wake memory models for sinusoids), and the rl preset's
   intermittent power across duties a hair apart (the rate jump at the burst's end lands
   on or between the two levels' time steps), which the BEM runs here unless ``--no-bem``,
   as it does a few self-propelled cruises (sinusoid and shaped strokes, BEM vs surrogate).
 * rl against the paper level on five strokes (read from ``--paper`` if present, else run):
-  the BEM's ratios to the sinusoid on both, beside the surrogate's and the theory's.
+  the BEM's ratios to the sinusoid on both, beside the surrogate's and the theory's; and
+  the same beside ``bench_gait_linear``'s time-resolved coarse-mesh runs (64 steps).
 """
 
 from __future__ import annotations
@@ -197,12 +198,38 @@ def self_propelled_check() -> list[dict]:
     return out
 
 
+def time_resolved_check(path: str = "benchmarks/results/gait_linear.json") -> list[dict]:
+    """The surrogate's (shipped factors, and the theory alone) ratios to the sinusoid on
+    the strokes of ``bench_gait_linear`` (coarse mesh at 64 steps a cycle, AR 2, k 1/3:
+    time-resolved strokes, whose mesh error largely cancels in the ratio)."""
+    from training.study.fit_gait import predict
+
+    if not os.path.exists(path):
+        return []
+    data = read_json(path)
+    shipped = load_corrections()
+    out = []
+    for r in data["rows"]:
+        if r["family"] == "sine" or r["aspect_ratio"] != 2.0:
+            continue
+        case = {"family": r["family"], "shape": r["shape"], "amplitude": r["amplitude"],
+                "k": data["reduced_frequency"], "aspect_ratio": 2.0, "frequency": 1.0,
+                "speed": data["speed"]}  # fmt: skip
+        entry = {k: case[k] for k in ("family", "shape", "amplitude", "k")}
+        entry["bem"] = [r["bem_thrust_ratio"], r["bem_power_ratio"]]
+        for name, corr in (("shipped", shipped), ("theory", {r["family"]: np.zeros(15)})):
+            t, p, ts, ps = predict(case, corr)
+            entry[name] = [t / ts, p / ps]
+        out.append(entry)
+    return out
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The command line: inputs, timing settings and ``--out``."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--samples", default="benchmarks/results/gait_samples.json")
-    ap.add_argument("--duration", type=float, default=2.0)
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--duration", type=float, default=0.5)
+    ap.add_argument("--repeats", type=int, default=10)
     ap.add_argument("--num-envs", type=int, default=1024)
     ap.add_argument("--no-bem", action="store_true", help="skip the BEM duty check")
     ap.add_argument("--paper", default="benchmarks/results/gait_rl_paper.json",
@@ -236,10 +263,14 @@ def main(argv: list[str] | None = None) -> None:
     for _ in range(args.repeats):
         for fam in FAMILIES:  # interleaved: each family sees the same load drift
             speed.setdefault(fam, []).append(vector_rate(fam, args.num_envs, args.duration))
+    # on shared cores the load swings between runs: the best run of each family is the
+    # least disturbed one (and what the ratio compares); the median is reported beside it
     rates = {fam: statistics.median(v) for fam, v in speed.items()}
-    for fam, r in rates.items():
-        print(f"vector env {args.num_envs} envs {fam:12s} {r / 1e6:.3f} M env-steps/s "
-              f"({r / rates['sine']:.2f} x sine)", flush=True)  # fmt: skip
+    best = {fam: max(v) for fam, v in speed.items()}
+    for fam in FAMILIES:
+        print(f"vector env {args.num_envs} envs {fam:12s} best {best[fam] / 1e6:.3f} M "
+              f"env-steps/s ({best[fam] / best['sine']:.2f} x sine), median "
+              f"{rates[fam] / 1e6:.3f} M", flush=True)  # fmt: skip
     result = {
         "what": "gait-family surrogate: held-out accuracy against the BEM (rl, fixed speed), "
         "vector-env speed, the burst's start transient and the rl duty sensitivity",
@@ -250,12 +281,15 @@ def main(argv: list[str] | None = None) -> None:
             "num_envs": args.num_envs,
             "duration": args.duration,
             "repeats": args.repeats,
-            "env_steps_per_s": rates,
+            "env_steps_per_s_median": rates,
+            "env_steps_per_s_best": best,
+            "best_over_sine": {fam: best[fam] / best["sine"] for fam in FAMILIES},
             "runs": speed,
             "machine": "loaded shared 2-core box",
         },
         "start_transient": start_transient(samples),
         "rl_vs_paper": surrogate_on_paper_cases(paper),
+        "coarse_64_steps": time_resolved_check(),
         "rl_duty_sensitivity": [] if args.no_bem else duty_sensitivity(),
         "self_propelled": [] if args.no_bem else self_propelled_check(),
         "rows": rows,

@@ -27,6 +27,13 @@ is the sinusoid's law at f_b with its constants scaled by 1 + eps_i (1/duty - 1)
 starts into the wake the last burst left and that the coast let drift away: the BEM gives
 eps); the coast is M dU/dt = -D(U), solved exactly. At duty 1 it is the sinusoid.
 
+Shipped (``solver/data/gait_coefficients.json``): the shaped family's factors fitted to the
+rl preset; the Fourier and intermittent families keep the theory (factors 0), since rl
+does not resolve them in time (``training.study.fit_gait.FIT_ON_RL``). On time-resolved
+BEM runs the theory alone gives the strokes' ratios to the sinusoid to within 1-5 % in
+power and 0-19 % in thrust (coarse mesh, 64 steps a cycle, AR 2, k 1/3), and within
+-12..+16 % of the paper level on the cases of ``benchmarks/results/gait_rl_paper.json``.
+
 The per-stroke descriptors are tabulated over each family's shape box (linear in S, the
 duty; bilinear in b3, b5, with the sine shape on a node) so that the compiled kernels get
 them in a few operations per cycle; :func:`gait_constants` evaluates those same tables.
