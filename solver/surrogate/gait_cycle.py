@@ -21,8 +21,8 @@ the burst meets the wake the last burst left, carried 1/k chords downstream by t
 that interaction is inside the settled cycle means the burst's law reproduces. What the
 memory would add is the first cycles of a burst after a change of gait. Measured on the
 BEM's fixed-speed runs from a fresh wake (rl, the fit samples): the first intermittent
-cycle's thrust is 0.82-1.20 times the settled one (median 1.02) and its power 0.62 times
-(median; a fresh start's added-mass transient), the second cycle 0.93-1.08 in thrust and
+cycle's thrust is 0.82-1.20 times the settled one (median 1.02) and its power 0.65 times
+(median; a fresh start's added-mass transient), the second cycle 0.80-1.08 in thrust and
 0.80-1.11 in power (medians 1.00): one cycle of memory, which this surrogate leaves out.
 """
 
