@@ -85,8 +85,6 @@ def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     index_path = args.out / "learn_gait.json"
-    index = read_json(index_path) if index_path.is_file() else None
-    index = index if isinstance(index, dict) and "families" in index else {"families": {}}
     for gait in args.gait:
         t0 = time.perf_counter()
         summary = run_learn_gait(
@@ -103,6 +101,9 @@ def main(argv: list[str] | None = None) -> None:
         shutil.copyfile(
             args.work / gait / "learn_gait_strokes.png", args.out / f"{gait}_strokes.png"
         )
+        # read just before writing: another family's run may have added itself meanwhile
+        index = read_json(index_path) if index_path.is_file() else None
+        index = index if isinstance(index, dict) and "families" in index else {"families": {}}
         index["families"][gait] = {
             "rows": table_rows(summary),
             "seed": args.seed,
