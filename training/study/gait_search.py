@@ -19,6 +19,7 @@ under its output folder; its schema (version :data:`SCHEMA_VERSION`)::
               "amplitude_range": [lo, hi], "tol", "max_evals"},
      "targets": [U_t, ...],                      # m/s, those of learn --backend bem
      "invariance": {"gait", "frequencies", "speed_ratio_error", "power_ratio_error"},
+     "wall_time_s", "bem_cruises", "bem_seconds",  # this run's; all cached cruises
      "families": {name: {"param_names": ["frequency", "amplitude", *shape],
                          "targets": [row, ...]}}}   # one row per target, in order
 

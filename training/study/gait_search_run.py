@@ -144,6 +144,8 @@ def run_search(
                 }
             summary["wall_time_s"] = time.perf_counter() - t0
             summary["bem_cruises"] = len(cache.points)
+            # the cruises' own wall time, summed (a resumed run's wall time is only its own)
+            summary["bem_seconds"] = sum(r.get("seconds", 0.0) for r in cache.points.values())
             atomic_write_json(out / "search.json", summary)
         plot_strokes(summary, out / "strokes.png")
     return summary
