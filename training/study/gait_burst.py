@@ -10,9 +10,14 @@ grid of the env's box. DC = 1 is the sinusoid itself (the check that the ratio i
 
 The burst of DC 0.25 gets a quarter of the preset's 15 and 20 steps per cycle; the run is
 repeated with every level's steps multiplied by ``step_factor`` (4 by default: 15-20 steps
-per burst) at DC 0.25 and 1 for every Li, and with the ``paper`` preset at ``Li_check``
-(DC 0.25), and the change of the ratio is stated as its error. Writes ``burst_coast.json`` and
-``burst_coast.png`` (atomically); cruises cached in ``points.json`` like the search's.
+per burst) at DC 0.25 and 1 for every Li (and 0.5 at ``li_check``), and with the ``paper``
+preset at ``li_check`` (DC 0.25), and the change of the ratio is stated as its error.
+Measured (AR 2, A* 0.4): the sinusoid (DC 1) is step-converged, the bursts are not: at
+Li 0.1 the ratio moves +98 / -0 / +67 % (DC 0.25) and +37 / +13 / +38 % (DC 0.5) with
+the steps x1 / x4 / x8 (suspected, not checked: the burst's rate jumps), so no
+burst-and-coast saving or cost on this BEM is larger than its resolution error. Writes
+``burst_coast.json`` and ``burst_coast.png`` (atomically); cruises cached in
+``points.json`` like the search's.
 """
 
 from __future__ import annotations
@@ -143,7 +148,8 @@ def run_burst_coast(
             # the time-step check: every level at step_factor x its steps
             fine = replace(bem, step_factor=base_factor * step_factor)
             fs = _sines(fine, cache, (amplitude,))
-            for d in (min(duties), 1.0):
+            checked = [min(duties), 1.0] + [0.5] * (li == li_check and 0.5 in duties)
+            for d in checked:
                 r1 = (
                     next(r for r in rows if r["lighthill"] == li and r["duty"] == d)
                     if d in duties
