@@ -15,6 +15,13 @@ is larger than its change between the two resolutions. ``search.json`` and
 (2) Burst-and-coast (:mod:`training.study.gait_burst`): ``burst_coast.json`` and
 ``burst_coast.png``. Every cruise is cached in ``points.json`` of the output folder: an
 interrupted run resumes where it stopped.
+
+Measured at AR 2, Li 0.1: on the ``rl`` preset the search finds the preset's time-step
+error, not a better stroke (its 15 and 20 steps per cycle resolve a 5th harmonic by 3-4
+steps): the optima of ``shaped`` and ``fourier`` are 18-86 % below the best sinusoid there
+and 6-15 % above it at the ``paper`` preset. With ``--step-factor 4`` the shaped and
+intermittent optima are the sinusoid and the fourier ones 4-14 % below it (paper: +9, +4,
+-5 %): no difference beyond the resolution error.
 """
 
 from __future__ import annotations
