@@ -24,7 +24,7 @@ solver) and the free wake (Krasny core 0.05 c; that solver's free row, core 0.02
 Each path's summary gives the observed order and the Richardson estimate of its last three
 points (where the refinement ratio is constant). Run: ``python
 benchmarks/bem_2d_convergence.py [--workers 2] [--paths NAME ...]`` (the old paths about 10
-min of one core, the near-wake ones about an hour); with ``--paths`` the other paths of an
+min of one core, the near-wake ones about 2 h); with ``--paths`` the other paths of an
 existing ``--out`` file are kept.
 """
 
@@ -47,7 +47,7 @@ from training.common.io import atomic_write_json  # noqa: E402
 
 C, K, AMPLITUDE, CYCLES = 0.1, 0.5, 0.05, 4
 
-LINEAR = {"near_wake": "linear", "te_factor": 1.0}
+LINEAR = {"near_wake": "linear"}  # te_factor 1.0 in the point
 CONVECTED = {"wake_model": "convected"}
 
 #: path -> list of (n_chord, steps per cycle, spacing, thickness, te_factor[, numerics])
@@ -131,7 +131,8 @@ def summarize(rows: list[dict]) -> dict | None:
         d1, d2 = b[q] - a[q], c[q] - b[q]
         ok = d1 * d2 > 0 and abs(d2) < abs(d1)
         p = math.log(d1 / d2) / math.log(r1) if ok else None
-        est = c[q] + d2 / (r1**p - 1) if ok else None
+        # an order below 1/2 is no asymptotic range: no extrapolation from it
+        est = c[q] + d2 / (r1**p - 1) if ok and p >= 0.5 else None
         out[q] = {
             "order": p,
             "richardson": est,
