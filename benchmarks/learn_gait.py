@@ -50,11 +50,46 @@ def table_rows(summary: dict[str, Any]) -> list[dict[str, Any]]:
                 else {k: c["optimum"][k] for k in ("frequency", "amplitude", "shape")},
                 "power": c["power"],
                 "difference": c["difference"],
+                "difference_paper": c.get("difference_paper", {}),
                 "resolution_error": c["resolution_error"],
                 "finding": c["finding"],
             }
         )
     return rows
+
+
+def _pct(x: float | None) -> str:
+    return "-" if x is None else f"{100 * x:+.1f} %"
+
+
+def readme_rows(index: dict[str, Any]) -> list[str]:
+    """The README table's rows from ``learn_gait.json``: per family and target the learned
+    A* and shape, the speed error, and each difference (* a finding) with its error."""
+    from solver.gait import get_family
+
+    out = []
+    for family, entry in index["families"].items():
+        names = get_family(family).param_names[2:]
+        short = {"shape": "S"}
+        for r in entry["rows"]:
+            g = r["learned_gait"]
+            shape = ", ".join(
+                f"{short.get(n, n)} {v:.2f}" for n, v in zip(names, g["shape"], strict=True)
+            )
+            cells = []
+            for key in ("learned_vs_sine", "optimum_vs_sine", "learned_vs_optimum"):
+                d = r["difference"].get(key)
+                mark = "*" if r["finding"].get(key) else ""
+                cells.append(
+                    "-"
+                    if d is None
+                    else f"{_pct(d)}{mark} ({_pct(r['resolution_error'].get(key))})"
+                )
+            out.append(
+                f"| {family} | {r['target']:.3f} | {g['amplitude']:.3f}, {shape} | "
+                f"{100 * r['learned_speed_error']:+.2f} % | " + " | ".join(cells) + " |"
+            )
+    return out
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -117,7 +152,7 @@ def main(argv: list[str] | None = None) -> None:
             "power at equal speed on the BEM (rl preset) of the strokes learned by PPO "
             "(surrogate, then BEM fine-tune) against the best sinusoid and the family's "
             "direct-search optimum; resolution_error: (P_a/P_b)_rl / (P_a/P_b)_paper - 1; "
-            "finding: |difference| > |resolution_error|"
+            "finding: rl and paper differences of one sign, each larger than their gap"
         )
         atomic_write_json(index_path, index)
         print(f"wrote {args.out / f'{gait}.json'} and {index_path}")

@@ -238,7 +238,7 @@ def test_resolution_error_is_the_rl_over_paper_ratio_and_sets_the_finding(monkey
     row = ev.compare_target(0.3, learned, sine, opt, strokes)
     assert row["difference"]["learned_vs_sine"] == pytest.approx(1.0 / 1.1 - 1.0)
     assert row["resolution_error"]["learned_vs_sine"] == pytest.approx(1.0 / 1.1 - 1.0)
-    assert row["finding"]["learned_vs_sine"] is False  # no larger than its error
+    assert row["finding"]["learned_vs_sine"] is False  # the paper level sees no difference
     assert row["difference"]["learned_vs_optimum"] == pytest.approx(1.0 / 0.95 - 1.0)
     assert row["resolution_error"]["learned_vs_optimum"] == pytest.approx(1.0 / 0.95 - 1.0)
     power[("sine", "rl")] = 1.3  # the rl preset now overstates the sine by 8 %
@@ -249,7 +249,8 @@ def test_resolution_error_is_the_rl_over_paper_ratio_and_sets_the_finding(monkey
     row = ev.compare_target(0.3, learned, sine, None, strokes)
     assert row["difference"]["learned_vs_sine"] == pytest.approx(1.0 / 1.3 - 1.0)
     assert row["resolution_error"]["learned_vs_sine"] == pytest.approx(1.2 / 1.3 - 1.0)
-    assert row["finding"]["learned_vs_sine"] is True  # -23 % beyond a -7.7 % error
+    assert row["finding"]["learned_vs_sine"] is True  # -23 % and -17 %, 6 points apart
+    assert row["difference_paper"]["learned_vs_sine"] == pytest.approx(1.0 / 1.2 - 1.0)
     assert "learned_vs_optimum" not in row["difference"]  # no optimum: not compared
     strokes = ev.target_strokes(
         learned, sine, None, "shaped", SwimmerConfig(), 0.3, ev.CHECK_LEVELS[:1], None
@@ -257,6 +258,39 @@ def test_resolution_error_is_the_rl_over_paper_ratio_and_sets_the_finding(monkey
     row = ev.compare_target(0.3, learned, sine, None, strokes)
     assert row["resolution_error"]["learned_vs_sine"] is None  # no check: no verdict
     assert row["finding"]["learned_vs_sine"] is None
+
+
+@pytest.mark.parametrize(
+    ("coarse", "fine", "found"),
+    [
+        (0.032, 0.024, True),
+        (-0.378, -0.003, False),
+        (-0.185, 0.070, False),
+        (0.0, 0.0, False),
+        (-0.20, -0.12, True),
+        (-0.20, -0.09, False),
+    ],
+)
+def test_a_finding_needs_one_sign_on_both_levels_each_beyond_their_gap(coarse, fine, found):
+    from training.learning.learn_gait_eval import is_finding
+
+    assert is_finding(coarse, fine) is found
+
+
+def test_readme_table_is_the_committed_results():
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    sys.path.insert(0, str(root / "benchmarks"))
+    from learn_gait import readme_rows
+
+    index = json.loads((root / "benchmarks/results/learn_gait/learn_gait.json").read_text())
+    readme = (root / "README.md").read_text()
+    rows = readme_rows(index)
+    assert len(rows) == 3 * len(index["families"]) >= 3
+    for row in rows:
+        assert row in readme, f"README's learn --gait table is stale: expected {row!r}"
 
 
 def test_check_gait_task_refuses_a_missing_search_file(tmp_path):
@@ -333,3 +367,27 @@ def test_learn_gait_shaped_end_to_end_writes_the_expected_files(tmp_path):
         for p in (tmp_path / "runs" / "ppo").iterdir()
     }
     assert set(runs.values()) == {"shaped"} and len(runs) == 2
+
+
+@pytest.mark.slow
+def test_learn_gait_shaped_on_the_surrogate_writes_the_expected_files(tmp_path):
+    """``swimenv learn --gait shaped`` (surrogate backend) at a toy budget: the run folder
+    names the family, the policy has its width, learn.json and the evaluation are written."""
+    from stable_baselines3 import PPO
+
+    from training.cli import main
+
+    out, runs = tmp_path / "out", tmp_path / "runs"
+    argv = ["learn", "--gait", "shaped", "--coefficients", "experimental", "--timesteps",
+            "1024", "--n-envs", "16", "--n-targets", "1", "--tracking-changes", "0", "--out",
+            str(out), "--runs", str(runs), "--no-progress-bar"]  # fmt: skip
+    assert main(argv) == 0
+    summary = json.loads((out / "learn.json").read_text())
+    assert summary["task"]["gait"] == "shaped"
+    result = summary["results"]["experimental"]
+    assert len(result["per_target"]) == 1
+    assert (out / "experimental" / "evaluation.json").exists()
+    run_dir = next((runs / "ppo").iterdir())
+    assert json.loads((run_dir / "train.json").read_text())["gait"] == "shaped"
+    model = PPO.load(run_dir / "model.zip", device="cpu")
+    assert model.action_space.shape == (FAMILIES["shaped"].width,)

@@ -25,9 +25,10 @@ P ~ f^3), exactly for a steady gait. Per target it is compared with
 
 Beside each power difference stands the BEM's resolution error on that comparison: the
 gaits compared run at U_t at a fixed speed on the rl preset and on the finer paper level,
-and the error of "a against b" is (P_a/P_b)_rl / (P_a/P_b)_paper - 1. A difference smaller
-than its error is not a finding. Whether a non-sinusoidal gait beats the sinusoid is the
-result either way.
+and the error of "a against b" is (P_a/P_b)_rl / (P_a/P_b)_paper - 1. A difference is a
+finding only where both levels give it the same sign and each exceeds the gap between them
+(:func:`training.learning.learn_gait_eval.is_finding`). Whether a non-sinusoidal gait beats
+the sinusoid is the result either way.
 
 Writes ``<out>/learn_gait.json`` (atomic) and ``<out>/learn_gait_strokes.png`` (theta over
 the phase of the learned strokes next to the best sinusoid and the optimum, per target);

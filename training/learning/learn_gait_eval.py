@@ -36,6 +36,7 @@ __all__ = [
     "compare_target",
     "family_gait",
     "gait_episode",
+    "is_finding",
     "load_search",
     "sine_reference",
     "stroke_power",
@@ -343,6 +344,14 @@ def target_strokes(
     return out
 
 
+def is_finding(coarse: float, fine: float) -> bool:
+    """Whether a power difference holds under resolution: the rl and the paper level give it
+    the same sign, and each exceeds the gap between them (|d_rl - d_paper|), so that neither
+    level's value is mostly resolution error."""
+    gap = abs(coarse - fine)
+    return bool(coarse * fine > 0 and min(abs(coarse), abs(fine)) > gap)
+
+
 def compare_target(
     target: float,
     learned: dict[str, Any],
@@ -352,23 +361,25 @@ def compare_target(
 ) -> dict:
     """One target's row: the powers at equal speed (the rl preset's cruise of each stroke at
     U_t) of the learned stroke, the best sinusoid and the optimum; each difference
-    P_a/P_b - 1; its resolution error (P_a/P_b)_rl / (P_a/P_b)_paper - 1 when the strokes
-    ran on the paper level too; and whether it is a finding (|difference| > |error|)."""
+    P_a/P_b - 1; when the strokes ran on the paper level too, that level's difference and
+    the resolution error (P_a/P_b)_rl / (P_a/P_b)_paper - 1; and whether it is a finding:
+    both levels agree on its sign and each level's difference exceeds the change between
+    them in size (:func:`is_finding`)."""
 
     def power(name: str, level: str) -> float | None:
         run = (strokes.get(name) or {}).get(level)
         return run["power"] if run and run["power"] and not run["error"] else None
 
-    diffs, errs, finding = {}, {}, {}
+    diffs, fine, errs, finding = {}, {}, {}, {}
     for key, a, b in COMPARISONS:
         pa, pb = power(a, "rl"), power(b, "rl")
         if pa is None or pb is None:
             continue
         diffs[key] = pa / pb - 1.0
         fa, fb = power(a, CHECK_LEVELS[1]), power(b, CHECK_LEVELS[1])
-        err = None if fa is None or fb is None else (pa / pb) / (fa / fb) - 1.0
-        errs[key] = err
-        finding[key] = None if err is None else bool(abs(diffs[key]) > abs(err))
+        fine[key] = None if fa is None or fb is None else fa / fb - 1.0
+        errs[key] = None if fine[key] is None else (1.0 + diffs[key]) / (1.0 + fine[key]) - 1.0
+        finding[key] = None if fine[key] is None else is_finding(diffs[key], fine[key])
     return {
         "target": float(target),
         "learned": {
@@ -389,6 +400,7 @@ def compare_target(
         "optimum": optimum,
         "power": {name: power(name, "rl") for name in ("learned", "sine", "optimum")},
         "difference": diffs,
+        "difference_paper": fine,
         "resolution_error": errs,
         "finding": finding,
         "strokes": strokes,

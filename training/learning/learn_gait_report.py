@@ -31,11 +31,12 @@ def _gait_text(g: dict[str, Any] | None) -> str:
 def learn_gait_table(summary: dict[str, Any]) -> Any:
     """Per target: the learned gait and its speed error, the powers at equal speed of it,
     the best sinusoid and the family's optimum [mW], each difference with the BEM's
-    resolution error on it (rl vs paper level), a difference beyond its error marked."""
+    resolution error on it (rl vs paper level), a finding marked (:func:`is_finding`)."""
     gait = summary["task"]["gait"]
     t = new_table(
         f"{gait} gaits on the BEM ({summary['task']['resolution']} preset), power [mW] at equal "
-        "speed; (err) = rl vs paper level on that ratio; * = beyond its error",
+        "speed; (err) = rl vs paper level on that ratio; * = a finding (same sign on both levels, "
+        "each beyond their gap)",
         (
             "U_t [m/s]",
             "learned f, A*, shape",
