@@ -51,7 +51,10 @@ import numpy as np
 
 from solver.gait import Gait, GaitFamily, get_family
 from solver.laws.coefficients import DATA_DIR, ScalingCoefficients, get_coefficients
+from solver.laws.gait_harmonics import HARMONICS, harmonic_table, harmonic_table_error
 from solver.surrogate.integrator import (
+    F_W3,
+    F_X3,
     G_K1,
     G_K3,
     G_K4,
@@ -59,6 +62,8 @@ from solver.surrogate.integrator import (
     G_K6,
     G_W0,
     G_X1,
+    N_FOLDED_135,
+    N_FOLDED_COEFFS,
     N_GAIT_COEFFS,
 )
 
@@ -73,7 +78,13 @@ __all__ = [
     "N_GAIT_COEFFS",
     "descriptors",
     "family_pack",
+    "folded_135",
+    "folded_constants",
     "gait_constants",
+    "HARMONICS",
+    "harmonic_table",
+    "harmonic_table_error",
+    "harmonics_of",
     "load_corrections",
     "surrogate_families",
 ]
@@ -113,7 +124,9 @@ GROUPS = ((1, 1), (2, 3), (4, 5), (6, SAMPLES // 2 - 1))
 # (lo0, hi0, lo1, hi1), eps1..6, then the action box of the shape (alo0, ahi0, alo1, ahi1)
 _H_CODE, _H_WIDTH, _H_N0, _H_N1, _H_LO0, _H_HI0, _H_LO1, _H_HI1, _H_EPS = range(9)
 H_ACTION = _H_EPS + 15
-HEADER = H_ACTION + 4
+#: where the harmonic table (:func:`harmonic_table`) starts in the pack, and its size
+H_HARM = H_ACTION + 4
+HEADER = H_HARM + 2
 
 
 def _means(w: np.ndarray, w1: np.ndarray) -> np.ndarray:
@@ -201,6 +214,16 @@ def _table(family: str) -> np.ndarray:
     return np.zeros((0, 0, len(DESCRIPTORS)))
 
 
+def _check_fold(family: str, table: np.ndarray) -> None:
+    """The folded kernels read groups 1 and 2 as the harmonics 3 and 5: true of every odd
+    stroke (no even harmonics); RuntimeError if a group with weight says otherwise."""
+    for d, n in (("1", 3), ("2", 5)):
+        w, x = table[..., _D["W" + d]], table[..., _D["X" + d]]
+        off = (w > 1e-12 * table[..., _D["R"]]) & (np.abs(x * n - 1.0) > 1e-12)
+        if np.any(off):
+            raise RuntimeError(f"the {family} stroke's harmonic group {d} is not n = {n}")
+
+
 def load_corrections(path: str | Path | None = None) -> dict[str, np.ndarray]:
     """The fitted factors eps1..eps6 of each family ({} entries: zeros, pure theory).
 
@@ -242,14 +265,24 @@ def family_pack(
             )
     eps = (load_corrections() if corrections is None else corrections).get(fam.name)
     table = _table(fam.name)
+    _check_fold(fam.name, table)
+    harm = harmonic_table()
     head = np.zeros(HEADER)
+    head[H_HARM], head[H_HARM + 1] = HEADER + table.size, harm.size
     head[_H_CODE], head[_H_WIDTH] = CODES[fam.name], fam.width
     head[_H_N0], head[_H_N1] = table.shape[0], table.shape[1]
     for j, (p, q) in enumerate(zip(fam.shape, base.shape, strict=True)):
         head[_H_LO0 + 2 * j], head[_H_HI0 + 2 * j] = q.box
         head[H_ACTION + 2 * j], head[H_ACTION + 2 * j + 1] = p.box
     head[_H_EPS:H_ACTION] = 0.0 if eps is None else eps
-    return np.concatenate([head, table.reshape(-1)])
+    return np.concatenate([head, table.reshape(-1), harm])
+
+
+@nb.njit(cache=True, inline="always")
+def harmonics_of(pack):
+    """The harmonic table inside a packed family (a view)."""
+    off = int(pack[H_HARM])
+    return pack[off : off + int(pack[H_HARM + 1])]
 
 
 @nb.njit(cache=True, inline="always")
@@ -357,6 +390,21 @@ def stroke_constants(pack, c, a, s0, s1):
     )
 
 
+@nb.njit(cache=True, inline="always")
+def folded_constants(gt):
+    """A stroke's ``N_GAIT_COEFFS`` tuple as the ``N_FOLDED_COEFFS`` one the kernels read
+    with the harmonic table: the K slots, W0..W3 and 1/m of group 3 (groups 1 and 2 are
+    the harmonics 3 and 5: checked when the family is packed)."""
+    return (gt[0], gt[1], gt[2], gt[3], gt[4], gt[5], gt[6], gt[7], gt[8], gt[G_X1 + 2])
+
+
+@nb.njit(cache=True, inline="always")
+def folded_135(gt):
+    """:func:`folded_constants` of a stroke without harmonics beyond the fifth (the
+    Fourier family's): the K slots and W0..W2 (``N_FOLDED_135``)."""
+    return (gt[0], gt[1], gt[2], gt[3], gt[4], gt[5], gt[6], gt[7])
+
+
 @nb.njit(cache=True)
 def burst_constants(pack, c, a, duty):
     """The burst's law constants at amplitude A* ``a``: c_i (1 + (eps_i + alpha_i A*)
@@ -413,4 +461,5 @@ def gait_constants(
 
 # slot names for callers that read the tuple (kept here beside the physics they encode)
 SLOTS = {"K1": G_K1, "K3": G_K3, "K4": G_K4, "K5": G_K5, "K6": G_K6, "W0": G_W0, "X1": G_X1}
-assert N_GAIT_COEFFS == 12
+assert N_GAIT_COEFFS == 12 and (N_FOLDED_COEFFS, N_FOLDED_135) == (10, 8)
+assert (F_W3, F_X3) == (8, 9)

@@ -40,7 +40,15 @@ import solver.surrogate.integrator
 import solver.surrogate.model
 from solver.cycle_result import CycleBatch
 from solver.gait import Gait, get_family
-from solver.laws.gait_laws import burst_constants, check_shape, family_pack, stroke_constants
+from solver.laws.gait_laws import (
+    burst_constants,
+    check_shape,
+    family_pack,
+    folded_135,
+    folded_constants,
+    harmonics_of,
+    stroke_constants,
+)
 from solver.numba_cache import depend_on
 from solver.surrogate.integrator import _LI, _M, _RHO, _SP, net_force_call, power_call
 from solver.surrogate.model import (
@@ -127,8 +135,16 @@ def one_cycle_gait(i, u0, f, a, s0, s1, model, tabs, pack, out, trace):
         if np.isfinite(out[i, 0]):
             _coast(i, s0, f, n_sub, pt, out, trace)
         return
+    # the stroke's constants once per cycle; its right-hand side reads the harmonics
+    # 1, 3, 5 with one index of the pack's harmonic table (psi is its column 0)
     gt = stroke_constants(pack, c, a, s0, s1)
-    integrate_cycle(i, u0, f, a, n_sub, pt, gt, psi, gtab, w_max, out, trace)
+    harm = harmonics_of(pack)
+    if code == _FOURIER:  # no harmonics beyond the fifth
+        g5 = folded_135(gt)
+        integrate_cycle(i, u0, f, a, n_sub, pt, g5, harm, gtab, w_max, out, trace)
+    else:
+        g7 = folded_constants(gt)
+        integrate_cycle(i, u0, f, a, n_sub, pt, g7, harm, gtab, w_max, out, trace)
 
 
 @nb.njit(cache=True)
@@ -216,8 +232,10 @@ def fixed_speed_means(
         sh = shape_array(fam.name, [gait.shape])[0]
         if fam.name == "intermittent":
             ct, scale, f = burst_constants(pack, c, a, sh[0]), sh[0], f / sh[0]
-        else:
-            ct, scale = stroke_constants(pack, c, a, sh[0], sh[1]), 1.0
+        else:  # as the cycle kernel reads it: folded, with the harmonic table
+            gt = stroke_constants(pack, c, a, sh[0], sh[1])
+            ct = folded_135(gt) if fam.name == "fourier" else folded_constants(gt)
+            psi, scale = np.ascontiguousarray(harmonics_of(pack)), 1.0
     thrust, _ = net_force_call(float(speed), f, a, p, ct, psi, w_max)
     power = power_call(float(speed), f, a, p, ct, gtab)
     return scale * thrust, scale * power

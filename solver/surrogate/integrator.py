@@ -34,6 +34,8 @@ from solver.nondim import body_drag_nb, thrust_scale_nb
 from solver.numba_cache import depend_on
 
 __all__ = [
+    "N_FOLDED_135",
+    "N_FOLDED_COEFFS",
     "N_GAIT_COEFFS",
     "dp5_power",
     "dp5_step",
@@ -93,6 +95,50 @@ N_GAIT_COEFFS = 12
 # three, the weights of the circulatory term at the cycle's harmonic groups (group 0 is
 # the fundamental) and the reciprocal harmonic numbers 1/m of groups 1..3
 G_K1, G_K3, G_K4, G_K5, G_K6, G_W0, G_W1, G_W2, G_W3, G_X1, G_X2, G_X3 = range(N_GAIT_COEFFS)
+#: Length of the folded tuple of a stroke whose groups 1 and 2 are the harmonics 3 and 5
+#: (``solver.laws.gait_laws.folded_constants``): the same K slots, then the weights W0..W3
+#: and 1/m of group 3; ``psi`` is then the harmonic table (phi2 at k, 3 k, 5 k interleaved,
+#: :func:`solver.laws.gait_laws.harmonic_table`), read with one index for the three.
+N_FOLDED_COEFFS = 10
+F_W0, F_W1, F_W2, F_W3, F_X3 = range(5, N_FOLDED_COEFFS)
+#: The folded tuple of a stroke of the harmonics 1, 3, 5 only (the Fourier family): the
+#: K slots and W0..W2 (two lengths rather than a branch on W3: see ``_thrust_terms``).
+N_FOLDED_135 = 8
+#: Nodes of the harmonic table: the psi table's 4097 (``solver.surrogate.model``) refined
+#: 8 times (phi2 at 3 k and 5 k varies at 3 and 5 times larger x, where w = x/(1+x) is
+#: coarser; refined, its error is below that of psi read at x/3, x/5); a compile-time
+#: constant, so that its reads need no division.
+HARMONIC_NODES = 8 * 4096 + 1
+
+
+@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
+def _harmonics_x(table, x, w0, w1, w2, w_max):
+    """w0 phi2(1/x) + w1 phi2(3/x) + w2 phi2(5/x) from the interleaved harmonic table
+    (columns psi_n(w) = phi2(n/x) / (1 + x^2), w = x / (1 + x)): one index and one blend
+    for the three (the weights are fixed for a cycle, so they fold into the nodes)."""
+    n = HARMONIC_NODES
+    s = (x / (1.0 + x)) * ((n - 1) / w_max)
+    i = int(s)
+    if i >= n - 1:
+        j = 3 * (n - 1)
+        return (w0 * table[j] + w1 * table[j + 1] + w2 * table[j + 2]) * (1.0 + x * x)
+    t = s - i
+    j = 3 * i
+    lo = w0 * table[j] + w1 * table[j + 1] + w2 * table[j + 2]
+    hi = w0 * table[j + 3] + w1 * table[j + 4] + w2 * table[j + 5]
+    return (lo * (1.0 - t) + hi * t) * (1.0 + x * x)
+
+
+@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
+def _phi2_x_col0(table, x, w_max):
+    """phi2(1/x) from column 0 of the interleaved harmonic table (psi itself)."""
+    n = HARMONIC_NODES
+    s = (x / (1.0 + x)) * ((n - 1) / w_max)
+    i = int(s)
+    if i >= n - 1:
+        return table[3 * (n - 1)] * (1.0 + x * x)
+    t = s - i
+    return (table[3 * i] * (1.0 - t) + table[3 * i + 3] * t) * (1.0 + x * x)
 
 
 @nb.njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -107,12 +153,21 @@ def _sine_constants(c: types.Type) -> bool:
     return isinstance(c, types.Array) or len(c) == 6
 
 
+def _folded_length(c: types.Type) -> int:
+    """``len(c)`` of a tuple type, 0 for an array."""
+    return len(c) if isinstance(c, types.BaseTuple) else 0
+
+
 def _thrust_terms(x, c, psi, w_max):  # pragma: no cover - compiled through the overload
     """(circulatory term, c1, c2, c3) of the thrust law at x = 1/k for constants ``c``."""
     raise NotImplementedError
 
 
-@overload(_thrust_terms, jit_options={"fastmath": FASTMATH})
+# numba's "numpy" error model here too: with Python's, the divisions carry zero checks and
+# raise paths that keep LLVM from inlining the folded strokes' terms into the step
+# functions (as calls they cost ~25 % of a cycle); the arithmetic is the same (no
+# division here can be by zero), so the sinusoid's bits are unchanged
+@overload(_thrust_terms, jit_options={"fastmath": FASTMATH, "error_model": ERROR_MODEL})
 def _thrust_terms_impl(x, c, psi, w_max):
     # chosen by the length of ``c`` when the kernel is typed: the sinusoid's six constants
     # (a tuple, or an array as callers from Python pass them) keep today's arithmetic bit
@@ -125,6 +180,29 @@ def _thrust_terms_impl(x, c, psi, w_max):
             return phi, c[0], c[1], c[2]
 
         return sine
+
+    # the folded strokes: harmonics 1, 3, 5 in one read of the harmonic table (``psi``);
+    # the shaped stroke's group n >= 6 from its column 0, which is psi itself; no branch
+    # on W3 (one tuple length per case), so the whole term stays small enough to inline
+    if _folded_length(c) == N_FOLDED_135:
+
+        def folded_135(x, c, psi, w_max):
+            return _harmonics_x(psi, x, c[F_W0], c[F_W1], c[F_W2], w_max), c[G_K1], 1.0, c[G_K3]
+
+        return folded_135
+
+    if _folded_length(c) == N_FOLDED_COEFFS:
+
+        def folded(x, c, psi, w_max):
+            return (
+                _harmonics_x(psi, x, c[F_W0], c[F_W1], c[F_W2], w_max)
+                + c[F_W3] * _phi2_x_col0(psi, x * c[F_X3], w_max),
+                c[G_K1],
+                1.0,
+                c[G_K3],
+            )
+
+        return folded
 
     def gait(x, c, psi, w_max):
         # unrolled (a loop inlined into a threaded kernel trips numba's IR checks)

@@ -24,7 +24,14 @@ import swimenv.envs.kernels
 from solver.laws.gait_laws import H_ACTION
 from solver.numba_cache import depend_on
 from solver.surrogate.gait_cycle import one_cycle_gait
-from swimenv.envs.kernels import N_OBS, N_TASK_PARAMS, _finish_rows, _finite_actions, _gait
+from swimenv.envs.kernels import (
+    N_OBS,
+    N_TASK_PARAMS,
+    _finish_row,
+    _finish_rows,
+    _finite_actions,
+    _gait,
+)
 
 __all__ = ["family_parallel", "family_serial"]
 
@@ -69,8 +76,8 @@ def family_serial(  # noqa: D103 - the contract of swimenv.envs.kernels.fused_ke
     gaits = _family_gaits(actions, kp, pack, n)
     model = kp[N_TASK_PARAMS:]
     for i in range(n):
-        g = gaits[i]
-        one_cycle_gait(i, speed[i], g[2], g[3], g[4], g[5], model, tabs, pack, values, trace)
+        one_cycle_gait(i, speed[i], gaits[i, 2], gaits[i, 3], gaits[i, 4], gaits[i, 5], model,
+                       tabs, pack, values, trace)  # fmt: skip
     bad = _finish_rows(speed, target, kp, ttab, gaits, values, obs, info)
     _shape_obs(gaits, pack, obs)
     return bad
@@ -86,11 +93,15 @@ def family_parallel(  # noqa: D103 - the contract of swimenv.envs.kernels.fused_
     gaits = _family_gaits(actions, kp, pack, n)
     model = kp[N_TASK_PARAMS:]
     for i in nb.prange(n):
-        g = gaits[i]
-        one_cycle_gait(
-            np.int64(i), speed[i], g[2], g[3], g[4], g[5], model, tabs, pack, values, trace
-        )
-    bad = _finish_rows(speed, target, kp, ttab, gaits, values, obs, info)
+        # the gait read in place (no row view, whose reference count costs in the threaded
+        # loop), as the sine kernel does
+        one_cycle_gait(np.int64(i), speed[i], gaits[i, 2], gaits[i, 3], gaits[i, 4],
+                       gaits[i, 5], model, tabs, pack, values, trace)  # fmt: skip
+    # the outputs inlined, not _finish_rows, as in the sine kernel (faster threaded; the
+    # same code and bits)
+    bad = 0
+    for i in range(n):
+        bad += _finish_row(i, speed, target, kp, ttab, gaits, values, obs, info)
     _shape_obs(gaits, pack, obs)
     return bad
 
