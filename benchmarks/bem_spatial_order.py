@@ -10,6 +10,8 @@ refinement:
   the section at 4 deg, ours (:func:`solver.panel.steady.steady_wing`, AR 1000) against an
   independent 2D Hess-Smith panel method written here (constant sources plus one vortex,
   equal trailing-edge tangential speeds, cosine spacing, up to 1600 panels a side);
+* ``kutta``: the steady section with the two Kutta conditions (the jump of mu at the
+  trailing-edge centroids, or extrapolated to the trailing edge);
 * ``gradient``: :meth:`PanelMesh.surface_gradient` on analytic fields sampled at the
   centroids against their exact tangential gradient (mid strip), half-cosine and cosine;
 * ``unsteady``: the cycle-mean C_P split into its quasi-steady velocity part
@@ -44,7 +46,7 @@ from training.common.io import atomic_write_json  # noqa: E402
 
 C, K, AMPLITUDE, CYCLES, STEPS = 0.1, 0.5, 0.05, 4, 200
 ALPHA_DEG = 4.0
-PARTS = ("steady", "gradient", "unsteady")
+PARTS = ("steady", "kutta", "gradient", "unsteady")
 #: Nested bins (x/c edges of the 20-panel half-cosine mesh's panels, grouped).
 BIN_EDGES = (0, 5, 15, 18, 19, 20)
 
@@ -122,6 +124,26 @@ def steady_part(ns: list[int]) -> dict:
         "finest_vs_independent": {q: rows[-1][q] / best[q] - 1 for q in ("CL", "CM_le")},
         "note": "AR 1000 lowers the 2D lift slope by about 2/AR = 0.2 %",
     }
+
+
+def kutta_part(ns: list[int]) -> dict:
+    """Steady C_L, C_M and C_L,KJ with each Kutta condition under N refinement: the jump of
+    mu at the centroids half a trailing-edge panel upstream (``panel``) against the jump
+    extrapolated to the trailing edge along the last two centroids (``extrapolated``)."""
+    from solver.panel.geometry import Resolution
+    from solver.panel.steady import steady_wing
+
+    out: dict = {}
+    for kind in ("panel", "extrapolated"):
+        rows = []
+        for n in ns:
+            res = Resolution(n, 6, 2, chordwise="half_cosine")
+            r = steady_wing(1000.0, ALPHA_DEG, res, kutta=kind)
+            rows.append({"n_chord": n, "CL": r.CL, "CM_le": r.CM, "CL_kj": r.CL_kj})
+        out[kind] = {"rows": rows, "order": {q: order([r[q] for r in rows]) for q in rows[0]
+                                              if q != "n_chord"}}  # fmt: skip
+        print("kutta", kind, out[kind]["order"], flush=True)
+    return out
 
 
 def gradient_errors(n: int, spacing: str) -> dict:
@@ -245,6 +267,8 @@ def main(argv: list[str] | None = None) -> dict:
                    "near_wake": "linear", "wake_model": "convected", "te_factor": 1.0}  # fmt: skip
     if "steady" in args.parts:
         out["steady"] = steady_part([20, 40, 80, 160])
+    if "kutta" in args.parts:
+        out["kutta_steady"] = kutta_part([20, 40, 80, 160])
     if "gradient" in args.parts:
         out["gradient"] = gradient_part([20, 40, 80, 160])
     if "unsteady" in args.parts:
