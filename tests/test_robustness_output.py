@@ -203,6 +203,24 @@ WORK_FOLDER_RUNS = {
 }
 
 
+#: Benchmarks that write a folder of results: by default under benchmarks/results/local/, the
+#: committed folder only when --out names it.
+LOCAL_FOLDER_RUNS = {"learn_gait"}
+
+
+@pytest.mark.skipif(not (ROOT / ".git").exists(), reason="needs the git checkout")
+@pytest.mark.parametrize("name", sorted(LOCAL_FOLDER_RUNS))
+def test_folder_benchmarks_write_beside_the_committed_folder(name, monkeypatch):
+    import importlib
+
+    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
+    module = importlib.import_module(name)
+    out = module.build_parser().parse_args([]).out
+    committed = ROOT / "benchmarks" / "results" / out.name
+    assert committed.is_dir() and _tracked(committed / f"{name}.json")
+    assert out.parent == ROOT / "benchmarks" / "results" / "local" and _git_ignored(out)
+
+
 def _readme_benchmarks() -> set[str]:
     import re
 
@@ -247,6 +265,9 @@ def _git_ignored(path) -> bool:
             "bench_gait_rl",
             "bl_drag_diagnosis",
             "bl_interaction",
+            "bench_gait_speed",
+            "bench_gait_surrogate",
+            "bem_spatial_order",
         }
     ),  # fmt: skip
 )
@@ -274,9 +295,10 @@ def test_every_documented_benchmark_is_covered():
         "bench_env_speed", "plot_wake", "bench_bem_presets", "bench_training", "bench_bem_dask",
         "bench_bem_speed", "bench_bem_garrick", "bench_bem_kernels", "bench_boundary_layer",
         "bem_2d_convergence", "bench_first_use", "bench_gait_linear", "bench_gait_rl",
-        "bl_drag_diagnosis", "bl_interaction",
+        "bl_drag_diagnosis", "bl_interaction", "bench_gait_speed", "bench_gait_surrogate",
+        "bem_spatial_order",
     }  # fmt: skip
-    others = covered | CASE_FOLDER_RUNS | WORK_FOLDER_RUNS
+    others = covered | CASE_FOLDER_RUNS | WORK_FOLDER_RUNS | LOCAL_FOLDER_RUNS
     assert documented <= others, documented - others
 
 
