@@ -33,7 +33,13 @@ from solver import validate
 from training.common.io import atomic_savefig, atomic_write_json, output_lock
 from training.study.gait_search import BemCruise, PointCache
 
-__all__ = ["AKOZ_MOORED_2018", "energy_ratios", "run_burst_coast"]
+__all__ = [
+    "AKOZ_MOORED_2018",
+    "burst_dt_sequence",
+    "energy_ratios",
+    "run_burst_coast",
+    "smooth_burst",
+]
 
 #: What Akoz & Moored (2018, J. Fluid Mech., arXiv:1703.06185) report in their abstract
 #: (2D inviscid BEM, virtual body, a foil pitching intermittently about its leading edge).
@@ -241,3 +247,64 @@ def plot_burst(result: dict[str, Any], path: str | Path) -> Path:
     atomic_savefig(fig, path, dpi=120)
     plt.close(fig)
     return Path(path)
+
+
+def smooth_burst(frequency: float, amplitude: float, duty: float):
+    """(theta, rate) callables of the rate-continuous burst: theta0 sin^3(2 pi f t / duty)
+    within the burst, theta = 0 while coasting (theta0 = asin(A*/2), so A* stays the
+    peak-to-peak TE excursion). theta, rate and acceleration vanish at both burst ends
+    (sin^3 is O(s^3) there); the jerk jumps. A study stroke, not a registered family."""
+    f = validate.positive("frequency", frequency)
+    a = validate.in_range("amplitude A*", amplitude, 0.0, 2.0, hi_closed=False)
+    d = validate.in_range("duty", duty, 0.0, 1.0, lo_closed=False)
+    th0 = float(np.arcsin(0.5 * a))
+
+    def theta(t: Any) -> Any:
+        s = np.mod(f * np.asarray(t, dtype=float), 1.0) / d
+        return np.where(s < 1.0, th0 * np.sin(2 * np.pi * np.minimum(s, 1.0)) ** 3, 0.0)
+
+    def rate(t: Any) -> Any:
+        s = np.mod(f * np.asarray(t, dtype=float), 1.0) / d
+        x = 2 * np.pi * np.minimum(s, 1.0)
+        w1 = 3 * np.sin(x) ** 2 * np.cos(x) * 2 * np.pi * f / d
+        return np.where(s < 1.0, th0 * w1, 0.0)
+
+    return theta, rate
+
+
+def burst_dt_sequence(
+    stroke: str,
+    steps: tuple[int, ...] = (20, 40, 80, 160),
+    duty: float = 0.5,
+    amplitude: float = 0.4,
+    speed: float = 0.15,
+    cycles_run: int = 4,
+    resolution: str = "coarse",
+) -> list[dict[str, Any]]:
+    """Cycle-mean thrust and power [N, W] of ``stroke`` ("sine", "intermittent" or
+    "smooth", :func:`smooth_burst`) at 1 Hz on a fixed-velocity AR 2 wing of the
+    ``resolution`` mesh at each steps-per-cycle count of ``steps``: the time-step check of
+    burst-and-coast on one cheap case (the last of ``cycles_run`` cycles is the periodic
+    state; all are returned)."""
+    from solver.gait import get_family
+    from solver.panel import cycles
+    from solver.panel.stepper import Swimmer
+
+    stroke = validate.one_of("stroke", stroke, ("sine", "intermittent", "smooth"))
+    th = smooth_burst(1.0, amplitude, duty)[0]
+    rows = []
+    for n in steps:
+        sw = Swimmer(2.0, 0.1, mode="fixed_velocity", speed=speed, resolution=resolution,
+                     steps_per_cycle=int(n))  # fmt: skip
+        thrust, power = [], []
+        for _ in range(cycles_run):
+            if stroke == "smooth":  # its rate: CallablePitch's central difference
+                st = cycles.run_cycle(sw, 1.0, amplitude, schedule=lambda t: float(th(t)))
+            else:
+                shape = (duty,) if stroke == "intermittent" else ()
+                st = cycles.run_cycle(sw, gait=get_family(stroke).gait(1.0, amplitude, *shape))
+            thrust.append(st.thrust)
+            power.append(st.power)
+        rows.append({"stroke": stroke, "steps_per_cycle": int(n), "thrust": thrust,
+                     "power": power})  # fmt: skip
+    return rows
