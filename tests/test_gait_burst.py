@@ -36,3 +36,24 @@ def test_smooth_burst_refuses_a_duty_outside_its_range():
     for bad in (0.0, -0.1, 1.2, float("nan")):
         with pytest.raises(ValueError, match="duty"):
             smooth_burst(1.0, 0.4, bad)
+
+
+def test_dt_sequence_refuses_an_unknown_stroke():
+    from training.study.gait_burst import burst_dt_sequence
+
+    with pytest.raises(ValueError, match="stroke"):
+        burst_dt_sequence("square")
+
+
+@pytest.mark.slow
+def test_smooth_burst_cycle_means_converge_under_dt_halving():
+    """Coarse fixed-velocity wing, duty 0.5: 80 -> 160 steps per cycle moves the smooth
+    burst's periodic thrust and power by about 1 % (measured -1.2 / +0.7 %), as the
+    sinusoid's; the intermittent family's rate-jumping burst moves its power 2.8 % there
+    and 3.4 % more at 320 steps."""
+    from training.study.gait_burst import burst_dt_sequence
+
+    rows = burst_dt_sequence("smooth", steps=(80, 160), cycles_run=3)
+    (t1, t2), (p1, p2) = ([r[k][-1] for r in rows] for k in ("thrust", "power"))
+    assert abs(t2 / t1 - 1.0) < 0.02
+    assert abs(p2 / p1 - 1.0) < 0.015

@@ -14,8 +14,14 @@ per burst) at DC 0.25 and 1 for every Li (and 0.5 at ``li_check``), and with the
 preset at ``li_check`` (DC 0.25), and the change of the ratio is stated as its error.
 Measured (AR 2, A* 0.4): the sinusoid (DC 1) is step-converged, the bursts are not: at
 Li 0.1 the ratio moves +98 / -0 / +67 % (DC 0.25) and +37 / +13 / +38 % (DC 0.5) with
-the steps x1 / x4 / x8 (suspected, not checked: the burst's rate jumps), so no
-burst-and-coast saving or cost on this BEM is larger than its resolution error. Writes
+the steps x1 / x4 / x8, so no burst-and-coast saving or cost on this BEM is larger than
+its resolution error. The cause, checked on one cheap case (:func:`burst_dt_sequence`,
+fixed velocity, coarse mesh, duty 0.5): the burst's rate jump. Its start puts one power
+sample ~1/dt (an impulsive added-mass moment times the full rate), a finite work per
+cycle that the end's jump (rate 0 after it) does not mirror; the cycle-mean power moves
+-5.8 / +2.8 / +3.4 % at 40 -> 80 -> 160 -> 320 steps. The rate-continuous
+:func:`smooth_burst` has no spike and moves +0.7 % at 80 -> 160 (the sinusoid +0.6 %);
+below 80 steps its third harmonic is not resolved (-47 / -19 % at 20 -> 40 -> 80). Writes
 ``burst_coast.json`` and ``burst_coast.png`` (atomically); cruises cached in
 ``points.json`` like the search's.
 """
