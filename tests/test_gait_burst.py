@@ -49,8 +49,9 @@ def test_dt_sequence_refuses_an_unknown_stroke():
 def test_smooth_burst_cycle_means_converge_under_dt_halving():
     """Coarse fixed-velocity wing, duty 0.5: 80 -> 160 steps per cycle moves the smooth
     burst's periodic thrust and power by about 1 % (measured -1.2 / +0.7 %), as the
-    sinusoid's; the intermittent family's rate-jumping burst moves its power 2.8 % there
-    and 3.4 % more at 320 steps."""
+    sinusoid's; the intermittent family's rate-jumping burst moves its power 2.8 % there.
+    Only this pair is pinned: at 160 -> 320 the smooth burst's power moves +4.6 % (too
+    slow to test, and not a convergence)."""
     from training.study.gait_burst import burst_dt_sequence
 
     rows = burst_dt_sequence("smooth", steps=(80, 160), cycles_run=3)
