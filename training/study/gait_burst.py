@@ -21,7 +21,7 @@ sample ~1/dt (an impulsive added-mass moment times the full rate), a finite work
 cycle that the end's jump (rate 0 after it) does not mirror; the cycle-mean power moves
 -5.8 / +2.8 / +3.4 % at 40 -> 80 -> 160 -> 320 steps. The rate-continuous
 :func:`smooth_burst` has no spike and moves +0.7 % at 80 -> 160 (the sinusoid +0.6 %)
-but +4.6 % at 160 -> 320, so removing the jump does not make it converge on this mesh;
+but +4.6 % at 160 -> 320 (the sinusoid +0.6 %), so the jump is not the only cause;
 below 80 steps its third harmonic is not resolved (-47 / -19 % at 20 -> 40 -> 80). Writes
 ``burst_coast.json`` and ``burst_coast.png`` (atomically); cruises cached in
 ``points.json`` like the search's.
