@@ -61,6 +61,7 @@ from solver.surrogate.model import (
     PACKED_SIZE,
     PARALLEL_MIN_BATCH,
     SurrogateModel,
+    _count_nonfinite,
     _fail,
     integrate_cycle,
     one_cycle_packed,
@@ -148,22 +149,11 @@ def one_cycle_gait(i, u0, f, a, s0, s1, model, tabs, pack, out, trace):
 
 
 @nb.njit(cache=True)
-def _count_bad(out):
-    bad = 0
-    for i in range(out.shape[0]):
-        for j in range(out.shape[1]):
-            if not np.isfinite(out[i, j]):
-                bad += 1
-                break
-    return bad
-
-
-@nb.njit(cache=True)
 def _gait_serial(u0, f, a, shape, model, tabs, pack, out, trace):
     for i in range(u0.size):
         one_cycle_gait(i, u0[i], f[i], a[i], shape[i, 0], shape[i, 1], model, tabs, pack, out,
                        trace)  # fmt: skip
-    return _count_bad(out)
+    return _count_nonfinite(out)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -171,7 +161,7 @@ def _gait_parallel(u0, f, a, shape, model, tabs, pack, out, trace):
     for i in nb.prange(u0.size):
         one_cycle_gait(np.int64(i), u0[i], f[i], a[i], shape[i, 0], shape[i, 1], model, tabs,
                        pack, out, trace)  # fmt: skip
-    return _count_bad(out)
+    return _count_nonfinite(out)
 
 
 def shape_array(family: str, shape) -> np.ndarray:
