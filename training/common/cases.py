@@ -32,6 +32,7 @@ __all__ = [
     "CaseFileError",
     "case_key",
     "cruise_record_problems",
+    "episode_record",
     "episode_record_problems",
     "read_cache_record",
     "read_case",
@@ -218,6 +219,28 @@ def cruise_record_problems(rec: Any) -> list[str]:
 
 def _number_or_null(value: Any) -> bool:
     return value is None or _number(value)
+
+
+def episode_record(
+    inputs: Mapping[str, Any], target: float, episode: Any, settle: int, wall_time_s: float
+) -> dict[str, Any]:
+    """The cached record of one policy episode at ``target`` [m/s] (the shape that
+    :func:`episode_record_problems` checks): its ``inputs``, the traces of ``episode`` (a
+    ``training.common.episode`` result) as lists, their means over the last ``settle``
+    cycles, the settled speed error, the failure (or None) and the wall time [s]."""
+    from training.common.metrics import settled_means, speed_error
+
+    rows = {k: v.tolist() for k, v in episode.traces.items()}
+    settled = settled_means(rows, settle)
+    return {
+        "inputs": inputs,
+        "target": float(target),
+        "traces": rows,
+        "settled": settled,
+        "speed_error": speed_error(settled["speed"], target),
+        "failure": episode.failure,
+        "wall_time_s": wall_time_s,
+    }
 
 
 def episode_record_problems(rec: Any) -> list[str]:

@@ -23,10 +23,9 @@ import numpy as np
 
 import swimenv
 from solver.gait import Gait, get_family
-from training.common.cases import episode_record_problems, read_cache_record
+from training.common.cases import episode_record, episode_record_problems, read_cache_record
 from training.common.episode import TRACE_KEYS, run_episode
 from training.common.io import atomic_write_json, jsonable, read_json
-from training.common.metrics import settled_means, speed_error
 from training.learning.learn_bem import PROJECT_ROOT
 from training.transfer.study import cache_key
 
@@ -96,17 +95,7 @@ def gait_episode(
             print(f"  policy on the BEM at U_t = {target:.3f} m/s ({cycles} cycles)")
         ep = run_episode(env, agent, seed=0, cycles=cycles, keys=keys)
         env.close()
-        rows = {k: v.tolist() for k, v in ep.traces.items()}
-        settled = settled_means(rows, settle)
-        rec = {
-            "inputs": inputs,
-            "target": float(target),
-            "traces": rows,
-            "settled": settled,
-            "speed_error": speed_error(settled["speed"], target),
-            "failure": ep.failure,
-            "wall_time_s": time.perf_counter() - start,
-        }
+        rec = episode_record(inputs, target, ep, settle, time.perf_counter() - start)
         if path is not None:
             atomic_write_json(path, rec)
     st = rec["settled"]

@@ -16,10 +16,9 @@ from typing import Any
 import swimenv
 from agents import load_agent
 from agents.learned import find_model
-from training.common.cases import episode_record_problems, read_cache_record
+from training.common.cases import episode_record, episode_record_problems, read_cache_record
 from training.common.episode import TRACE_KEYS, run_episode
 from training.common.io import atomic_write_json, jsonable
-from training.common.metrics import settled_means, speed_error
 from training.transfer.study import cache_key
 
 __all__ = ["env_kwargs", "load_policy", "policy_episode", "train_policy"]
@@ -92,17 +91,7 @@ def policy_episode(
 
         ep = run_episode(env, agent, seed=0, cycles=cycles, keys=TRACE_KEYS, on_cycle=tick)
     env.close()
-    rows = {k: v.tolist() for k, v in ep.traces.items()}
-    settled = settled_means(rows, settle)
-    rec = {
-        "inputs": inputs,
-        "target": float(target),
-        "traces": rows,
-        "settled": settled,
-        "speed_error": speed_error(settled["speed"], target),
-        "failure": ep.failure,
-        "wall_time_s": time.perf_counter() - start,
-    }
+    rec = episode_record(inputs, target, ep, settle, time.perf_counter() - start)
     if path is not None:
         atomic_write_json(path, rec)
     return {**rec, "cached": False}
