@@ -26,9 +26,9 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
-import time
 
 import numpy as np
+from bench_gait_speed import vector_rate
 from outputs import add_out_argument
 
 from solver.laws.gait_laws import load_corrections
@@ -36,25 +36,6 @@ from training.common.io import atomic_write_json, read_json
 from training.study.fit_gait import evaluate, summary
 
 FAMILIES = ("sine", "shaped", "fourier", "intermittent")
-
-
-def vector_rate(family: str, num_envs: int, duration: float) -> float:
-    """Env-steps per second of the native vector env of ``family`` (random actions)."""
-    from swimenv.envs.vector import PitchingSwimmerVectorEnv
-
-    env = PitchingSwimmerVectorEnv(num_envs=num_envs, gait=family)
-    env.reset(seed=0)
-    rng = np.random.default_rng(0)
-    width = env.single_action_space.shape[0]
-    pool = [rng.uniform(-1, 1, (num_envs, width)).astype(np.float32) for _ in range(16)]
-    for a in pool[:4]:  # warm-up (compile, caches)
-        env.step(a)
-    steps, start = 0, time.perf_counter()
-    while time.perf_counter() - start < duration:
-        for a in pool:
-            env.step(a)
-        steps += len(pool)
-    return steps * num_envs / (time.perf_counter() - start)
 
 
 def start_transient(samples: list[dict]) -> dict:
